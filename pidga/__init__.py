@@ -1,0 +1,50 @@
+"""pidga: tune the joint PID controllers of any URDF robot arm with a genetic algorithm.
+
+Pinocchio gives the dynamics (ABA over a whole population at once), yourdfpy reads and checks
+the URDF, and a real-coded GA with an ask/tell interface searches the gains.
+"""
+
+from .controller import Gains, PIDConfig
+from .exceptions import ConfigError, JointError, PidgaError, ResumeError, RobotError
+from .metrics import Metrics, compute_metrics
+from .presets import Preset, default_bounds, default_gains, paper_preset, paper_robot, paper_task, robot_preset
+from .reference import QuinticMove, Sampled, Setpoint, Sinusoid
+from .robot import Robot, RobotSpec, load_robot
+from .simulate import SimConfig, SimResult, simulate
+from .task import Task, default_task
+from .urdf import scale_link_mass
+
+__version__ = "0.1.0"
+
+__all__ = [
+    "ConfigError",
+    "Gains",
+    "JointError",
+    "Metrics",
+    "PIDConfig",
+    "PidgaError",
+    "Preset",
+    "QuinticMove",
+    "ResumeError",
+    "Robot",
+    "RobotError",
+    "RobotSpec",
+    "Sampled",
+    "Setpoint",
+    "SimConfig",
+    "SimResult",
+    "Sinusoid",
+    "Task",
+    "__version__",
+    "compute_metrics",
+    "default_bounds",
+    "default_gains",
+    "default_task",
+    "load_robot",
+    "paper_preset",
+    "paper_robot",
+    "paper_task",
+    "robot_preset",
+    "scale_link_mass",
+    "simulate",
+]

@@ -1,0 +1,153 @@
+"""Independent per-joint PID control: gains over a population and the controller's options.
+
+The control law for joint ``i`` of individual ``b``, with error ``e = q_ref - q``:
+
+    tau = Kp e + Ki integral(e) dt + Kd de/dt  (+ G(q) with gravity feed-forward)
+
+saturated at the joint's effort limit. Gains carry a leading population axis ``(B, n)``; one
+controller is a batch of one.
+"""
+
+from __future__ import annotations
+
+import math
+from collections.abc import Sequence
+from dataclasses import dataclass
+
+import numpy as np
+
+from .exceptions import ConfigError
+
+DERIVATIVE_SOURCES = ("error", "measurement")
+
+
+@dataclass(frozen=True)
+class Gains:
+    """PID gains for B individuals and n joints.
+
+    Attributes:
+        kp: Proportional gains ``(B, n)`` [N*m/rad or N/m].
+        ki: Integral gains ``(B, n)`` [N*m/(rad*s) or N/(m*s)].
+        kd: Derivative gains ``(B, n)`` [N*m*s/rad or N*s/m].
+    """
+
+    kp: np.ndarray
+    ki: np.ndarray
+    kd: np.ndarray
+
+    def __post_init__(self) -> None:
+        arrays = []
+        for name in ("kp", "ki", "kd"):
+            value = np.array(getattr(self, name), dtype=float)
+            if value.ndim == 1:
+                value = value[None, :]
+            if value.ndim != 2:
+                raise ConfigError(name, f"must have shape (population, joints), got {value.shape}")
+            if not np.all(np.isfinite(value)):
+                raise ConfigError(name, "gains must be finite numbers (found nan or inf)")
+            value.setflags(write=False)
+            arrays.append(value)
+        if not (arrays[0].shape == arrays[1].shape == arrays[2].shape):
+            raise ConfigError("gains", f"kp, ki, kd shapes differ: {[a.shape for a in arrays]}")
+        for name, value in zip(("kp", "ki", "kd"), arrays):
+            object.__setattr__(self, name, value)
+
+    @property
+    def batch(self) -> int:
+        """Number of individuals B."""
+        return int(self.kp.shape[0])
+
+    @property
+    def n(self) -> int:
+        """Number of joints."""
+        return int(self.kp.shape[1])
+
+    @classmethod
+    def from_vector(cls, vector: Sequence[float] | np.ndarray, n: int | None = None) -> Gains:
+        """Build gains from the paper's order ``Kp1, Ki1, Kd1, Kp2, Ki2, Kd2, ...``.
+
+        Args:
+            vector: ``(3n,)`` for one individual or ``(B, 3n)`` for a population.
+            n: Expected number of joints; checked when given.
+        """
+        arr = np.asarray(vector, dtype=float)
+        if arr.ndim == 1:
+            arr = arr[None, :]
+        if arr.ndim != 2 or arr.shape[1] % 3 != 0 or arr.shape[1] == 0:
+            raise ConfigError("gains", f"need 3 values per joint (Kp,Ki,Kd,...), got {arr.shape[-1]} values")
+        if n is not None and arr.shape[1] != 3 * n:
+            raise ConfigError(
+                "gains", f"need {3 * n} values (Kp,Ki,Kd for each of {n} joints), got {arr.shape[1]}"
+            )
+        per = arr.reshape(arr.shape[0], -1, 3)
+        return cls(kp=per[:, :, 0], ki=per[:, :, 1], kd=per[:, :, 2])
+
+    def to_vector(self) -> np.ndarray:
+        """Gains in the paper's order, ``(B, 3n)``."""
+        return np.stack([self.kp, self.ki, self.kd], axis=2).reshape(self.batch, -1)
+
+    def row(self, index: int) -> Gains:
+        """The gains of one individual, as a batch of one."""
+        return Gains(self.kp[index : index + 1], self.ki[index : index + 1], self.kd[index : index + 1])
+
+    @classmethod
+    def stack(cls, items: Sequence[Gains]) -> Gains:
+        """Concatenate several gain batches along the population axis."""
+        return cls(
+            kp=np.concatenate([g.kp for g in items]),
+            ki=np.concatenate([g.ki for g in items]),
+            kd=np.concatenate([g.kd for g in items]),
+        )
+
+    def as_dict(self) -> dict[str, list[list[float]]]:
+        """JSON-friendly ``{"kp": [[...]], "ki": ..., "kd": ...}``."""
+        return {"kp": self.kp.tolist(), "ki": self.ki.tolist(), "kd": self.kd.tolist()}
+
+
+@dataclass(frozen=True)
+class PIDConfig:
+    """Options of the joint PID controller. Defaults reproduce the paper's plain PID.
+
+    Attributes:
+        saturate: Clip the torque at the URDF effort limit (joints without a limit are never
+            clipped). Default on: a real drive cannot exceed it.
+        anti_windup: Stop integrating while the output is saturated in the direction of the
+            error (conditional integration / clamping). Only acts when ``saturate`` is on.
+        derivative: ``"error"`` differentiates ``e = q_ref - q`` (the paper's), ``"measurement"``
+            differentiates ``-q`` only, so a moving reference causes no derivative kick.
+        derivative_filter: Time constant [s] of a first-order low-pass filter on the derivative
+            term; 0 disables it (the paper's).
+        gravity_feedforward: Add Pinocchio's gravity torque G(q) (RNEA) to the PID output.
+            Off by default: the paper has none.
+        control_period: Controller update period [s]; ``None`` updates at every physics step.
+            Must be a whole multiple of the time step; the torque is held in between.
+    """
+
+    saturate: bool = True
+    anti_windup: bool = True
+    derivative: str = "error"
+    derivative_filter: float = 0.0
+    gravity_feedforward: bool = False
+    control_period: float | None = None
+
+    def __post_init__(self) -> None:
+        if self.derivative not in DERIVATIVE_SOURCES:
+            raise ConfigError("derivative", f"must be one of {', '.join(DERIVATIVE_SOURCES)}, got '{self.derivative}'")
+        if not (math.isfinite(self.derivative_filter) and self.derivative_filter >= 0):
+            raise ConfigError("derivative_filter", f"must be a time constant >= 0 [s], got {self.derivative_filter}")
+        if self.control_period is not None and not (
+            math.isfinite(self.control_period) and self.control_period > 0
+        ):
+            raise ConfigError("control_period", f"must be > 0 [s], got {self.control_period}")
+
+    def steps_per_update(self, dt: float) -> int:
+        """Physics steps between two controller updates, for time step ``dt`` [s]."""
+        if self.control_period is None:
+            return 1
+        ratio = self.control_period / dt
+        k = round(ratio)
+        if k < 1 or abs(ratio - k) > 1e-6 * max(1.0, ratio):
+            raise ConfigError(
+                "control_period", f"{self.control_period} s is not a whole multiple of the time step {dt} s"
+            )
+        return int(k)
