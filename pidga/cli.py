@@ -12,28 +12,45 @@ import json
 import math
 import operator
 import sys
+import tomllib
 from collections.abc import Sequence
 from dataclasses import dataclass
+from pathlib import Path
+from typing import Any
 
 import numpy as np
 
 from . import __version__
 from .controller import Gains, PIDConfig
 from .exceptions import ConfigError, PidgaError
+from .ga import (
+    BlendCrossover,
+    GAConfig,
+    GaussianMutation,
+    PolynomialMutation,
+    Rank,
+    Roulette,
+    SBXCrossover,
+    Tournament,
+)
 from .metrics import Metrics, compute_metrics
-from .presets import Preset, paper_preset, robot_preset
+from .presets import PAPER_URDF, Preset, paper_preset, robot_preset
 from .robot import load_robot
 from .simulate import INTEGRATORS, SimConfig, simulate
 from .task import Task
+from .tune import METRICS, Objective, TuneConfig
 
 _OPS = {ast.Add: operator.add, ast.Sub: operator.sub, ast.Mult: operator.mul, ast.Div: operator.truediv}
+SELECTIONS = ("tournament", "rank", "roulette")
+CROSSOVERS = ("blend", "sbx")
+MUTATIONS = ("polynomial", "gaussian")
 
 
 def parse_number(text: str, field: str) -> float:
     """A number, allowing ``pi`` and simple arithmetic (``pi/2``, ``-3*pi/4``)."""
 
     def ev(node: ast.AST) -> float:
-        if isinstance(node, ast.Constant) and isinstance(node.value, (int, float)):
+        if isinstance(node, ast.Constant) and isinstance(node.value, (int, float)) and not isinstance(node.value, bool):
             return float(node.value)
         if isinstance(node, ast.Name) and node.id == "pi":
             return math.pi
@@ -45,20 +62,66 @@ def parse_number(text: str, field: str) -> float:
         raise ValueError(text)
 
     try:
-        value = ev(ast.parse(text.strip(), mode="eval").body)
-    except (SyntaxError, ValueError, ZeroDivisionError):
+        value = ev(ast.parse(str(text).strip(), mode="eval").body)
+    except (SyntaxError, ValueError, ZeroDivisionError, OverflowError):
         raise ConfigError(field, f"'{text}' is not a number (numbers, pi and + - * / are allowed)") from None
     if not math.isfinite(value):
         raise ConfigError(field, f"'{text}' is not a finite number")
     return value
 
 
+def parse_int(text: str, field: str, minimum: int = 0) -> int:
+    """A whole number of at least ``minimum``."""
+    try:
+        value = int(str(text).strip())
+    except ValueError:
+        raise ConfigError(field, f"'{text}' is not a whole number") from None
+    if value < minimum:
+        raise ConfigError(field, f"must be >= {minimum}, got {value}")
+    return value
+
+
 def parse_list(text: str, field: str) -> list[float]:
     """Comma- or space-separated numbers."""
-    tokens = [t for t in text.replace(",", " ").split() if t]
+    tokens = [t for t in str(text).replace(",", " ").split() if t]
     if not tokens:
         raise ConfigError(field, "needs at least one number")
     return [parse_number(t, field) for t in tokens]
+
+
+def parse_bounds(text: str, n: int, field: str = "--bounds") -> tuple[np.ndarray, np.ndarray]:
+    """Gain bounds: ``LOW:HIGH`` for every gain, or ``kp=LOW:HIGH,ki=...,kd=...`` per term.
+
+    Terms not named keep their defaults (see :func:`pidga.default_bounds`), returned as NaN.
+    """
+    lower = np.full((n, 3), np.nan)
+    upper = np.full((n, 3), np.nan)
+    allowed = "LOW:HIGH or kp=LOW:HIGH,ki=LOW:HIGH,kd=LOW:HIGH"
+
+    def span(part: str) -> tuple[float, float]:
+        if part.count(":") != 1:
+            raise ConfigError(field, f"'{part}' must be LOW:HIGH (allowed: {allowed})")
+        lo_s, hi_s = part.split(":")
+        lo, hi = parse_number(lo_s, field), parse_number(hi_s, field)
+        if lo > hi:
+            raise ConfigError(field, f"low {lo:g} > high {hi:g} in '{part}'")
+        return lo, hi
+
+    text = str(text).strip()
+    if "=" not in text:
+        lo, hi = span(text)
+        lower[:], upper[:] = lo, hi
+        return lower, upper
+    terms = {"kp": 0, "ki": 1, "kd": 2}
+    for item in text.split(","):
+        if "=" not in item:
+            raise ConfigError(field, f"'{item}' must be TERM=LOW:HIGH (allowed: {allowed})")
+        key, value = (s.strip() for s in item.split("=", 1))
+        if key.lower() not in terms:
+            raise ConfigError(field, f"unknown term '{key}' (valid: kp, ki, kd)")
+        lo, hi = span(value)
+        lower[:, terms[key.lower()]], upper[:, terms[key.lower()]] = lo, hi
+    return lower, upper
 
 
 @dataclass(frozen=True)
@@ -71,67 +134,91 @@ class Problem:
     controller: PIDConfig
 
 
+# Options every simulating command takes, with their documented defaults (None: the preset's).
+PROBLEM_DEFAULTS: dict[str, Any] = {
+    "robot": "paper",
+    "joints": None,
+    "q0": None,
+    "target": None,
+    "duration": None,
+    "dt": None,
+    "integrator": "euler",
+    "no_saturation": False,
+    "no_anti_windup": False,
+    "gravity_ff": False,
+    "derivative": "error",
+    "derivative_filter": "0",
+    "control_period": None,
+}
+
+
 def add_problem_options(p: argparse.ArgumentParser) -> None:
     """Options shared by every command that simulates: robot, joints, task, numerics."""
     g = p.add_argument_group("robot and task (default: the paper's arm and task)")
     g.add_argument(
-        "--robot",
-        default="paper",
-        help="URDF file, URDF XML text, an example-robot-data name (ur5, panda, z1, ...), or 'paper' (default)",
+        "--robot", help="URDF file, URDF XML text, an example-robot-data name (ur5, panda, z1, ...), or 'paper' (default)"
     )
     g.add_argument("--joints", help="comma-separated joints to control; the others are locked")
     g.add_argument("--q0", help="initial joint positions [rad or m], e.g. 'pi,pi/2'")
     g.add_argument("--target", help="held target positions [rad or m], e.g. 'pi/2,pi'")
-    g.add_argument("--duration", type=str, help="horizon [s] (paper: 5)")
-    g.add_argument("--dt", type=str, help="physics time step [s] (default 0.001)")
-    g.add_argument("--integrator", choices=INTEGRATORS, default="euler", help="time stepping (default euler)")
+    g.add_argument("--duration", help="horizon [s] (paper: 5; other robots: 3)")
+    g.add_argument("--dt", help="physics time step [s] (default 0.001)")
+    g.add_argument("--integrator", choices=INTEGRATORS, help="time stepping (default euler: semi-implicit)")
     c = p.add_argument_group("controller")
-    c.add_argument("--no-saturation", action="store_true", help="do not clip torques at the URDF effort limits")
-    c.add_argument("--gravity-ff", action="store_true", help="add gravity feed-forward G(q) to the PID output")
-    c.add_argument("--derivative", choices=("error", "measurement"), default="error", help="what the D term differentiates")
-    c.add_argument("--derivative-filter", type=str, default="0", help="D-term low-pass time constant [s] (0: off)")
-    c.add_argument("--control-period", type=str, help="controller period [s], a multiple of --dt (default: every step)")
+    c.add_argument("--no-saturation", action="store_true", default=None, help="do not clip torques at the URDF effort limits")
+    c.add_argument("--no-anti-windup", action="store_true", default=None, help="integrate the error even while saturated")
+    c.add_argument("--gravity-ff", action="store_true", default=None, help="add gravity feed-forward G(q) to the PID output")
+    c.add_argument("--derivative", choices=("error", "measurement"), help="what the D term differentiates (default error)")
+    c.add_argument("--derivative-filter", help="D-term low-pass time constant [s] (default 0: off)")
+    c.add_argument("--control-period", help="controller period [s], a multiple of --dt (default: every step)")
+
+
+def _opt(args: argparse.Namespace, name: str, defaults: dict[str, Any]) -> Any:
+    value = getattr(args, name, None)
+    return defaults.get(name) if value is None else value
 
 
 def resolve_problem(args: argparse.Namespace) -> Problem:
     """Build preset, task and settings from parsed options."""
-    joints = [j.strip() for j in args.joints.split(",") if j.strip()] if args.joints else None
-    if args.robot == "paper" and joints is None:
+    d = PROBLEM_DEFAULTS
+    joints_text = _opt(args, "joints", d)
+    joints = [j.strip() for j in str(joints_text).split(",") if j.strip()] if joints_text else None
+    source = str(_opt(args, "robot", d))
+    if source == "paper" and joints is None:
         preset = paper_preset()
     else:
-        source = args.robot
-        if source == "paper":
-            from .presets import PAPER_URDF
-
-            source = str(PAPER_URDF)
-        preset = robot_preset(load_robot(source, joints=joints))
+        robot = load_robot(str(PAPER_URDF) if source == "paper" else source, joints=joints)
+        preset = robot_preset(robot)
     robot = preset.robot
     base = preset.task
-    q0 = np.array(parse_list(args.q0, "--q0")) if args.q0 else base.q0
-    target = np.array(parse_list(args.target, "--target")) if args.target else getattr(base.reference, "target")
+    q0 = np.array(parse_list(args.q0, "--q0")) if args.q0 is not None else base.q0
+    target = np.array(parse_list(args.target, "--target")) if args.target is not None else base.reference.target  # type: ignore[attr-defined]
     for field, values in (("--q0", q0), ("--target", target)):
         if len(values) != robot.n:
             raise ConfigError(field, f"needs {robot.n} values for joints {', '.join(robot.joint_names)}, got {len(values)}")
-    duration = parse_number(args.duration, "--duration") if args.duration else base.duration
+    duration = parse_number(args.duration, "--duration") if args.duration is not None else base.duration
     if duration <= 0:
         raise ConfigError("--duration", f"must be > 0 [s], got {duration}")
-    dt = parse_number(args.dt, "--dt") if args.dt else preset.dt
+    dt = parse_number(args.dt, "--dt") if args.dt is not None else preset.dt
     if dt <= 0:
         raise ConfigError("--dt", f"must be > 0 [s], got {dt}")
     if dt > duration:
         raise ConfigError("--dt", f"{dt} s is longer than the duration {duration} s")
     task = Task.step(q0, target, duration)
     task.check(robot)
-    period = parse_number(args.control_period, "--control-period") if args.control_period else None
+    period_text = _opt(args, "control_period", d)
+    period = parse_number(period_text, "--control-period") if period_text is not None else None
     controller = PIDConfig(
-        saturate=not args.no_saturation,
-        derivative=args.derivative,
-        derivative_filter=parse_number(args.derivative_filter, "--derivative-filter"),
-        gravity_feedforward=args.gravity_ff,
+        saturate=not _opt(args, "no_saturation", d),
+        anti_windup=not _opt(args, "no_anti_windup", d),
+        derivative=str(_opt(args, "derivative", d)),
+        derivative_filter=parse_number(_opt(args, "derivative_filter", d), "--derivative-filter"),
+        gravity_feedforward=bool(_opt(args, "gravity_ff", d)),
         control_period=period,
     )
     controller.steps_per_update(dt)
-    return Problem(preset=preset, task=task, sim=SimConfig(dt=dt, integrator=args.integrator), controller=controller)
+    sim = SimConfig(dt=dt, integrator=str(_opt(args, "integrator", d)))
+    return Problem(preset=preset, task=task, sim=sim, controller=controller)
 
 
 def parse_gains(text: str | None, problem: Problem, field: str = "--gains") -> Gains:
@@ -139,35 +226,45 @@ def parse_gains(text: str | None, problem: Problem, field: str = "--gains") -> G
     if text is None:
         return problem.preset.baseline
     values = parse_list(text, field)
-    n = problem.preset.robot.n
-    if len(values) != 3 * n:
+    robot = problem.preset.robot
+    if len(values) != 3 * robot.n:
         raise ConfigError(
-            field, f"needs {3 * n} values, Kp,Ki,Kd for each of {', '.join(problem.preset.robot.joint_names)}; got {len(values)}"
+            field, f"needs {3 * robot.n} values, Kp,Ki,Kd for each of {', '.join(robot.joint_names)}; got {len(values)}"
         )
-    return Gains.from_vector(values, n)
+    return Gains.from_vector(values, robot.n)
 
 
 def format_table(metrics: Metrics, index: int, title: str) -> str:
     """A readable per-joint table of one individual's metrics."""
-
-    def fmt(x: float | None, unit: str = "") -> str:
-        if x is None:
-            return "-"
-        if not math.isfinite(x):
-            return "never"
-        return f"{x:.4g}{unit}"
-
     row = metrics.row(index)
+    return format_rows([("", row)], title)
+
+
+def _fmt(x: Any) -> str:
+    if x is None:
+        return "never"
+    if isinstance(x, float) and not math.isfinite(x):
+        return "never"
+    return f"{x:.4g}"
+
+
+def format_rows(rows: Sequence[tuple[str, dict[str, Any]]], title: str) -> str:
+    """Per-joint metrics of several labelled gain sets, one table."""
     cols = ("ise", "iae", "overshoot", "rise_time", "settling_time", "steady_state_error", "peak_torque")
     heads = ("ISE", "IAE", "overshoot %", "rise s", "settle s", "ss error", "peak |tau|")
-    joints = row["joints"]
-    assert isinstance(joints, dict)
-    width = max(8, *(len(j) for j in joints))
-    lines = [title, f"{'joint':<{width}} " + " ".join(f"{h:>11}" for h in heads)]
-    for name, entry in joints.items():
-        lines.append(f"{name:<{width}} " + " ".join(f"{fmt(entry[c]):>11}" for c in cols))
-    status = "DIVERGED" if row["diverged"] else "ok"
-    lines.append(f"total ISE {fmt(row['ise'])}   IAE {fmt(row['iae'])}   {status}")
+    first_joints = rows[0][1]["joints"]
+    label_w = max([5] + [len(label) for label, _ in rows])
+    width = max(8, *(len(j) for j in first_joints))
+    lines = [title]
+    header = (f"{'gains':<{label_w}} " if len(rows) > 1 or rows[0][0] else "") + f"{'joint':<{width}} "
+    lines.append(header + " ".join(f"{h:>11}" for h in heads))
+    for label, row in rows:
+        for name, entry in row["joints"].items():
+            prefix = f"{label:<{label_w}} " if len(rows) > 1 or label else ""
+            lines.append(prefix + f"{name:<{width}} " + " ".join(f"{_fmt(entry[c]):>11}" for c in cols))
+        status = "DIVERGED" if row["diverged"] else "ok"
+        prefix = f"{label:<{label_w}} " if len(rows) > 1 or label else ""
+        lines.append(prefix + f"total ISE {_fmt(row['ise'])}   IAE {_fmt(row['iae'])}   {status}")
     return "\n".join(lines)
 
 
@@ -187,13 +284,7 @@ def cmd_simulate(args: argparse.Namespace) -> int:
             "diverged": row["diverged"],
             "diverged_time": float(result.diverged_time[0]) if result.diverged[0] else None,
             "metrics": row["joints"],
-            "task": {
-                "q0": problem.task.q0.tolist(),
-                "target": np.asarray(getattr(problem.task.reference, "target")).tolist(),
-                "duration": problem.task.duration,
-                "dt": problem.sim.dt,
-                "integrator": problem.sim.integrator,
-            },
+            "task": _task_dict(problem),
         }
         print(json.dumps(out, indent=2))
     else:
@@ -202,16 +293,380 @@ def cmd_simulate(args: argparse.Namespace) -> int:
     return 0
 
 
+def _task_dict(problem: Problem) -> dict[str, Any]:
+    return {
+        "q0": problem.task.q0.tolist(),
+        "target": np.asarray(problem.task.reference.target).tolist(),  # type: ignore[attr-defined]
+        "duration": problem.task.duration,
+        "dt": problem.sim.dt,
+        "integrator": problem.sim.integrator,
+    }
+
+
+# --- tune ------------------------------------------------------------------------------------
+
+TUNE_DEFAULTS: dict[str, Any] = {
+    "seed": "0",
+    "population": "20",
+    "generations": "1000",
+    "crossover_prob": "0.6",
+    "mutation_prob": "0.4",
+    "elitism": "2",
+    "selection": "tournament",
+    "tournament_size": "3",
+    "crossover": "blend",
+    "blend_alpha": "0.5",
+    "sbx_eta": "15",
+    "mutation": "polynomial",
+    "mutation_eta": "20",
+    "mutation_scale": "0.1",
+    "stall_generations": "100",
+    "tolerance": "1e-6",
+    "target_cost": None,
+    "max_time": None,
+    "bounds": None,
+    "objective": "ise",
+    "effort_weight": "0",
+    "overshoot_weight": "0",
+    "baseline": None,
+    "out": None,
+    "json": False,
+    "quiet": False,
+    "workers": None,
+    "scheduler": None,
+}
+
+
+def add_ga_options(p: argparse.ArgumentParser) -> None:
+    g = p.add_argument_group("genetic algorithm (defaults: the paper's)")
+    g.add_argument("--seed", help="random seed; the same seed gives the same result (default 0)")
+    g.add_argument("--population", help="individuals per generation (default 20)")
+    g.add_argument("--generations", help="maximum generations (default 1000)")
+    g.add_argument("--crossover-prob", help="probability a pair is crossed (default 0.6)")
+    g.add_argument("--mutation-prob", help="probability a child is mutated (default 0.4)")
+    g.add_argument("--elitism", help="best individuals kept unchanged (default 2)")
+    g.add_argument("--selection", choices=SELECTIONS, help="parent selection (default tournament)")
+    g.add_argument("--tournament-size", help="tournament size (default 3)")
+    g.add_argument("--crossover", choices=CROSSOVERS, help="crossover (default blend, BLX-alpha)")
+    g.add_argument("--blend-alpha", help="BLX alpha (default 0.5)")
+    g.add_argument("--sbx-eta", help="SBX distribution index (default 15)")
+    g.add_argument("--mutation", choices=MUTATIONS, help="mutation (default polynomial)")
+    g.add_argument("--mutation-eta", help="polynomial mutation index (default 20)")
+    g.add_argument("--mutation-scale", help="Gaussian mutation sigma as a fraction of the range (default 0.1)")
+    g.add_argument("--stall-generations", help="stop as converged after this many generations without progress (default 100)")
+    g.add_argument("--tolerance", help="relative improvement that counts as progress (default 1e-6)")
+    g.add_argument("--target-cost", help="stop when the best cost reaches this")
+    g.add_argument("--max-time", help="wall-time limit [s]")
+    o = p.add_argument_group("objective and bounds")
+    o.add_argument("--objective", choices=METRICS, help="integral error cost (default ise, the paper's)")
+    o.add_argument("--effort-weight", help="weight of int tau^2 dt added to the cost (default 0)")
+    o.add_argument("--overshoot-weight", help="weight per percent overshoot added to the cost (default 0)")
+    o.add_argument(
+        "--bounds", help="gain bounds: LOW:HIGH for all, or kp=LOW:HIGH,ki=...,kd=... (default: paper [0,100]; else from the robot)"
+    )
+    o.add_argument("--baseline", help="baseline gains to compare against, Kp1,Ki1,Kd1,... (default: the preset's)")
+
+
+def add_output_options(p: argparse.ArgumentParser) -> None:
+    out = p.add_argument_group("output")
+    out.add_argument("--out", help="folder for results.json and the figures")
+    out.add_argument("--json", action="store_true", default=None, help="print the result as one JSON object")
+    out.add_argument("--quiet", action="store_true", default=None, help="no progress line")
+    out.add_argument("--config", help="TOML file setting any of these options (command-line options win)")
+
+
+def apply_config_file(args: argparse.Namespace, parser: argparse.ArgumentParser) -> dict[str, Any]:
+    """Fill options not given on the command line from ``--config FILE.toml``.
+
+    Keys are the long option names (``population``, ``crossover-prob`` or ``crossover_prob``);
+    unknown keys are errors. Returns what the file set.
+    """
+    path = getattr(args, "config", None)
+    if not path:
+        return {}
+    p = Path(path)
+    if not p.is_file():
+        raise ConfigError(str(p), "config file not found")
+    try:
+        data = tomllib.loads(p.read_text(encoding="utf-8"))
+    except (tomllib.TOMLDecodeError, UnicodeDecodeError) as exc:
+        raise ConfigError(str(p), f"is not valid TOML ({exc})") from None
+    flags = {a.dest for a in parser._actions if isinstance(a, argparse._StoreTrueAction)}
+    valid = {a.dest for a in parser._actions if a.dest not in ("help", "config", "debug", "func", "command")}
+    used: dict[str, Any] = {}
+    for key, value in data.items():
+        dest = key.replace("-", "_")
+        if dest not in valid:
+            raise ConfigError(f"{p}: key '{key}'", f"unknown (valid: {', '.join(sorted(v.replace('_', '-') for v in valid))})")
+        if isinstance(value, dict):
+            raise ConfigError(f"{p}: key '{key}'", "must be a value, not a table")
+        if dest in flags:
+            if not isinstance(value, bool):
+                raise ConfigError(f"{p}: key '{key}'", f"must be true or false, got {value!r}")
+        elif isinstance(value, bool):
+            raise ConfigError(f"{p}: key '{key}'", f"must be a number or text, got {value!r}")
+        elif isinstance(value, list):
+            value = ",".join(str(v) for v in value)
+        else:
+            value = str(value)
+        action = next(a for a in parser._actions if a.dest == dest)
+        if action.choices is not None and value not in action.choices:
+            raise ConfigError(f"{p}: key '{key}'", f"must be one of {', '.join(action.choices)}, got '{value}'")
+        if getattr(args, dest, None) is None:
+            setattr(args, dest, value)
+        used[key] = value
+    return used
+
+
+def ga_config_from(args: argparse.Namespace, defaults: dict[str, Any] = TUNE_DEFAULTS) -> GAConfig:
+    def num(name: str) -> float:
+        return parse_number(_opt(args, name, defaults), "--" + name.replace("_", "-"))
+
+    def whole(name: str, minimum: int = 0) -> int:
+        return parse_int(_opt(args, name, defaults), "--" + name.replace("_", "-"), minimum)
+
+    selection = {
+        "tournament": lambda: Tournament(size=whole("tournament_size", 1)),
+        "rank": lambda: Rank(),
+        "roulette": lambda: Roulette(),
+    }[_opt(args, "selection", defaults)]()
+    crossover = {
+        "blend": lambda: BlendCrossover(alpha=num("blend_alpha")),
+        "sbx": lambda: SBXCrossover(eta=num("sbx_eta")),
+    }[_opt(args, "crossover", defaults)]()
+    mutation = {
+        "polynomial": lambda: PolynomialMutation(eta=num("mutation_eta")),
+        "gaussian": lambda: GaussianMutation(scale=num("mutation_scale")),
+    }[_opt(args, "mutation", defaults)]()
+    target = _opt(args, "target_cost", defaults)
+    max_time = _opt(args, "max_time", defaults)
+    return GAConfig(
+        population=whole("population", 2),
+        max_generations=whole("generations", 1),
+        crossover_prob=num("crossover_prob"),
+        mutation_prob=num("mutation_prob"),
+        elitism=whole("elitism"),
+        selection=selection,
+        crossover=crossover,
+        mutation=mutation,
+        stall_generations=whole("stall_generations"),
+        tolerance=num("tolerance"),
+        target_cost=None if target is None else parse_number(target, "--target-cost"),
+        max_time=None if max_time is None else parse_number(max_time, "--max-time"),
+    )
+
+
+def tune_config_from(args: argparse.Namespace, problem: Problem, defaults: dict[str, Any] = TUNE_DEFAULTS) -> TuneConfig:
+    preset = problem.preset
+    lower, upper = preset.lower.copy(), preset.upper.copy()
+    bounds = _opt(args, "bounds", defaults)
+    if bounds is not None:
+        lo, hi = parse_bounds(bounds, preset.robot.n)
+        given = ~np.isnan(lo)
+        lower[given], upper[given] = lo[given], hi[given]
+        bad = np.argwhere(lower > upper)
+        if bad.size:
+            j, t = bad[0]
+            raise ConfigError("--bounds", f"joint {preset.robot.joint_names[j]} {('kp', 'ki', 'kd')[t]}: low > high")
+    objective = Objective(
+        metric=str(_opt(args, "objective", defaults)),
+        effort_weight=parse_number(_opt(args, "effort_weight", defaults), "--effort-weight"),
+        overshoot_weight=parse_number(_opt(args, "overshoot_weight", defaults), "--overshoot-weight"),
+    )
+    return TuneConfig(
+        lower=lower,
+        upper=upper,
+        ga=ga_config_from(args, defaults),
+        objective=objective,
+        sim=problem.sim,
+        controller=problem.controller,
+        seed=parse_int(_opt(args, "seed", defaults), "--seed"),
+    )
+
+
+def effective_options(args: argparse.Namespace, *defaults: dict[str, Any]) -> dict[str, Any]:
+    """Every option with the value in force (given, from the config file, or default)."""
+    merged: dict[str, Any] = {}
+    for table in defaults:
+        for key, default in table.items():
+            value = getattr(args, key, None)
+            merged[key.replace("_", "-")] = default if value is None else value
+    return merged
+
+
+class Progress:
+    """A one-line progress display on stderr, only on a terminal."""
+
+    def __init__(self, enabled: bool, total: int) -> None:
+        self.enabled = enabled
+        self.total = total
+
+    def __call__(self, ga: Any) -> None:
+        if self.enabled:
+            best = ga.costs[0] if ga.costs is not None else math.nan
+            sys.stderr.write(f"\rgeneration {ga.generation}/{self.total}  best {best:.6g}  evaluations {ga.evaluations}")
+            sys.stderr.flush()
+
+    def close(self) -> None:
+        if self.enabled:
+            sys.stderr.write("\n")
+            sys.stderr.flush()
+
+
+def run_tuning(args: argparse.Namespace, problem: Problem, config: TuneConfig, baselines: dict[str, Gains]) -> Any:
+    from .tune import tune
+
+    quiet = bool(_opt(args, "quiet", TUNE_DEFAULTS)) or bool(_opt(args, "json", TUNE_DEFAULTS))
+    progress = Progress(enabled=not quiet and sys.stdout.isatty() and sys.stderr.isatty(), total=config.ga.max_generations)
+    try:
+        return tune(problem.preset, config, task=problem.task, baselines=baselines, callback=progress)
+    finally:
+        progress.close()
+
+
+def write_outputs(out_dir: Path, payload: dict[str, Any], problem: Problem, evaluated: list[tuple[str, Gains]], ga: Any) -> list[Path]:
+    """results.json and the figures (the figures only when matplotlib is installed)."""
+    from .results import atomic_write_json
+
+    written = [atomic_write_json(out_dir / "results.json", payload)]
+    try:
+        import matplotlib  # noqa: F401
+    except ImportError:
+        print("pidga: note: matplotlib not installed, no figures (pip install 'pidga[plot]')", file=sys.stderr)
+        return written
+    from .plots import Run, save_report_figures
+
+    gains = Gains.stack([g for _, g in evaluated])
+    res = simulate(problem.preset.robot, gains, problem.task, problem.controller, problem.sim)
+    runs = [Run(label, res, i) for i, (label, _) in enumerate(evaluated)]
+    written += save_report_figures(out_dir, runs, ga)
+    return written
+
+
+def result_payload(result: Any, problem: Problem, options: dict[str, Any]) -> dict[str, Any]:
+    from .results import package_versions, tune_result_dict, urdf_hash
+
+    payload = tune_result_dict(result)
+    payload["task"] = _task_dict(problem)
+    payload["config"] = options
+    payload["urdf_sha256"] = urdf_hash(problem.preset.robot.urdf_xml)
+    payload["versions"] = package_versions()
+    return payload
+
+
+def cmd_tune(args: argparse.Namespace, parser: argparse.ArgumentParser) -> int:
+    apply_config_file(args, parser)
+    problem = resolve_problem(args)
+    config = tune_config_from(args, problem)
+    baseline_text = _opt(args, "baseline", TUNE_DEFAULTS)
+    baseline = parse_gains(baseline_text, problem, "--baseline")
+    label = problem.preset.baseline_label if baseline_text is None else "baseline"
+    result = run_tuning(args, problem, config, {label: baseline})
+    options = effective_options(args, PROBLEM_DEFAULTS, TUNE_DEFAULTS)
+    payload = result_payload(result, problem, options)
+    out = _opt(args, "out", TUNE_DEFAULTS)
+    written: list[Path] = []
+    if out:
+        evaluated = [("tuned", result.best.gains)] + [(b.label, b.gains) for b in result.baselines]
+        written = write_outputs(Path(out), payload, problem, evaluated, result.ga)
+    if _opt(args, "json", TUNE_DEFAULTS):
+        print(json.dumps(payload, indent=2))
+        return 0
+    rows = [("tuned", result.best.metrics)] + [(b.label, b.metrics) for b in result.baselines]
+    ga = result.ga
+    state = f"converged at generation {ga.converged_generation}" if ga.converged else f"stopped ({ga.stop_reason})"
+    print(
+        f"{problem.preset.robot.name}: {ga.generations} generations, {ga.evaluations} evaluations, "
+        f"{state}, {result.elapsed:.1f} s"
+    )
+    g = result.best.gains
+    print("tuned gains (Kp, Ki, Kd per joint):")
+    for j, name in enumerate(result.joint_names):
+        print(f"  {name}: {g.kp[0, j]:.6g}, {g.ki[0, j]:.6g}, {g.kd[0, j]:.6g}")
+    print("gains vector: " + ",".join(f"{x:.6g}" for x in g.to_vector()[0]))
+    print(format_rows(rows, "metrics on the task:"))
+    for path in written:
+        print(f"wrote {path}")
+    return 0
+
+
+# --- reproduce ------------------------------------------------------------------------------
+
+
+def cmd_reproduce(args: argparse.Namespace) -> int:
+    """The paper's study: GA with the paper's settings, then PID1 / paper GA / pidga tuned."""
+    from .presets import PAPER_GA
+    from .tune import evaluate
+
+    problem = resolve_problem(argparse.Namespace(**{k: None for k in PROBLEM_DEFAULTS}))
+    config = tune_config_from(args, problem)
+    result = run_tuning(args, problem, config, {"PID1": problem.preset.baseline})
+    paper = evaluate(problem.preset.robot, problem.task, Gains.from_vector(PAPER_GA, 2), config, ["paper GA"])[0]
+    rows = [("PID1", result.baselines[0].metrics), ("paper GA", paper.metrics), ("pidga", result.best.metrics)]
+    ga = result.ga
+    lines = [
+        "Reproduction of 'Optimize the parameters of the PID controller using genetic algorithm for robot manipulators'",
+        f"task: q0 = [pi, pi/2] -> [pi/2, pi], {problem.task.duration:g} s, dt = {problem.sim.dt:g} s ({problem.sim.integrator})",
+        f"GA: population {config.ga.population}, crossover {config.ga.crossover_prob}, mutation {config.ga.mutation_prob}, "
+        f"bounds [0, 100], seed {config.seed}: {ga.generations} generations, {ga.evaluations} evaluations, "
+        + (f"converged at generation {ga.converged_generation}" if ga.converged else f"stopped ({ga.stop_reason})")
+        + f", {result.elapsed:.1f} s",
+        "",
+        "gains (Kp1, Ki1, Kd1, Kp2, Ki2, Kd2):",
+        "  PID1     " + ", ".join(f"{x:g}" for x in problem.preset.baseline.to_vector()[0]),
+        "  paper GA " + ", ".join(f"{x:g}" for x in PAPER_GA),
+        "  pidga    " + ", ".join(f"{x:.4g}" for x in result.best.gains.to_vector()[0]),
+        "",
+        format_rows(rows, "metrics:"),
+        "",
+        f"ISE: PID1 {rows[0][1]['ise']:.4f}, paper GA {rows[1][1]['ise']:.4f}, pidga {rows[2][1]['ise']:.4f} "
+        f"({100 * (1 - rows[2][1]['ise'] / rows[1][1]['ise']):.1f} % below the paper's GA gains)",
+    ]
+    table = "\n".join(lines)
+    out = Path(_opt(args, "out", {"out": "pidga-reproduce"}))
+    from .results import atomic_write_text
+
+    payload = result_payload(result, problem, effective_options(args, TUNE_DEFAULTS))
+    from .results import evaluation_dict
+
+    payload["paper_ga"] = evaluation_dict(paper)
+    evaluated = [("PID1", problem.preset.baseline), ("paper GA", paper.gains), ("pidga", result.best.gains)]
+    written = write_outputs(out, payload, problem, evaluated, ga)
+    written.append(atomic_write_text(out / "table.txt", table + "\n"))
+    if _opt(args, "json", TUNE_DEFAULTS):
+        print(json.dumps(payload, indent=2))
+    else:
+        print(table)
+        for path in written:
+            print(f"wrote {path}")
+    return 0
+
+
 def build_parser() -> argparse.ArgumentParser:
     parser = argparse.ArgumentParser(prog="pidga", description="Tune robot joint PID gains with a genetic algorithm.")
     parser.add_argument("--version", action="version", version=f"pidga {__version__}")
     parser.add_argument("--debug", action="store_true", help="show tracebacks instead of one-line errors")
     sub = parser.add_subparsers(dest="command", metavar="COMMAND")
+
     sim = sub.add_parser("simulate", help="simulate one gain set and print its metrics")
     add_problem_options(sim)
     sim.add_argument("--gains", help="Kp1,Ki1,Kd1,Kp2,Ki2,Kd2,... (default: the preset's baseline, PID1 for the paper)")
     sim.add_argument("--json", action="store_true", help="print one JSON object instead of a table")
-    sim.set_defaults(func=cmd_simulate)
+    sim.set_defaults(func=lambda a: cmd_simulate(a))
+
+    tune = sub.add_parser("tune", help="tune the gains with the GA and compare them with a baseline")
+    add_problem_options(tune)
+    add_ga_options(tune)
+    add_output_options(tune)
+    tune.set_defaults(func=lambda a: cmd_tune(a, tune))
+
+    rep = sub.add_parser("reproduce", help="the paper's study in one command: table and figures")
+    rep.add_argument("--out", help="output folder (default pidga-reproduce)")
+    rep.add_argument("--seed", help="random seed (default 0)")
+    rep.add_argument("--generations", help="maximum generations (default 1000, the paper's)")
+    rep.add_argument("--json", action="store_true", default=None, help="print the result as one JSON object")
+    rep.add_argument("--quiet", action="store_true", default=None, help="no progress line")
+    rep.set_defaults(func=lambda a: cmd_reproduce(a))
     return parser
 
 

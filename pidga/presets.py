@@ -112,19 +112,16 @@ def default_gains(robot: Robot, q: np.ndarray | None = None, bandwidth: float = 
     return Gains(kp=3 * w**2 * inertia, ki=w**3 * inertia, kd=3 * w * inertia)
 
 
-def default_bounds(robot: Robot, q: np.ndarray | None = None) -> tuple[np.ndarray, np.ndarray]:
+def default_bounds(robot: Robot, q: np.ndarray | None = None, factor: float = 5.0) -> tuple[np.ndarray, np.ndarray]:
     """Gain bounds ``(lower, upper)``, each ``(n, 3)``, for a robot without a preset.
 
-    Lower bounds are 0. Upper bounds allow a closed-loop bandwidth up to 40 rad/s on each
-    joint's diagonal inertia (so ten times the default Kp and 64 times the default Ki), and
-    never a Kp that would ask for more than the joint's effort limit per 0.05 rad of error
-    beyond twice that.
+    ``[0, factor x default_gains]`` per joint and term: the default gains (a triple pole at
+    -10 rad/s on each joint's inertia) sit at a fifth of the range, so the box scales with
+    the robot's inertia, from a 10 kg shoulder to a 0.5 kg wrist. The torque the gains can
+    ask for is bounded separately by the effort limits (saturation).
     """
-    base = default_gains(robot, q, bandwidth=40.0)
-    upper = np.stack([base.kp[0], base.ki[0], base.kd[0]], axis=1)
-    effort = robot.effort_limit
-    cap = np.where(np.isfinite(effort), 2.0 * effort / 0.05, np.inf)
-    upper[:, 0] = np.minimum(upper[:, 0], np.maximum(cap, 1e-3))
+    base = default_gains(robot, q)
+    upper = factor * np.stack([base.kp[0], base.ki[0], base.kd[0]], axis=1)
     return np.zeros_like(upper), upper
 
 

@@ -62,3 +62,66 @@ def test_bad_input_is_one_line_and_exit_2(capsys, argv, needle):
     assert code == 2
     assert needle in err
     assert err.count("\n") == 1 and "Traceback" not in err
+
+
+def test_tune_json_has_the_documented_fields(capsys):
+    code, out, _ = run(capsys, "tune", "--generations", "3", "--json")
+    assert code == 0
+    data = json.loads(out)
+    best = data["best"]
+    assert set(best["gains"]) == {"kp", "ki", "kd"} and len(best["gains"]["kp"]) == 2
+    assert isinstance(best["fitness"], float)
+    assert data["generations"] == 3 and data["evaluations"] == 20 + 2 * 18
+    assert isinstance(data["converged"], bool)
+    assert len(data["history"]["best"]) == 3
+    assert data["baselines"][0]["label"] == "PID1"
+    assert data["config"]["population"] == "20" and data["versions"]["pin"]
+
+
+def test_tune_config_file_and_out_dir(tmp_path, capsys):
+    cfg = tmp_path / "run.toml"
+    cfg.write_text('population = 8\ngenerations = 2\nseed = 5\nbounds = "kp=0:50"\nquiet = true\n')
+    out = tmp_path / "out"
+    code, text, _ = run(capsys, "tune", "--config", str(cfg), "--out", str(out), "--generations", "3")
+    assert code == 0
+    data = json.loads((out / "results.json").read_text())
+    assert data["generations"] == 3  # the command line wins over the file
+    assert data["evaluations"] == 8 + 2 * 6
+    assert max(data["best"]["gains"]["kp"]) <= 50
+    for name in ("joint_angles.png", "errors.png", "torques.png", "convergence.png"):
+        assert (out / name).stat().st_size > 10_000
+    assert not list(out.glob(".*.tmp"))
+
+
+@pytest.mark.parametrize(
+    "content,needle",
+    [
+        ("populaton = 8\n", "key 'populaton': unknown"),
+        ("population = 'many'\n", "--population: 'many' is not a whole number"),
+        ("selection = 'best'\n", "must be one of tournament, rank, roulette"),
+        ("bounds = '5:1'\n", "low 5 > high 1"),
+        ("quiet = 3\n", "must be true or false"),
+        ("population = [\n", "is not valid TOML"),
+    ],
+)
+def test_tune_bad_config_files(tmp_path, capsys, content, needle):
+    cfg = tmp_path / "bad.toml"
+    cfg.write_text(content)
+    code, _, err = run(capsys, "tune", "--config", str(cfg))
+    assert code == 2 and needle in err and err.count("\n") == 1
+
+
+def test_tune_ur5_prints_table(capsys):
+    code, out, _ = run(capsys, "tune", "--robot", "ur5", "--generations", "2", "--population", "6", "--duration", "1")
+    assert code == 0
+    assert "tuned gains" in out and "default" in out and "shoulder_pan_joint" in out
+
+
+def test_reproduce_writes_table_and_figures(tmp_path, capsys):
+    code, out, _ = run(capsys, "reproduce", "--generations", "4", "--out", str(tmp_path), "--quiet")
+    assert code == 0
+    table = (tmp_path / "table.txt").read_text()
+    assert "PID1" in table and "paper GA" in table and "pidga" in table
+    assert "ISE: PID1 1.59" in table
+    for name in ("joint_angles.png", "errors.png", "torques.png", "convergence.png", "results.json"):
+        assert (tmp_path / name).exists()

@@ -1,0 +1,124 @@
+"""Writing results: JSON-ready dictionaries, package versions, and atomic file writes.
+
+Every file pidga writes goes to a temporary file in the same folder first and is renamed into
+place, so a kill never leaves a half-written ``results.json`` or checkpoint.
+"""
+
+from __future__ import annotations
+
+import hashlib
+import json
+import math
+import os
+import tempfile
+from collections.abc import Callable
+from importlib import metadata
+from pathlib import Path
+from typing import IO, Any
+
+import numpy as np
+
+from .tune import Evaluation, TuneResult
+
+PACKAGES = ("pidga", "pin", "numpy", "yourdfpy", "example-robot-data", "meshcat", "matplotlib")
+
+
+def package_versions() -> dict[str, str | None]:
+    """Installed versions of pidga and the packages its results depend on."""
+    out: dict[str, str | None] = {}
+    for name in PACKAGES:
+        try:
+            out[name] = metadata.version(name)
+        except metadata.PackageNotFoundError:
+            out[name] = None
+    return out
+
+
+def urdf_hash(xml: str) -> str:
+    """SHA-256 of URDF text, to recognise the robot a result or checkpoint belongs to."""
+    return hashlib.sha256(xml.encode("utf-8")).hexdigest()
+
+
+def jsonable(value: Any) -> Any:
+    """Numpy arrays and scalars to lists and floats; non-finite floats to ``None``."""
+    if isinstance(value, dict):
+        return {str(k): jsonable(v) for k, v in value.items()}
+    if isinstance(value, (list, tuple)):
+        return [jsonable(v) for v in value]
+    if isinstance(value, np.ndarray):
+        return jsonable(value.tolist())
+    if isinstance(value, (np.floating, float)):
+        f = float(value)
+        return f if math.isfinite(f) else None
+    if isinstance(value, (np.integer,)):
+        return int(value)
+    if isinstance(value, np.bool_):
+        return bool(value)
+    return value
+
+
+def atomic_write(path: str | os.PathLike[str], write: Callable[[IO[bytes]], None]) -> Path:
+    """Write a file through ``write(handle)`` into a temporary file, then rename it into place."""
+    target = Path(path)
+    target.parent.mkdir(parents=True, exist_ok=True)
+    fd, tmp = tempfile.mkstemp(prefix=f".{target.name}.", suffix=".tmp", dir=target.parent)
+    umask = os.umask(0)
+    os.umask(umask)
+    os.chmod(tmp, 0o666 & ~umask)  # mkstemp makes 0600 files; results are ordinary files
+    try:
+        with os.fdopen(fd, "wb") as handle:
+            write(handle)
+            handle.flush()
+            os.fsync(handle.fileno())
+        os.replace(tmp, target)
+    except BaseException:
+        Path(tmp).unlink(missing_ok=True)
+        raise
+    return target
+
+
+def atomic_write_text(path: str | os.PathLike[str], text: str) -> Path:
+    """Atomically write UTF-8 text."""
+    return atomic_write(path, lambda h: h.write(text.encode("utf-8")))
+
+
+def atomic_write_json(path: str | os.PathLike[str], data: Any) -> Path:
+    """Atomically write JSON (numpy values converted, non-finite numbers as null)."""
+    return atomic_write_text(path, json.dumps(jsonable(data), indent=2) + "\n")
+
+
+def evaluation_dict(ev: Evaluation) -> dict[str, Any]:
+    """An evaluated gain set as JSON-ready data."""
+    g = ev.gains
+    return {
+        "label": ev.label,
+        "gains": {"kp": g.kp[0].tolist(), "ki": g.ki[0].tolist(), "kd": g.kd[0].tolist()},
+        "vector": g.to_vector()[0].tolist(),
+        "fitness": ev.cost,
+        "metrics": ev.metrics,
+    }
+
+
+def tune_result_dict(result: TuneResult) -> dict[str, Any]:
+    """The whole tuning result as JSON-ready data (``best``, ``baselines``, ``history``, ...)."""
+    ga = result.ga
+    return jsonable(
+        {
+            "robot": result.robot,
+            "joint_names": list(result.joint_names),
+            "best": evaluation_dict(result.best),
+            "baselines": [evaluation_dict(b) for b in result.baselines],
+            "generations": ga.generations,
+            "evaluations": ga.evaluations,
+            "converged": ga.converged,
+            "converged_generation": ga.converged_generation,
+            "stop_reason": ga.stop_reason,
+            "elapsed": result.elapsed,
+            "history": {
+                "best": ga.best,
+                "mean": ga.mean,
+                "worst": ga.worst,
+                "best_gains": ga.best_x,
+            },
+        }
+    )

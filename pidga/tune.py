@@ -1,0 +1,251 @@
+"""Tuning: the GA searching PID gains of any robot, one batched simulation per generation.
+
+The chromosome is the paper's: ``Kp1, Ki1, Kd1, Kp2, Ki2, Kd2, ...``. Each generation's
+candidates are simulated together (optionally split over an executor's workers); the result
+reports the tuned gains beside the baseline on every metric.
+"""
+
+from __future__ import annotations
+
+import math
+import time
+from collections.abc import Callable
+from concurrent.futures import Executor
+from dataclasses import dataclass, field
+
+import numpy as np
+
+from .controller import Gains, PIDConfig
+from .exceptions import ConfigError
+from .ga import GAConfig, GAResult, GeneticAlgorithm
+from .metrics import compute_metrics
+from .presets import Preset
+from .robot import Robot
+from .simulate import SimConfig, SimResult, simulate
+from .task import Task
+
+METRICS = ("ise", "iae", "itae", "itse")
+
+
+@dataclass(frozen=True)
+class Objective:
+    """The cost a tuner minimises, from a simulation of B individuals.
+
+    ``cost = sum_j metric_j + effort_weight * sum_j int tau_j^2 dt
+    + overshoot_weight * sum_j overshoot_j[%]``.
+    A diverged individual costs ``divergence_penalty * (2 - t_div / T)``: finite, worse than
+    any sane controller, and lower the longer it survived, so selection still prefers the
+    better of two failures.
+
+    Attributes:
+        metric: ``"ise"`` (the paper's eq. 5), ``"iae"``, ``"itae"`` or ``"itse"``.
+        effort_weight: Weight of the control effort [1/(N^2*m^2*s) in cost units].
+        overshoot_weight: Weight per percent of overshoot.
+        divergence_penalty: Scale of the cost of a diverged individual.
+    """
+
+    metric: str = "ise"
+    effort_weight: float = 0.0
+    overshoot_weight: float = 0.0
+    divergence_penalty: float = 1e6
+
+    def __post_init__(self) -> None:
+        if self.metric not in METRICS:
+            raise ConfigError("objective", f"must be one of {', '.join(METRICS)}, got '{self.metric}'")
+        for name in ("effort_weight", "overshoot_weight"):
+            value = getattr(self, name)
+            if not (math.isfinite(value) and value >= 0):
+                raise ConfigError(name, f"must be a number >= 0, got {value}")
+        if not (math.isfinite(self.divergence_penalty) and self.divergence_penalty > 0):
+            raise ConfigError("divergence_penalty", f"must be > 0, got {self.divergence_penalty}")
+
+    @property
+    def integrals(self) -> tuple[str, ...]:
+        """The running integrals the simulator must accumulate for this objective."""
+        return (self.metric, "effort") if self.effort_weight > 0 else (self.metric,)
+
+    def __call__(self, result: SimResult) -> np.ndarray:
+        """Costs ``(B,)``."""
+        cost = result.integrals[self.metric].sum(axis=1)
+        if self.effort_weight > 0:
+            cost = cost + self.effort_weight * result.integrals["effort"].sum(axis=1)
+        if self.overshoot_weight > 0:
+            size = np.maximum(np.abs(result.step), 1e-9)
+            pct = np.where(np.abs(result.step) > 1e-9, 100.0 * result.peak_excursion / size, 0.0)
+            cost = cost + self.overshoot_weight * pct.sum(axis=1)
+        survived = result.diverged_time / result.duration
+        penalty = self.divergence_penalty * (2.0 - survived)
+        cost = np.where(result.diverged | ~np.isfinite(cost), penalty, cost)
+        return np.asarray(cost, dtype=float)
+
+
+@dataclass(frozen=True)
+class TuneConfig:
+    """Everything a tuning run needs besides the robot and task.
+
+    Attributes:
+        ga: GA settings (paper defaults).
+        objective: What to minimise.
+        sim: Simulation settings; recording is turned off while tuning.
+        controller: PID options, shared by tuned and baseline gains.
+        lower: Lower gain bounds ``(n, 3)`` for (Kp, Ki, Kd) per joint.
+        upper: Upper gain bounds ``(n, 3)``.
+        seed: Seed of the random generator (``None``: fresh entropy).
+    """
+
+    lower: np.ndarray
+    upper: np.ndarray
+    ga: GAConfig = field(default_factory=GAConfig)
+    objective: Objective = field(default_factory=Objective)
+    sim: SimConfig = field(default_factory=SimConfig)
+    controller: PIDConfig = field(default_factory=PIDConfig)
+    seed: int | None = 0
+
+    def __post_init__(self) -> None:
+        lower = np.asarray(self.lower, dtype=float)
+        upper = np.asarray(self.upper, dtype=float)
+        if lower.ndim != 2 or lower.shape[1] != 3 or lower.shape != upper.shape:
+            raise ConfigError("bounds", f"need (joints, 3) arrays for Kp, Ki, Kd; got {lower.shape} and {upper.shape}")
+        if not (np.all(np.isfinite(lower)) and np.all(np.isfinite(upper))):
+            raise ConfigError("bounds", "must be finite numbers")
+        bad = np.argwhere(lower > upper)
+        if bad.size:
+            j, t = bad[0]
+            raise ConfigError("bounds", f"joint {j} {('kp', 'ki', 'kd')[t]}: low {lower[j, t]:g} > high {upper[j, t]:g}")
+        object.__setattr__(self, "lower", lower)
+        object.__setattr__(self, "upper", upper)
+
+
+@dataclass(frozen=True)
+class Evaluation:
+    """One gain set judged on the task: its cost and all its metrics (JSON-ready)."""
+
+    label: str
+    gains: Gains
+    cost: float
+    metrics: dict[str, object]
+
+
+@dataclass(frozen=True)
+class TuneResult:
+    """Outcome of :func:`tune`.
+
+    Attributes:
+        best: The tuned gains, evaluated on the task with all metrics.
+        baselines: The baseline gains evaluated the same way.
+        ga: The GA's own result (history, generations, convergence).
+        robot: Robot source.
+        joint_names: Joints, in gain order.
+        elapsed: Wall time of the whole run [s].
+    """
+
+    best: Evaluation
+    baselines: tuple[Evaluation, ...]
+    ga: GAResult
+    robot: str
+    joint_names: tuple[str, ...]
+    elapsed: float
+
+    @property
+    def gains(self) -> Gains:
+        return self.best.gains
+
+
+CostFunction = Callable[[np.ndarray], np.ndarray]
+
+
+def make_cost(
+    robot: Robot, task: Task, config: TuneConfig, executor: Executor | None = None, chunks: int | None = None
+) -> CostFunction:
+    """The GA's cost function: gain vectors ``(m, 3n)`` to costs ``(m,)``, one batched simulation.
+
+    With an ``executor``, the batch is split into ``chunks`` parts (default: one per worker)
+    simulated in parallel by :mod:`pidga.distributed`.
+    """
+    sim = _quiet(config.sim, config.objective)
+    if executor is not None:
+        from .distributed import DistributedCost
+
+        return DistributedCost(robot, task, config.controller, sim, config.objective, executor, chunks)
+
+    def cost(x: np.ndarray) -> np.ndarray:
+        result = simulate(robot, Gains.from_vector(x, robot.n), task, config.controller, sim)
+        return config.objective(result)
+
+    return cost
+
+
+def _quiet(sim: SimConfig, objective: Objective) -> SimConfig:
+    from dataclasses import replace
+
+    return replace(sim, record=False, integrals=objective.integrals)
+
+
+def evaluate(
+    robot: Robot, task: Task, gains: Gains, config: TuneConfig, labels: list[str] | None = None
+) -> list[Evaluation]:
+    """Simulate gain sets with recording and report cost and every metric of each."""
+    result = simulate(robot, gains, task, config.controller, config.sim)
+    costs = config.objective(result)
+    metrics = compute_metrics(result)
+    labels = labels or [f"#{i}" for i in range(gains.batch)]
+    return [Evaluation(labels[i], gains.row(i), float(costs[i]), metrics.row(i)) for i in range(gains.batch)]
+
+
+def tune(
+    preset: Preset,
+    config: TuneConfig | None = None,
+    *,
+    task: Task | None = None,
+    baselines: dict[str, Gains] | None = None,
+    callback: Callable[[GeneticAlgorithm], object] | None = None,
+    executor: Executor | None = None,
+    ga: GeneticAlgorithm | None = None,
+) -> TuneResult:
+    """Tune the PID gains of ``preset.robot`` on a task with the GA.
+
+    Args:
+        preset: Robot, default task, baseline and bounds (:func:`pidga.paper_preset`,
+            :func:`pidga.robot_preset`).
+        config: Settings; default: the preset's bounds and the paper's GA.
+        task: Task to tune on; default the preset's.
+        baselines: Gains to report beside the tuned ones; default the preset's baseline.
+        callback: Called with the GA after each generation; returning ``True`` stops.
+        executor: Optional :class:`concurrent.futures.Executor` to spread each generation.
+        ga: A GA to continue (e.g. restored from a checkpoint) instead of a new one.
+    """
+    start = time.monotonic()
+    robot = preset.robot
+    task = task or preset.task
+    config = config or TuneConfig(lower=preset.lower, upper=preset.upper)
+    if config.lower.shape != (robot.n, 3):
+        raise ConfigError("bounds", f"need one (Kp, Ki, Kd) row for each of {robot.n} joints, got {config.lower.shape[0]}")
+    task.check(robot)
+    if ga is None:
+        ga = new_ga(config)
+    cost = make_cost(robot, task, config, executor)
+    while not ga.stop():
+        x = ga.ask()
+        ga.tell(x, cost(x))
+        if callback is not None and callback(ga) is True:
+            break
+    ga_result = ga.result
+    best_gains = Gains.from_vector(ga_result.x, robot.n)
+    baselines = {preset.baseline_label: preset.baseline} if baselines is None else baselines
+    labels = ["tuned", *baselines]
+    evaluated = evaluate(robot, task, Gains.stack([best_gains, *baselines.values()]), config, labels)
+    return TuneResult(
+        best=evaluated[0],
+        baselines=tuple(evaluated[1:]),
+        ga=ga_result,
+        robot=robot.source,
+        joint_names=robot.joint_names,
+        elapsed=time.monotonic() - start,
+    )
+
+
+def new_ga(config: TuneConfig) -> GeneticAlgorithm:
+    """A fresh GA over the configured gain box, seeded from ``config.seed``."""
+    return GeneticAlgorithm(
+        config.lower.ravel(), config.upper.ravel(), config.ga, rng=np.random.default_rng(config.seed)
+    )
