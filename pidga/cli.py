@@ -11,6 +11,7 @@ import ast
 import json
 import math
 import operator
+import signal
 import sys
 import tomllib
 from collections.abc import Sequence
@@ -554,24 +555,113 @@ def result_payload(result: Any, problem: Problem, options: dict[str, Any]) -> di
     return payload
 
 
+class _Stopper:
+    """Turns the first SIGINT/SIGTERM into a request to stop after the current generation."""
+
+    def __init__(self) -> None:
+        self.signal: int | None = None
+        self._old: dict[int, Any] = {}
+
+    def __enter__(self) -> _Stopper:
+        for sig in (signal.SIGINT, signal.SIGTERM):
+            try:
+                self._old[sig] = signal.signal(sig, self._handle)
+            except ValueError:  # not the main thread: leave signals alone
+                pass
+        return self
+
+    def _handle(self, signum: int, _frame: Any) -> None:
+        if self.signal is not None:
+            raise KeyboardInterrupt  # a second signal: stop now
+        self.signal = signum
+
+    def __exit__(self, *exc: object) -> None:
+        for sig, handler in self._old.items():
+            signal.signal(sig, handler)
+
+    @property
+    def exit_code(self) -> int:
+        return 128 + int(self.signal or 0)
+
+
 def cmd_tune(args: argparse.Namespace, parser: argparse.ArgumentParser) -> int:
+    from .checkpoint import RUN_ONLY, check_urdf, compare_options, load_checkpoint, save_checkpoint
+    from .results import urdf_hash
+    from .tune import new_ga
+
     apply_config_file(args, parser)
+    resume = getattr(args, "resume", None)
+    checkpoint = None
+    if resume:
+        checkpoint = load_checkpoint(resume)
+        stored = checkpoint["options"]
+        for key, value in stored.items():
+            dest = key.replace("-", "_")
+            if dest in RUN_ONLY:
+                continue
+            if getattr(args, dest, None) is None:
+                setattr(args, dest, value)
+        if args.out is None:
+            args.out = resume
     problem = resolve_problem(args)
     config = tune_config_from(args, problem)
     baseline_text = _opt(args, "baseline", TUNE_DEFAULTS)
     baseline = parse_gains(baseline_text, problem, "--baseline")
     label = problem.preset.baseline_label if baseline_text is None else "baseline"
-    result = run_tuning(args, problem, config, {label: baseline})
     options = effective_options(args, PROBLEM_DEFAULTS, TUNE_DEFAULTS)
-    payload = result_payload(result, problem, options)
+    digest = urdf_hash(problem.preset.robot.urdf_xml)
+    ga = new_ga(config)
+    if checkpoint is not None:
+        compare_options(checkpoint["options"], options, resume)
+        check_urdf(checkpoint["urdf_sha256"], digest, problem.preset.robot.source, resume)
+        ga.restore(checkpoint["ga"])
     out = _opt(args, "out", TUNE_DEFAULTS)
+    quiet = bool(_opt(args, "quiet", TUNE_DEFAULTS)) or bool(_opt(args, "json", TUNE_DEFAULTS))
+    progress = Progress(enabled=not quiet and sys.stdout.isatty() and sys.stderr.isatty(), total=config.ga.max_generations)
+
+    from .tune import tune
+
+    with _Stopper() as stopper:
+
+        def after_generation(g: Any) -> bool:
+            progress(g)
+            if out:
+                save_checkpoint(out, options, digest, g.state())
+            return stopper.signal is not None
+
+        try:
+            result = tune(
+                problem.preset, config, task=problem.task, baselines={label: baseline}, callback=after_generation, ga=ga
+            )
+        finally:
+            progress.close()
+    interrupted = stopper.signal is not None
+    if interrupted and not out:
+        out = "pidga-tune-interrupted"
+        save_checkpoint(out, options, digest, ga.state())
+    payload = result_payload(result, problem, options)
+    payload["interrupted"] = interrupted
+    if interrupted:
+        payload["stop_reason"] = "interrupted"
     written: list[Path] = []
     if out:
         evaluated = [("tuned", result.best.gains)] + [(b.label, b.gains) for b in result.baselines]
         written = write_outputs(Path(out), payload, problem, evaluated, result.ga)
     if _opt(args, "json", TUNE_DEFAULTS):
         print(json.dumps(payload, indent=2))
-        return 0
+    else:
+        print_tune_report(result, problem, written)
+    if interrupted:
+        print(
+            f"pidga: interrupted after generation {result.ga.generations}; best so far in {out}/results.json; "
+            f"continue with: pidga tune --resume {out}",
+            file=sys.stderr,
+        )
+        return stopper.exit_code
+    return 0
+
+
+def print_tune_report(result: Any, problem: Problem, written: list[Path]) -> None:
     rows = [("tuned", result.best.metrics)] + [(b.label, b.metrics) for b in result.baselines]
     ga = result.ga
     state = f"converged at generation {ga.converged_generation}" if ga.converged else f"stopped ({ga.stop_reason})"
@@ -587,7 +677,6 @@ def cmd_tune(args: argparse.Namespace, parser: argparse.ArgumentParser) -> int:
     print(format_rows(rows, "metrics on the task:"))
     for path in written:
         print(f"wrote {path}")
-    return 0
 
 
 # --- reproduce ------------------------------------------------------------------------------
@@ -658,6 +747,7 @@ def build_parser() -> argparse.ArgumentParser:
     add_problem_options(tune)
     add_ga_options(tune)
     add_output_options(tune)
+    tune.add_argument("--resume", help="continue the interrupted run whose checkpoint is in this folder")
     tune.set_defaults(func=lambda a: cmd_tune(a, tune))
 
     rep = sub.add_parser("reproduce", help="the paper's study in one command: table and figures")

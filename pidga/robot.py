@@ -352,6 +352,8 @@ def load_robot(
         arr = np.array(pairs, dtype=int).reshape(-1, 2)
         return arr[:, 0].copy(), arr[:, 1].copy()
 
+    _check_inertia(model, names, home_arr if home_arr.size else np.zeros(len(names)), simple, cont, label)
+
     # Model order is v-order; joint coordinates follow it.
     order = [model.joints[j].idx_v for j in range(1, model.njoints)]
     if order != list(range(len(names))):
@@ -376,6 +378,34 @@ def load_robot(
         _q_simple=_pairs(simple),
         _q_cont=_pairs(cont),
     )
+
+
+def _check_inertia(
+    model: pin.Model,
+    names: tuple[str, ...],
+    q: np.ndarray,
+    simple: list[tuple[int, int]],
+    cont: list[tuple[int, int]],
+    label: str,
+) -> None:
+    """Refuse a model whose mass matrix is singular: some joint would move nothing."""
+    q_pin = pin.neutral(model)
+    for iq, iv in simple:
+        q_pin[iq] = q[iv]
+    for iq, iv in cont:
+        q_pin[iq], q_pin[iq + 1] = math.cos(q[iv]), math.sin(q[iv])
+    m = pin.crba(model, model.createData(), q_pin)
+    m = np.triu(m) + np.triu(m, 1).T + np.diag(np.asarray(model.armature))
+    diag = np.diag(m)
+    scale = max(float(np.abs(diag).max()), 1e-300)
+    for j, name in enumerate(names):
+        if not diag[j] > 1e-12 * scale or not math.isfinite(diag[j]):
+            raise JointError(
+                name, f"moves no mass or inertia in {label} (M(q) is singular): check the links it carries"
+            )
+    eig = np.linalg.eigvalsh(m)
+    if not eig.min() > 1e-12 * eig.max():
+        raise RobotError(label, f"the joint-space inertia matrix is singular (eigenvalues {eig.round(12).tolist()})")
 
 
 def _into_limits(value: float, joint: Any) -> float:

@@ -89,7 +89,7 @@ def read_urdf_file(path: str | os.PathLike[str]) -> str:
     try:
         return data.decode("utf-8")
     except UnicodeDecodeError:
-        raise RobotError(label, "is not UTF-8 text") from None
+        raise RobotError(label, "is a binary file (not UTF-8 text), not a URDF") from None
 
 
 def parse_urdf(xml: str, source: str = "<urdf string>") -> yourdfpy.URDF:
@@ -125,14 +125,15 @@ def _check_xml_numbers(root: ET.Element, source: str) -> None:
                     float(text)
                 except ValueError:
                     raise RobotError(source, f"<{kind} {attr}=\"{text}\"> is not a number") from None
-    for element in root.iter("axis"):
-        text = element.get("xyz", "1 0 0")
-        try:
-            values = [float(x) for x in text.split()]
-        except ValueError:
-            values = []
-        if len(values) != 3:
-            raise RobotError(source, f"<axis xyz=\"{text}\"> must be three numbers")
+    for kind, attr, default in (("axis", "xyz", "1 0 0"), ("origin", "xyz", "0 0 0"), ("origin", "rpy", "0 0 0")):
+        for element in root.iter(kind):
+            text = element.get(attr, default)
+            try:
+                values = [float(x) for x in text.split()]
+            except ValueError:
+                values = []
+            if len(values) != 3 or not all(math.isfinite(v) for v in values):
+                raise RobotError(source, f"<{kind} {attr}=\"{text}\"> must be three finite numbers")
 
 
 def check_urdf(urdf: yourdfpy.URDF, source: str = "<urdf string>") -> None:
