@@ -374,6 +374,9 @@ def add_output_options(p: argparse.ArgumentParser) -> None:
     out.add_argument("--json", action="store_true", default=None, help="print the result as one JSON object")
     out.add_argument("--quiet", action="store_true", default=None, help="no progress line")
     out.add_argument("--config", help="TOML file setting any of these options (command-line options win)")
+    d = p.add_argument_group("distributed evaluation")
+    d.add_argument("--workers", help="evaluate each generation on N local worker processes")
+    d.add_argument("--scheduler", help="evaluate each generation on the Dask scheduler at ADDRESS (pidga[dist])")
 
 
 def apply_config_file(args: argparse.Namespace, parser: argparse.ArgumentParser) -> dict[str, Any]:
@@ -555,6 +558,26 @@ def result_payload(result: Any, problem: Problem, options: dict[str, Any]) -> di
     return payload
 
 
+def make_executor(args: argparse.Namespace) -> tuple[Any, Any, int | None]:
+    """(executor, dask client, chunks) from ``--workers`` / ``--scheduler``; Nones for serial."""
+    workers = _opt(args, "workers", TUNE_DEFAULTS)
+    scheduler = _opt(args, "scheduler", TUNE_DEFAULTS)
+    if workers is not None and scheduler is not None:
+        raise ConfigError("--workers", "give either --workers or --scheduler, not both")
+    if workers is not None:
+        from .distributed import process_pool
+
+        n = parse_int(workers, "--workers", 1)
+        return process_pool(n), None, n
+    if scheduler is not None:
+        from .distributed import dask_executor
+
+        executor, client = dask_executor(str(scheduler))
+        n = max(1, len(client.scheduler_info().get("workers", {})))  # type: ignore[attr-defined]
+        return executor, client, n
+    return None, None, None
+
+
 class _Stopper:
     """Turns the first SIGINT/SIGTERM into a request to stop after the current generation."""
 
@@ -621,6 +644,7 @@ def cmd_tune(args: argparse.Namespace, parser: argparse.ArgumentParser) -> int:
 
     from .tune import tune
 
+    executor, client, chunks = make_executor(args)
     with _Stopper() as stopper:
 
         def after_generation(g: Any) -> bool:
@@ -631,10 +655,21 @@ def cmd_tune(args: argparse.Namespace, parser: argparse.ArgumentParser) -> int:
 
         try:
             result = tune(
-                problem.preset, config, task=problem.task, baselines={label: baseline}, callback=after_generation, ga=ga
+                problem.preset,
+                config,
+                task=problem.task,
+                baselines={label: baseline},
+                callback=after_generation,
+                executor=executor,
+                chunks=chunks,
+                ga=ga,
             )
         finally:
             progress.close()
+            if executor is not None:
+                executor.shutdown(wait=True)
+            if client is not None:
+                client.close()  # type: ignore[attr-defined]
     interrupted = stopper.signal is not None
     if interrupted and not out:
         out = "pidga-tune-interrupted"

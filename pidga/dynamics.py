@@ -9,6 +9,8 @@ Fortran-ordered ``(nv, B)`` view Pinocchio's parallel functions take without a c
 from __future__ import annotations
 
 import os
+from collections.abc import Callable
+from functools import partial
 
 import numpy as np
 import pinocchio as pin
@@ -51,6 +53,16 @@ class BatchDynamics:
             for i in range(self.batch):
                 out[i] = pin.aba(self.model, self._data, q[i], v[i], tau[i])
         return out
+
+    def aba_views(self, q: np.ndarray, v: np.ndarray, tau: np.ndarray, out: np.ndarray) -> Callable[[], object]:
+        """A no-argument callable computing ``aba(q, v, tau) -> out`` on these fixed arrays.
+
+        For the hot loop: the transposed views and the bound function are made once.
+        """
+        if not self.parallel:
+            return lambda: self.aba(q, v, tau, out)
+        qT, vT, tT, oT = q.T, v.T, tau.T, out.T
+        return partial(pin.abaInParallel, self.threads, self._pool, qT, vT, tT, oT)
 
     def gravity(self, q: np.ndarray, out: np.ndarray) -> np.ndarray:
         """Gravity torques G(q) ``(B, nv)`` into ``out`` (RNEA with zero velocity and acceleration)."""

@@ -24,6 +24,7 @@ from .robot import Robot
 from .task import Task
 
 INTEGRATORS = ("euler", "rk4")
+KERNELS = ("auto", "numba", "numpy")
 #: Costs accumulated during the run; see :class:`SimResult`.
 INTEGRALS = ("ise", "iae", "itae", "itse", "effort")
 
@@ -44,6 +45,9 @@ class SimConfig:
             batch is big enough to share.
         record: Store the trajectories ``q, v, tau, e``; off, only the integral costs are kept.
         integrals: Which integral costs to accumulate (a subset of ``INTEGRALS``).
+        kernel: How the Euler loop's per-step work runs: ``"numba"`` (compiled, see
+            :mod:`pidga.kernel`), ``"numpy"`` (array operations), or ``"auto"``: numba when it
+            imports. Both give the same numbers; RK4 always uses numpy.
     """
 
     dt: float = 1e-3
@@ -53,8 +57,11 @@ class SimConfig:
     threads: int | None = None
     record: bool = True
     integrals: tuple[str, ...] = INTEGRALS
+    kernel: str = "auto"
 
     def __post_init__(self) -> None:
+        if self.kernel not in KERNELS:
+            raise ConfigError("kernel", f"must be one of {', '.join(KERNELS)}, got '{self.kernel}'")
         if not (isinstance(self.dt, (int, float)) and math.isfinite(self.dt) and self.dt > 0):
             raise ConfigError("dt", f"must be > 0 [s], got {self.dt}")
         if self.integrator not in INTEGRATORS:
@@ -338,6 +345,15 @@ class _Rollout:
 
     # --- the loop -----------------------------------------------------------------------------
     def run(self) -> SimResult:
+        if self.config.integrator == "euler" and self.config.kernel != "numpy":
+            try:
+                from .kernel import run_euler
+            except ImportError:
+                if self.config.kernel == "numba":
+                    raise ConfigError("kernel", "numba is not installed (pip install numba)") from None
+            else:
+                run_euler(self)
+                return self.result()
         X, dt = self.X, self.dt
         e, z = X[:, 0], X[:, 1]
         euler = self.config.integrator == "euler"

@@ -200,6 +200,7 @@ def tune(
     baselines: dict[str, Gains] | None = None,
     callback: Callable[[GeneticAlgorithm], object] | None = None,
     executor: Executor | None = None,
+    chunks: int | None = None,
     ga: GeneticAlgorithm | None = None,
 ) -> TuneResult:
     """Tune the PID gains of ``preset.robot`` on a task with the GA.
@@ -212,6 +213,7 @@ def tune(
         baselines: Gains to report beside the tuned ones; default the preset's baseline.
         callback: Called with the GA after each generation; returning ``True`` stops.
         executor: Optional :class:`concurrent.futures.Executor` to spread each generation.
+        chunks: Chunks per generation with an executor (default: its worker count).
         ga: A GA to continue (e.g. restored from a checkpoint) instead of a new one.
     """
     start = time.monotonic()
@@ -223,7 +225,7 @@ def tune(
     task.check(robot)
     if ga is None:
         ga = new_ga(config)
-    cost = make_cost(robot, task, config, executor)
+    cost = make_cost(robot, task, config, executor, chunks)
     while not ga.stop():
         x = ga.ask()
         ga.tell(x, cost(x))

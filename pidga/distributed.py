@@ -1,0 +1,121 @@
+"""Spreading a generation over workers: any ``concurrent.futures.Executor``.
+
+A ``ProcessPoolExecutor`` on one machine, or a Dask distributed client's
+``client.get_executor()`` for a cluster (``pip install 'pidga[dist]'``). The population is
+split into chunks; each chunk is simulated batched by a worker. What travels is plain data
+(the URDF text in a :class:`~pidga.robot.RobotSpec`, frozen config dataclasses, the gain
+array), never a pickled closure, and each worker process builds its model once per robot and
+keeps it. Rows are simulated independently, so any split gives the same costs as one batch:
+same seed, same result, serial or distributed.
+"""
+
+from __future__ import annotations
+
+import hashlib
+from concurrent.futures import Executor
+from dataclasses import replace
+from typing import TYPE_CHECKING
+
+import numpy as np
+
+from .controller import Gains, PIDConfig
+from .robot import Robot, RobotSpec, load_robot
+from .simulate import SimConfig, simulate
+from .task import Task
+
+if TYPE_CHECKING:
+    from .tune import Objective
+
+_ROBOTS: dict[str, Robot] = {}
+
+
+def _spec_key(spec: RobotSpec) -> str:
+    text = repr((spec.urdf_xml, spec.joints, spec.locked, spec.home))
+    return hashlib.sha256(text.encode("utf-8")).hexdigest()
+
+
+def worker_robot(spec: RobotSpec) -> Robot:
+    """The robot for ``spec``, built once per worker process and then reused."""
+    key = _spec_key(spec)
+    robot = _ROBOTS.get(key)
+    if robot is None:
+        robot = load_robot(spec)
+        _ROBOTS[key] = robot
+    return robot
+
+
+def builds_in_this_process() -> int:
+    """How many robot models this process has built for chunks (for tests and benchmarks)."""
+    return len(_ROBOTS)
+
+
+def evaluate_chunk(
+    spec: RobotSpec, task: Task, controller: PIDConfig, sim: SimConfig, objective: Objective, x: np.ndarray
+) -> np.ndarray:
+    """Costs ``(m,)`` of gain vectors ``x (m, 3n)``: what a worker runs for one chunk."""
+    robot = worker_robot(spec)
+    result = simulate(robot, Gains.from_vector(x, robot.n), task, controller, sim)
+    return objective(result)
+
+
+class DistributedCost:
+    """A GA cost function that splits each generation over an executor's workers.
+
+    Args:
+        robot: The robot (only its :class:`RobotSpec` is sent).
+        task, controller, sim, objective: As for a serial evaluation.
+        executor: Where the chunks run.
+        chunks: Number of chunks per generation; default: the executor's worker count
+            (``_max_workers`` of a process pool, else 2).
+    """
+
+    def __init__(
+        self,
+        robot: Robot,
+        task: Task,
+        controller: PIDConfig,
+        sim: SimConfig,
+        objective: Objective,
+        executor: Executor,
+        chunks: int | None = None,
+    ) -> None:
+        self.spec = robot.spec()
+        # One thread per worker: the workers already fill the cores.
+        sim = replace(sim, threads=sim.threads or 1)
+        self.task, self.controller, self.sim, self.objective = task, controller, sim, objective
+        self.executor = executor
+        self.chunks = chunks or int(getattr(executor, "_max_workers", 0) or 2)
+
+    def __call__(self, x: np.ndarray) -> np.ndarray:
+        parts = [p for p in np.array_split(np.asarray(x, dtype=float), self.chunks) if len(p)]
+        futures = [
+            self.executor.submit(evaluate_chunk, self.spec, self.task, self.controller, self.sim, self.objective, p)
+            for p in parts
+        ]
+        return np.concatenate([f.result() for f in futures])
+
+
+def process_pool(workers: int) -> Executor:
+    """A local pool of ``workers`` processes (spawned: no state forked from the parent)."""
+    import multiprocessing
+    from concurrent.futures import ProcessPoolExecutor
+
+    return ProcessPoolExecutor(max_workers=workers, mp_context=multiprocessing.get_context("spawn"))
+
+
+def dask_executor(address: str) -> tuple[Executor, object]:
+    """An executor on the Dask scheduler at ``address``; returns (executor, client)."""
+    try:
+        from distributed import Client
+    except ImportError:
+        from .exceptions import ConfigError
+
+        raise ConfigError("--scheduler", "needs Dask: pip install 'pidga[dist]'") from None
+    try:
+        client = Client(address, timeout=10)
+    except OSError as exc:
+        from .exceptions import ConfigError
+
+        raise ConfigError("--scheduler", f"cannot reach a Dask scheduler at {address} ({exc})") from None
+    # pure=False: every generation is new work; never reuse a cached result.
+    return client.get_executor(pure=False), client
