@@ -176,6 +176,25 @@ class Robot:
             pin.nonLinearEffects(self.model, data, self.to_pin_q(np.asarray(q, dtype=float)), np.asarray(v, float))
         )
 
+    def to_full_q(self, q: Sequence[float] | np.ndarray) -> np.ndarray:
+        """Pinocchio configuration of the *full* model: ``q`` on the controlled joints, the
+        locked joints at their positions (for display)."""
+        q = np.asarray(q, dtype=float)
+        full = self.full_model
+        out = pin.neutral(full)
+        values = dict(self.locked)
+        values.update(zip(self.joint_names, q.tolist()))
+        for jid in range(1, full.njoints):
+            joint = full.joints[jid]
+            value = values.get(full.names[jid])
+            if value is None or joint.nv != 1:
+                continue
+            if joint.nq == 2:
+                out[joint.idx_q], out[joint.idx_q + 1] = math.cos(value), math.sin(value)
+            else:
+                out[joint.idx_q] = value
+        return out
+
     def clip_to_limits(self, q: np.ndarray) -> np.ndarray:
         """Clip joint coordinates into the position limits."""
         return np.clip(q, self.lower, self.upper)

@@ -1,0 +1,275 @@
+"""Watching rollouts in Meshcat: tuned beside baseline, the target as a ghost, a time slider.
+
+The viewer only reads :class:`~pidga.simulate.SimResult` objects. Each rollout is drawn by its
+own Pinocchio ``MeshcatVisualizer`` under ``/pidga/<name>``; the animation (Meshcat's controls:
+play, pause, time slider) samples the recorded trajectories at ``fps`` frames per second of
+wall time, ``time_scale`` seconds of simulation per second. ``export_html`` writes the scene
+and animation as one self-contained page that plays from a file, with no server and no network.
+Needs the ``viz`` extra (meshcat).
+"""
+
+from __future__ import annotations
+
+from collections.abc import Sequence
+from dataclasses import dataclass
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+import pinocchio as pin
+
+from .meshcat_server import MeshcatServer, ViewerError
+from .results import atomic_write_text
+from .robot import Robot
+from .simulate import SimResult
+
+#: Colours (RGBA) of the rollouts after the first, which keeps its URDF colours.
+PALETTE = ((0.95, 0.45, 0.1, 0.45), (0.3, 0.4, 0.95, 0.45), (0.6, 0.2, 0.7, 0.45))
+GHOST = (0.2, 0.75, 0.3, 0.22)
+SOLID = (0.62, 0.64, 0.7, 1.0)
+GEOMETRIES = ("auto", "visual", "collision")
+
+
+@dataclass(frozen=True)
+class Rollout:
+    """One individual of a recorded simulation, to show.
+
+    Attributes:
+        label: Name of the rollout (a node name in the scene).
+        result: A simulation with ``record=True``.
+        index: Which individual of ``result``.
+    """
+
+    label: str
+    result: SimResult
+    index: int = 0
+
+
+def _meshcat() -> Any:
+    try:
+        import meshcat
+        import meshcat.animation  # noqa: F401
+        import meshcat.transformations  # noqa: F401
+    except ImportError:
+        raise ViewerError("the viewer needs meshcat: pip install 'pidga[viz]'") from None
+    return meshcat
+
+
+def geometry_model(robot: Robot, kind: str = "auto") -> pin.GeometryModel:
+    """The robot's visual (or collision) geometry for its full model, meshes resolved.
+
+    ``"auto"`` takes the visual geometry unless it uses COLLADA (``.dae``) meshes, which
+    Meshcat renders with parts missing; then the collision geometry.
+    """
+    return _geometry(robot, kind)[0]
+
+
+def _geometry(robot: Robot, kind: str = "auto") -> tuple[pin.GeometryModel, str]:
+    if kind not in GEOMETRIES:
+        raise ViewerError(f"geometry must be one of {', '.join(GEOMETRIES)}, got '{kind}'")
+    dirs = list(robot.package_dirs)
+
+    def build(gtype: Any) -> pin.GeometryModel:
+        try:
+            return pin.buildGeomFromUrdfString(robot.full_model, robot.urdf_xml, gtype, package_dirs=dirs)
+        except (RuntimeError, ValueError) as exc:
+            raise ViewerError(f"{robot.source}: cannot load its geometry ({exc})") from None
+
+    if kind == "collision":
+        return build(pin.GeometryType.COLLISION), "collision"
+    visual = build(pin.GeometryType.VISUAL)
+    if kind == "auto" and any(str(g.meshPath).lower().endswith(".dae") for g in visual.geometryObjects):
+        return build(pin.GeometryType.COLLISION), "collision"
+    return visual, "visual"
+
+
+def reach(robot: Robot) -> float:
+    """A length scale of the robot [m]: its joint placements plus the farthest centre of mass
+    beyond the last joint (for the paper's arm, l1 + l2)."""
+    model = robot.full_model
+    total = sum(float(np.linalg.norm(p.translation)) for p in model.jointPlacements)
+    lever = max((float(np.linalg.norm(i.lever)) for i in model.inertias), default=0.0)
+    return max(total + lever, 0.3)
+
+
+class Scene:
+    """Several copies of one robot in a Meshcat scene.
+
+    Args:
+        robot: The robot.
+        vis: A ``meshcat.Visualizer`` connected to a server.
+        geometry: ``"auto"``, ``"visual"`` or ``"collision"`` (see :func:`geometry_model`).
+        clean: White background, no grid or axes (for screenshots).
+    """
+
+    def __init__(self, robot: Robot, vis: Any, geometry: str = "auto", clean: bool = False) -> None:
+        from pinocchio.visualize import MeshcatVisualizer
+
+        self.robot = robot
+        self.vis = vis
+        self._geom, self.geometry = _geometry(robot, geometry)
+        self.uses_collision = self.geometry == "collision"
+        self._cls = MeshcatVisualizer
+        self.copies: dict[str, Any] = {}
+        self.offsets: dict[str, np.ndarray] = {}
+        if clean:
+            vis["/Grid"].set_property("visible", False)
+            vis["/Axes"].set_property("visible", False)
+            vis["/Background"].set_property("top_color", [1.0, 1.0, 1.0])
+            vis["/Background"].set_property("bottom_color", [1.0, 1.0, 1.0])
+
+    def add(self, name: str, color: Sequence[float] | None = None, offset: Sequence[float] = (0.0, 0.0, 0.0)) -> Any:
+        """Add a copy of the robot under ``/pidga/<name>``, optionally tinted and shifted."""
+        mt = _meshcat().transformations
+        viz = self._cls(self.robot.full_model, self._geom.copy(), self._geom.copy())
+        viz.initViewer(viewer=self.vis)
+        root = f"pidga/{name}"
+        viz.loadViewerModel(rootNodeName=root, visual_color=None if color is None else list(color))
+        if color is not None:
+            # Meshes loaded as whole objects ignore visual_color: set each node's colour too.
+            for obj in viz.visual_model.geometryObjects:
+                node = viz.getViewerNodeName(obj, pin.GeometryType.VISUAL)
+                self.vis[node].set_property("color", [float(c) for c in color])
+        self.vis[root].set_transform(mt.translation_matrix(list(offset)))
+        self.copies[name] = viz
+        self.offsets[name] = np.asarray(offset, dtype=float)
+        return viz
+
+    def pose(self, name: str, q: np.ndarray, frame: Any = None) -> None:
+        """Show copy ``name`` at joint coordinates ``q`` (optionally into an animation frame)."""
+        viz = self.copies[name]
+        if frame is None:
+            viz.display(self.robot.to_full_q(q))
+            return
+        viewer = viz.viewer
+        viz.viewer = frame  # Pinocchio's visualizer writes through .viewer; point it at the frame
+        try:
+            viz.display(self.robot.to_full_q(q))
+        finally:
+            viz.viewer = viewer
+
+    def look_from(self, position: Sequence[float]) -> None:
+        """Put the default camera at ``position`` [m] (world x, y, z), looking at the origin."""
+        x, y, z = (float(c) for c in position)
+        self.vis["/Cameras/default/rotated/<object>"].set_property("position", [x, z, -y])
+
+
+def build_animation(
+    robot: Robot,
+    vis: Any,
+    rollouts: Sequence[Rollout],
+    target: np.ndarray | None = None,
+    time_scale: float = 1.0,
+    fps: int = 30,
+    geometry: str = "auto",
+    clean: bool = False,
+    spacing: float | None = None,
+) -> Scene:
+    """Put the rollouts side by side (first at the origin, in its URDF colours; the others
+    translucent), a ghost of the target pose with each, and their motion as an animation."""
+    if not rollouts:
+        raise ViewerError("nothing to show: no rollout given")
+    if not (np.isfinite(time_scale) and time_scale > 0):
+        raise ViewerError(f"time scale must be > 0, got {time_scale}")
+    for r in rollouts:
+        if r.result.q is None:
+            raise ViewerError(f"rollout '{r.label}' was simulated without recording (record=False)")
+    meshcat = _meshcat()
+    scene = Scene(robot, vis, geometry, clean)
+    size = reach(robot)
+    gap = 2.2 * size if spacing is None else spacing
+    # Collision meshes carry no colour (Meshcat draws them black): give the first copy one.
+    first_color = SOLID if scene.uses_collision else None
+    m = len(rollouts)
+    for i, r in enumerate(rollouts):
+        offset = ((i - 0.5 * (m - 1)) * gap, 0.0, 0.0)  # side by side along x, centred
+        scene.add(r.label, first_color if i == 0 else PALETTE[(i - 1) % len(PALETTE)], offset)
+        if target is not None:
+            scene.add(f"{r.label}_target", GHOST, offset)
+            scene.pose(f"{r.label}_target", np.asarray(target, dtype=float))
+        scene.pose(r.label, r.result.q[r.index, 0])
+    span = gap * (m - 1)
+    # Meshcat's camera has a 75 degree vertical field of view; frame the row of robots.
+    d = 0.6 * (span + 2.5 * size)
+    scene.look_from((0.15 * d, -d, 0.3 * d))
+
+    anim = meshcat.animation.Animation(default_framerate=fps)
+    duration = max(r.result.duration for r in rollouts)
+    frames = int(np.floor(duration / time_scale * fps)) + 1
+    for f in range(frames):
+        t = min(f * time_scale / fps, duration)
+        with anim.at_frame(vis, f) as frame:
+            for r in rollouts:
+                k = min(int(round(t / r.result.dt)), r.result.t.size - 1)
+                scene.pose(r.label, r.result.q[r.index, k], frame)
+    vis.set_animation(anim, play=True, repetitions=1)
+    return scene
+
+
+def connect(server: MeshcatServer) -> Any:
+    """A ``meshcat.Visualizer`` on ``server`` (its URL banner kept off our stdout)."""
+    import contextlib
+    import io
+
+    meshcat = _meshcat()
+    with contextlib.redirect_stdout(io.StringIO()):
+        return meshcat.Visualizer(zmq_url=server.zmq_url)
+
+
+def export_html(
+    path: str | Path,
+    robot: Robot,
+    rollouts: Sequence[Rollout],
+    target: np.ndarray | None = None,
+    time_scale: float = 1.0,
+    fps: int = 30,
+    geometry: str = "auto",
+    clean: bool = False,
+) -> Path:
+    """Write a self-contained HTML replay (Meshcat's static export) and return its path.
+
+    A short-lived server builds the scene; the page inlines the viewer's JavaScript and the
+    whole scene and animation, so it plays from a file with no server and no network.
+    """
+    with MeshcatServer() as server:
+        vis = connect(server)
+        build_animation(robot, vis, rollouts, target, time_scale, fps, geometry, clean)
+        html = vis.static_html()
+    return atomic_write_text(path, html)
+
+
+def serve(
+    robot: Robot,
+    rollouts: Sequence[Rollout],
+    target: np.ndarray | None = None,
+    time_scale: float = 1.0,
+    fps: int = 30,
+    geometry: str = "auto",
+    port: int | None = None,
+    on_ready: Any = None,
+    wait: bool = True,
+) -> None:
+    """Start a Meshcat server, show the rollouts, call ``on_ready(url)``, and wait for Ctrl-C.
+
+    The server is stopped on return, on Ctrl-C and on error.
+    """
+    with MeshcatServer(port=port) as server:
+        vis = connect(server)
+        build_animation(robot, vis, rollouts, target, time_scale, fps, geometry)
+        if on_ready is not None:
+            on_ready(server.web_url)
+        if wait:
+            import signal
+            import time
+
+            def stop(_signum: int, _frame: Any) -> None:
+                raise KeyboardInterrupt
+
+            previous = signal.signal(signal.SIGTERM, stop)  # SIGTERM too stops the server cleanly
+            try:
+                while server.process.poll() is None:
+                    time.sleep(0.2)
+            except KeyboardInterrupt:
+                pass
+            finally:
+                signal.signal(signal.SIGTERM, previous)
