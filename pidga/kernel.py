@@ -42,7 +42,7 @@ _TWO_PI = 2.0 * math.pi
 _BLOCK = 32
 
 
-@njit(cache=True, nogil=True)
+@njit(cache=True, nogil=True, error_model="numpy")
 def _integrand(i: int, e: float, us: float, t: float) -> float:
     if i == 0:
         return e * e
@@ -55,7 +55,7 @@ def _integrand(i: int, e: float, us: float, t: float) -> float:
     return us * us
 
 
-@njit(cache=True, nogil=True)
+@njit(cache=True, nogil=True, error_model="numpy")
 def control(k, W, P, RV, R, I, b0=0, b1=-1):  # type: ignore[no-untyped-def]
     """Error, PID law (on control steps), bookkeeping and joint torque at sample ``k``.
 
@@ -89,13 +89,11 @@ def control(k, W, P, RV, R, I, b0=0, b1=-1):  # type: ignore[no-untyped-def]
                     fi = fi + (de - fi) * alpha
                     W[FI, b, j] = fi
                     de = fi
-                W[DE, b, j] = de
                 u = W[KP, b, j] * e + W[KI, b, j] * W[Z, b, j] + W[KD, b, j] * de
                 if grav:
                     u += W[GR, b, j]
                 if not alive:
                     u = 0.0
-                W[U, b, j] = u
                 us = u
                 dz = e
                 if sat:
@@ -151,7 +149,7 @@ def control(k, W, P, RV, R, I, b0=0, b1=-1):  # type: ignore[no-untyped-def]
             W[TAU, b, j] = tau
 
 
-@njit(cache=True, nogil=True)
+@njit(cache=True, nogil=True, error_model="numpy")
 def advance(k, W, qpin, P, I, b0=0, b1=-1):  # type: ignore[no-untyped-def]
     """Kick the velocity with the ABA accelerations, check divergence, drift the position."""
     B = W.shape[1] if b1 < 0 else b1
@@ -194,7 +192,7 @@ def advance(k, W, qpin, P, I, b0=0, b1=-1):  # type: ignore[no-untyped-def]
                     qpin[b, iq] = th
 
 
-@njit(cache=True, nogil=True)
+@njit(cache=True, nogil=True, error_model="numpy")
 def advance_control(k, W, qpin, P, RV, R, I):  # type: ignore[no-untyped-def]
     """:func:`advance` from sample ``k`` then :func:`control` at ``k + 1``: one call per step.
 
