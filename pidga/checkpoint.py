@@ -18,7 +18,9 @@ FILENAME = "checkpoint.json"
 FORMAT = "pidga-checkpoint"
 VERSION = 1
 #: Options that say where and how to show a run, not what it computes; they may change on resume.
-RUN_ONLY = frozenset({"out", "json", "quiet", "config", "resume", "workers", "scheduler", "view", "html", "debug"})
+RUN_ONLY = frozenset(
+    {"out", "json", "quiet", "config", "resume", "workers", "scheduler", "view", "html", "debug", "time-scale", "geometry", "port"}
+)
 
 
 def save_checkpoint(directory: str | Path, options: dict[str, Any], urdf_sha256: str, ga_state: dict[str, Any]) -> Path:

@@ -625,7 +625,7 @@ def cmd_tune(args: argparse.Namespace, parser: argparse.ArgumentParser) -> int:
         stored = checkpoint["options"]
         for key, value in stored.items():
             dest = key.replace("-", "_")
-            if dest in RUN_ONLY:
+            if key in RUN_ONLY:
                 continue
             if getattr(args, dest, None) is None:
                 setattr(args, dest, value)
