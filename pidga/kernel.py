@@ -39,7 +39,6 @@ F_DT, F_TC, F_ALPHA, F_VMAX = range(4)
 # Integer flags are followed in the same array by the joint -> Pinocchio q index map.
 
 _TWO_PI = 2.0 * math.pi
-_BLOCK = 32
 
 
 @njit(cache=True, nogil=True, error_model="numpy")
@@ -55,17 +54,30 @@ def _integrand(i: int, e: float, us: float, t: float) -> float:
     return us * us
 
 
-@njit(cache=True, nogil=True, error_model="numpy")
-def control(k, W, P, RV, R, I, b0=0, b1=-1):  # type: ignore[no-untyped-def]
-    """Error, PID law (on control steps), bookkeeping and joint torque at sample ``k``.
+ADVANCE, CONTROL = 1, 2
 
-    ``RV[0]`` and ``RV[1]`` are the reference positions and velocities ``(T, n)``; rows
-    ``b0:b1`` of the batch (default all).
+
+@njit(cache=True, nogil=True, error_model="numpy")
+def step(k0, mode, W, qpin, P, RV, R, I):  # type: ignore[no-untyped-def]
+    """One pass over the batch: ``ADVANCE`` kicks the velocities with the ABA accelerations,
+    checks divergence and drifts the positions from sample ``k0``; ``CONTROL`` computes the
+    error, PID law (on control steps), bookkeeping and joint torque at sample ``k0 + 1``.
+
+    ``mode = ADVANCE | CONTROL`` does both with one call per time step (seven packed arrays:
+    numba's dispatch costs about 0.1 us per argument) and one pass, each new position being
+    controlled while still in registers. ``step(-1, CONTROL, ...)`` controls sample 0.
+    ``RV[0]`` and ``RV[1]`` are the reference positions and velocities ``(T, n)``.
     """
-    B = W.shape[1] if b1 < 0 else b1
+    B = W.shape[1]
     n = W.shape[2]
+    k = k0 + 1
+    advance = (mode & ADVANCE) != 0
+    control = (mode & CONTROL) != 0
     # Flags and scalars into locals once: LLVM cannot prove W does not alias them.
     dt, tc, alpha = P[P_F, F_DT], P[P_F, F_TC], P[P_F, F_ALPHA]
+    h = 0.5 * dt if k0 == 0 else dt
+    vmax = P[P_F, F_VMAX]
+    t0 = k0 * dt
     t = k * dt
     first = k == 0
     ctrl = k % I[I_PER] == 0
@@ -73,10 +85,44 @@ def control(k, W, P, RV, R, I, b0=0, b1=-1):  # type: ignore[no-untyped-def]
     damp, fric, grav, anycont = I[I_DAMP] != 0, I[I_FRIC] != 0, I[I_GRAV] != 0, I[I_CONT] != 0
     w_ise, w_iae, w_itae = I[I_W0] != 0, I[I_W0 + 1] != 0, I[I_W0 + 2] != 0
     w_itse, w_eff = I[I_W0 + 3] != 0, I[I_W0 + 4] != 0
-    for b in range(b0, B):
+    for b in range(B):
+        if advance:
+            bad = False
+            for j in range(n):
+                vn = W[V, b, j] + W[A, b, j] * h
+                W[V, b, j] = vn
+                if not abs(vn) <= vmax:
+                    bad = True
+            if bad and W[ALV, b, 0] > 0.5:
+                W[ALV, b, 0] = 0.0
+                W[DTV, b, 0] = t0
+                for j in range(n):
+                    for i in range(5):
+                        if I[I_W0 + i]:
+                            W[FR + i, b, j] = W[S0 + i, b, j] - 0.5 * _integrand(i, W[E, b, j], W[US, b, j], t0)
+                    W[KP, b, j] = 0.0
+                    W[KI, b, j] = 0.0
+                    W[KD, b, j] = 0.0
+            if W[ALV, b, 0] < 0.5:
+                for j in range(n):
+                    W[V, b, j] = 0.0
+                    W[A, b, j] = 0.0
         alive = W[ALV, b, 0] > 0.5
         for j in range(n):
-            th = W[TH, b, j]
+            if advance:
+                th = W[TH, b, j] + W[V, b, j] * dt
+                W[TH, b, j] = th
+                if anycont:
+                    iq = I[NFLAGS + j]
+                    if P[P_CONT, j] > 0.5:
+                        qpin[b, iq] = math.cos(th)
+                        qpin[b, iq + 1] = math.sin(th)
+                    else:
+                        qpin[b, iq] = th
+            else:
+                th = W[TH, b, j]
+            if not control:
+                continue
             v = W[V, b, j]
             e = RV[0, k, j] - th
             if anycont and P[P_CONT, j] > 0.5:
@@ -149,64 +195,6 @@ def control(k, W, P, RV, R, I, b0=0, b1=-1):  # type: ignore[no-untyped-def]
             W[TAU, b, j] = tau
 
 
-@njit(cache=True, nogil=True, error_model="numpy")
-def advance(k, W, qpin, P, I, b0=0, b1=-1):  # type: ignore[no-untyped-def]
-    """Kick the velocity with the ABA accelerations, check divergence, drift the position."""
-    B = W.shape[1] if b1 < 0 else b1
-    n = W.shape[2]
-    dt = P[P_F, F_DT]
-    h = 0.5 * dt if k == 0 else dt
-    vmax = P[P_F, F_VMAX]
-    t = k * dt
-    anycont = I[I_CONT] != 0
-    for b in range(b0, B):
-        bad = False
-        for j in range(n):
-            vn = W[V, b, j] + W[A, b, j] * h
-            W[V, b, j] = vn
-            if not abs(vn) <= vmax:
-                bad = True
-        if bad and W[ALV, b, 0] > 0.5:
-            W[ALV, b, 0] = 0.0
-            W[DTV, b, 0] = t
-            for j in range(n):
-                for i in range(5):
-                    if I[I_W0 + i]:
-                        W[FR + i, b, j] = W[S0 + i, b, j] - 0.5 * _integrand(i, W[E, b, j], W[US, b, j], t)
-                W[KP, b, j] = 0.0
-                W[KI, b, j] = 0.0
-                W[KD, b, j] = 0.0
-        if W[ALV, b, 0] < 0.5:
-            for j in range(n):
-                W[V, b, j] = 0.0
-                W[A, b, j] = 0.0
-        for j in range(n):
-            th = W[TH, b, j] + W[V, b, j] * dt
-            W[TH, b, j] = th
-            if anycont:
-                iq = I[NFLAGS + j]
-                if P[P_CONT, j] > 0.5:
-                    qpin[b, iq] = math.cos(th)
-                    qpin[b, iq + 1] = math.sin(th)
-                else:
-                    qpin[b, iq] = th
-
-
-@njit(cache=True, nogil=True, error_model="numpy")
-def advance_control(k, W, qpin, P, RV, R, I):  # type: ignore[no-untyped-def]
-    """:func:`advance` from sample ``k`` then :func:`control` at ``k + 1``: one call per step.
-
-    Seven arguments, packed: numba's dispatch costs about 0.1 us per argument, and at small
-    batches that is most of the step.
-    """
-    B = W.shape[1]
-    # In blocks of rows, so each block's data is still in cache for the second half.
-    for b0 in range(0, B, _BLOCK):
-        b1 = min(B, b0 + _BLOCK)
-        advance(k, W, qpin, P, I, b0, b1)
-        control(k + 1, W, P, RV, R, I, b0, b1)
-
-
 def run_euler(ro: _Rollout) -> None:
     """Run the rollout's Euler loop with the compiled kernel; leaves its fields as the numpy
     loop would, so ``ro.result()`` reads them."""
@@ -253,16 +241,16 @@ def run_euler(ro: _Rollout) -> None:
     gravity = ro.dyn.gravity
     if grav:
         gravity(qpin, gr_)
-    control(0, W, P, RV, R, I)
-    step = advance_control
+    step(-1, CONTROL, W, qpin, P, RV, R, I)
+    both = ADVANCE | CONTROL
     for k in range(ro.steps):
         aba()
         if grav:
-            advance(k, W, qpin, P, I)
+            step(k, ADVANCE, W, qpin, P, RV, R, I)
             gravity(qpin, gr_)
-            control(k + 1, W, P, RV, R, I)
+            step(k, CONTROL, W, qpin, P, RV, R, I)
         else:
-            step(k, W, qpin, P, RV, R, I)
+            step(k, both, W, qpin, P, RV, R, I)
 
     # Hand the final state back in the numpy loop's layout.
     ro.th[...] = W[TH]
