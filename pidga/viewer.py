@@ -76,11 +76,23 @@ def _geometry(robot: Robot, kind: str = "auto") -> tuple[pin.GeometryModel, str]
             raise ViewerError(f"{robot.source}: cannot load its geometry ({exc})") from None
 
     if kind == "collision":
-        return build(pin.GeometryType.COLLISION), "collision"
+        return _as_triangles(build(pin.GeometryType.COLLISION)), "collision"
     visual = build(pin.GeometryType.VISUAL)
     if kind == "auto" and any(str(g.meshPath).lower().endswith(".dae") for g in visual.geometryObjects):
-        return build(pin.GeometryType.COLLISION), "collision"
+        return _as_triangles(build(pin.GeometryType.COLLISION)), "collision"
     return visual, "visual"
+
+
+def _as_triangles(geom: pin.GeometryModel) -> pin.GeometryModel:
+    """Send collision meshes to Meshcat as triangles rather than as files.
+
+    A mesh file reaches the browser as a whole object that keeps its own (black, for STL)
+    material and ignores the colour we give; the triangles coal has already loaded take it.
+    """
+    for obj in geom.geometryObjects:
+        if str(obj.meshPath).lower().endswith((".stl", ".obj")):
+            obj.meshPath = ""
+    return geom
 
 
 def reach(robot: Robot) -> float:
@@ -190,7 +202,7 @@ def build_animation(
         scene.pose(r.label, r.result.q[r.index, 0])
     span = gap * (m - 1)
     # Meshcat's camera has a 75 degree vertical field of view; frame the row of robots.
-    d = 0.6 * (span + 2.5 * size)
+    d = 0.42 * (span + 2.5 * size)
     scene.look_from((0.15 * d, -d, 0.3 * d))
 
     anim = meshcat.animation.Animation(default_framerate=fps)
