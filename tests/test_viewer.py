@@ -61,10 +61,13 @@ def test_empty_clean_scene_scores_zero(tmp_path):
 
 
 def test_ur5_meshes_resolve_from_the_installed_package(ur5):
-    geom = geometry_model(ur5)
-    assert geom.ngeoms > 5
-    meshes = [g.meshPath for g in geom.geometryObjects if "/" in g.meshPath]  # not BOX etc.
+    visual = geometry_model(ur5, "visual")
+    meshes = [g.meshPath for g in visual.geometryObjects if "/" in g.meshPath]  # not BOX etc.
     assert len(meshes) >= 6 and all(os.path.exists(m) for m in meshes)
+    # "auto" avoids the DAE visuals and sends the collision meshes as loaded triangles.
+    auto = geometry_model(ur5)
+    assert auto.ngeoms >= 6 and all(g.meshPath == "" or "/" not in g.meshPath for g in auto.geometryObjects)
+    assert all(g.geometry.num_vertices > 0 for g in auto.geometryObjects if hasattr(g.geometry, "num_vertices"))
 
 
 def test_panda_scene_builds(panda):
