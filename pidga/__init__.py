@@ -1,26 +1,33 @@
 """pidga: tune the joint PID controllers of any URDF robot arm with a genetic algorithm.
 
 Pinocchio gives the dynamics (ABA over a whole population at once), yourdfpy reads and checks
-the URDF, and a real-coded GA with an ask/tell interface searches the gains.
+the URDF, and a real-coded GA with an ask/tell interface searches the gains. The tuning loop is
+``pidga.tune.tune``; the viewer is ``pidga.viewer`` (meshcat, imported on use).
 """
 
 from .controller import Gains, PIDConfig
 from .exceptions import ConfigError, JointError, PidgaError, ResumeError, RobotError
+from .ga import GAConfig, GAResult, GeneticAlgorithm, minimize
 from .metrics import Metrics, compute_metrics
 from .presets import Preset, default_bounds, default_gains, paper_preset, paper_robot, paper_task, robot_preset
 from .reference import QuinticMove, Sampled, Setpoint, Sinusoid
 from .robot import Robot, RobotSpec, load_robot
 from .simulate import SimConfig, SimResult, simulate
 from .task import Task, default_task
+from .tune import Objective, TuneConfig, TuneResult
 from .urdf import scale_link_mass
 
 __version__ = "0.1.0"
 
 __all__ = [
     "ConfigError",
+    "GAConfig",
+    "GAResult",
     "Gains",
+    "GeneticAlgorithm",
     "JointError",
     "Metrics",
+    "Objective",
     "PIDConfig",
     "PidgaError",
     "Preset",
@@ -35,12 +42,15 @@ __all__ = [
     "SimResult",
     "Sinusoid",
     "Task",
+    "TuneConfig",
+    "TuneResult",
     "__version__",
     "compute_metrics",
     "default_bounds",
     "default_gains",
     "default_task",
     "load_robot",
+    "minimize",
     "paper_preset",
     "paper_robot",
     "paper_task",

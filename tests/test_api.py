@@ -1,0 +1,37 @@
+"""Meta-tests of the public API: everything exported exists, is documented, and dataclass
+configurations refuse unknown options."""
+
+from __future__ import annotations
+
+import dataclasses
+import inspect
+
+import pytest
+
+import pidga
+
+
+@pytest.mark.parametrize("name", pidga.__all__)
+def test_public_names_exist_and_are_documented(name):
+    obj = getattr(pidga, name)
+    if name == "__version__":
+        assert isinstance(obj, str)
+        return
+    assert inspect.getdoc(obj), f"{name} has no docstring"
+
+
+@pytest.mark.parametrize("cls", [pidga.SimConfig, pidga.PIDConfig, pidga.GAConfig, pidga.Objective])
+def test_configs_are_frozen_and_refuse_unknown_options(cls):
+    with pytest.raises(TypeError):
+        cls(no_such_option=1)
+    cfg = cls()
+    field = dataclasses.fields(cls)[0].name
+    with pytest.raises(dataclasses.FrozenInstanceError):
+        setattr(cfg, field, getattr(cfg, field))
+
+
+@pytest.mark.parametrize("cls", [pidga.SimConfig, pidga.PIDConfig, pidga.GAConfig, pidga.Objective, pidga.Task])
+def test_every_config_field_is_documented(cls):
+    doc = inspect.getdoc(cls) or ""
+    for f in dataclasses.fields(cls):
+        assert f.name in doc, f"{cls.__name__}.{f.name} is not documented"
