@@ -800,7 +800,7 @@ def show(
     args: argparse.Namespace, problem: Problem, labelled: list[tuple[str, Gains]], html: str | None, serve_live: bool
 ) -> list[Path]:
     """Simulate the labelled gain sets and show them (live server) or export them (HTML)."""
-    from .viewer import Rollout, export_html, serve
+    from .viewer import Rollout, ViewConfig, export_html, serve
 
     robot = problem.preset.robot
     gains = Gains.stack([g for _, g in labelled])
@@ -810,10 +810,10 @@ def show(
     scale = parse_number(getattr(args, "time_scale", None) or "1", "--time-scale")
     if scale <= 0:
         raise ConfigError("--time-scale", f"must be > 0, got {scale}")
-    geometry = getattr(args, "geometry", None) or "auto"
+    view = ViewConfig(time_scale=scale, geometry=getattr(args, "geometry", None) or "auto")
     written: list[Path] = []
     if html:
-        written.append(export_html(html, robot, rollouts, target, scale, geometry=geometry))
+        written.append(export_html(html, robot, rollouts, target, view))
         print(f"wrote {written[-1]}")
     if serve_live:
         port = getattr(args, "port", None)
@@ -821,10 +821,7 @@ def show(
         def ready(url: str) -> None:
             print(f"meshcat: {url}  ({', '.join(label for label, _ in labelled)}; Ctrl-C to stop)", flush=True)
 
-        serve(
-            robot, rollouts, target, scale, geometry=geometry,
-            port=None if port is None else parse_int(port, "--port", 1), on_ready=ready,
-        )
+        serve(robot, rollouts, target, view, port=None if port is None else parse_int(port, "--port", 1), on_ready=ready)
     return written
 
 

@@ -31,6 +31,33 @@ GEOMETRIES = ("auto", "visual", "collision")
 
 
 @dataclass(frozen=True)
+class ViewConfig:
+    """How rollouts are shown.
+
+    Attributes:
+        time_scale: Simulated seconds per second of playback (1: real time).
+        fps: Animation frames per second of playback.
+        geometry: ``"auto"``, ``"visual"`` or ``"collision"`` (see :func:`geometry_model`).
+        clean: White background, no grid or axes (for screenshots).
+        spacing: Distance [m] between copies side by side; default from the robot's size.
+    """
+
+    time_scale: float = 1.0
+    fps: int = 30
+    geometry: str = "auto"
+    clean: bool = False
+    spacing: float | None = None
+
+    def __post_init__(self) -> None:
+        if not (np.isfinite(self.time_scale) and self.time_scale > 0):
+            raise ViewerError(f"time scale must be > 0, got {self.time_scale}")
+        if not (isinstance(self.fps, int) and self.fps >= 1):
+            raise ViewerError(f"fps must be a whole number >= 1, got {self.fps}")
+        if self.geometry not in GEOMETRIES:
+            raise ViewerError(f"geometry must be one of {', '.join(GEOMETRIES)}, got '{self.geometry}'")
+
+
+@dataclass(frozen=True)
 class Rollout:
     """One individual of a recorded simulation, to show.
 
@@ -171,25 +198,20 @@ def build_animation(
     vis: Any,
     rollouts: Sequence[Rollout],
     target: np.ndarray | None = None,
-    time_scale: float = 1.0,
-    fps: int = 30,
-    geometry: str = "auto",
-    clean: bool = False,
-    spacing: float | None = None,
+    view: ViewConfig | None = None,
 ) -> Scene:
     """Put the rollouts side by side (first at the origin, in its URDF colours; the others
     translucent), a ghost of the target pose with each, and their motion as an animation."""
+    view = view or ViewConfig()
     if not rollouts:
         raise ViewerError("nothing to show: no rollout given")
-    if not (np.isfinite(time_scale) and time_scale > 0):
-        raise ViewerError(f"time scale must be > 0, got {time_scale}")
     for r in rollouts:
         if r.result.q is None:
             raise ViewerError(f"rollout '{r.label}' was simulated without recording (record=False)")
     meshcat = _meshcat()
-    scene = Scene(robot, vis, geometry, clean)
+    scene = Scene(robot, vis, view.geometry, view.clean)
     size = reach(robot)
-    gap = 2.2 * size if spacing is None else spacing
+    gap = 2.2 * size if view.spacing is None else view.spacing
     # Collision meshes carry no colour (Meshcat draws them black): give the first copy one.
     first_color = SOLID if scene.uses_collision else None
     m = len(rollouts)
@@ -205,6 +227,7 @@ def build_animation(
     d = 0.42 * (span + 2.5 * size)
     scene.look_from((0.15 * d, -d, 0.3 * d))
 
+    fps, time_scale = view.fps, view.time_scale
     anim = meshcat.animation.Animation(default_framerate=fps)
     duration = max(r.result.duration for r in rollouts)
     frames = int(np.floor(duration / time_scale * fps)) + 1
@@ -233,10 +256,7 @@ def export_html(
     robot: Robot,
     rollouts: Sequence[Rollout],
     target: np.ndarray | None = None,
-    time_scale: float = 1.0,
-    fps: int = 30,
-    geometry: str = "auto",
-    clean: bool = False,
+    view: ViewConfig | None = None,
 ) -> Path:
     """Write a self-contained HTML replay (Meshcat's static export) and return its path.
 
@@ -245,7 +265,7 @@ def export_html(
     """
     with MeshcatServer() as server:
         vis = connect(server)
-        build_animation(robot, vis, rollouts, target, time_scale, fps, geometry, clean)
+        build_animation(robot, vis, rollouts, target, view)
         html = vis.static_html()
     return atomic_write_text(path, html)
 
@@ -254,9 +274,7 @@ def serve(
     robot: Robot,
     rollouts: Sequence[Rollout],
     target: np.ndarray | None = None,
-    time_scale: float = 1.0,
-    fps: int = 30,
-    geometry: str = "auto",
+    view: ViewConfig | None = None,
     port: int | None = None,
     on_ready: Any = None,
     wait: bool = True,
@@ -267,7 +285,7 @@ def serve(
     """
     with MeshcatServer(port=port) as server:
         vis = connect(server)
-        build_animation(robot, vis, rollouts, target, time_scale, fps, geometry)
+        build_animation(robot, vis, rollouts, target, view)
         if on_ready is not None:
             on_ready(server.web_url)
         if wait:

@@ -15,7 +15,7 @@ import pytest
 import pidga
 from browser import changed_fraction, page, require_browser, wait_for_scene
 from pidga.presets import PAPER_GA
-from pidga.viewer import Rollout, build_animation, export_html, geometry_model
+from pidga.viewer import Rollout, ViewConfig, build_animation, export_html, geometry_model
 
 pytest.importorskip("meshcat")
 
@@ -31,7 +31,7 @@ def paper_rollouts():
 def test_html_export_renders_moves_and_stays_offline(tmp_path, paper_rollouts):
     require_browser()
     robot, task, rollouts = paper_rollouts
-    path = export_html(tmp_path / "replay.html", robot, rollouts, task.reference.target, clean=True)
+    path = export_html(tmp_path / "replay.html", robot, rollouts, task.reference.target, ViewConfig(clean=True))
     assert path.stat().st_size > 100_000
     outside: list[str] = []
     with page() as pg:
@@ -81,6 +81,15 @@ def test_panda_scene_builds(panda):
         scene = build_animation(panda, connect(server), [Rollout("tuned", res)], target=panda.home)
         assert set(scene.copies) == {"tuned", "tuned_target"}
     assert isinstance(meshcat.Visualizer, type)
+
+
+def test_view_config_is_checked():
+    from pidga.meshcat_server import ViewerError
+
+    with pytest.raises(ViewerError, match="time scale"):
+        ViewConfig(time_scale=0)
+    with pytest.raises(ViewerError, match="geometry"):
+        ViewConfig(geometry="wire")
 
 
 def test_unrecorded_rollout_is_refused(paper_rollouts):
