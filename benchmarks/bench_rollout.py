@@ -72,7 +72,11 @@ def paired(fa, fb, repeats: int) -> tuple[float, float, float]:
 
 
 def population(robot: pidga.Robot, B: int) -> pidga.Gains:
-    base = np.array(PAPER_PID1) if robot.n == 2 and robot.name == "two_link_arm" else pidga.default_gains(robot).to_vector()[0]
+    base = (
+        np.array(PAPER_PID1)
+        if robot.n == 2 and robot.name == "two_link_arm"
+        else pidga.default_gains(robot).to_vector()[0]
+    )
     return pidga.Gains.from_vector(base * np.random.default_rng(1).uniform(0.5, 1.5, (B, base.size)), robot.n)
 
 
@@ -124,7 +128,9 @@ def dask_speedup(B: int, steps: int, repeats: int) -> dict[str, float]:
     t_serial_2 = median_time(lambda: serial_2(x), repeats)
     with LocalCluster(n_workers=2, threads_per_worker=1, processes=True, dashboard_address=None) as cluster:
         with Client(cluster) as client:
-            dist = make_cost(robot, task, TuneConfig(preset.lower, preset.upper), client.get_executor(pure=False), chunks=2)
+            dist = make_cost(
+                robot, task, TuneConfig(preset.lower, preset.upper), client.get_executor(pure=False), chunks=2
+            )
             t_dask = median_time(lambda: dist(x), repeats)
             same = bool(np.array_equal(dist(x), serial_1(x)))
     del Objective
@@ -150,7 +156,12 @@ def reproduce_time(generations: int) -> dict[str, float]:
     wall = time.perf_counter() - t0
     per_rollout = floor(preset.robot, 20, 5000, 3) / 20
     ideal = result.ga.evaluations * per_rollout
-    return {"tune_paper_wall_s": wall, "tune_paper_floor_s": ideal, "tune_paper_ratio": wall / ideal, "tune_generations": generations}
+    return {
+        "tune_paper_wall_s": wall,
+        "tune_paper_floor_s": ideal,
+        "tune_paper_ratio": wall / ideal,
+        "tune_generations": generations,
+    }
 
 
 def main(argv: list[str] | None = None) -> int:
@@ -166,7 +177,9 @@ def main(argv: list[str] | None = None) -> int:
     out: dict[str, object] = {"steps": args.steps, "repeats": repeats, "threads": {}}
     rows = []
     for label, robot, B in (("2link", arm, 20), ("2link", arm, 200), ("ur5", ur5, 200)):
-        a, b, ratio = paired(floor_fn(robot, B, args.steps), pidga_fn(robot, B, args.steps, kernel=args.kernel), repeats)
+        a, b, ratio = paired(
+            floor_fn(robot, B, args.steps), pidga_fn(robot, B, args.steps, kernel=args.kernel), repeats
+        )
         c = naive(robot, B, args.steps, repeats) if B == 200 else float("nan")
         key = f"{label}_b{B}"
         out["threads"][key] = default_threads(B)  # type: ignore[index]

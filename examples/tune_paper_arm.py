@@ -15,7 +15,9 @@ from pidga.tune import TuneConfig, tune
 generations = int(sys.argv[1]) if len(sys.argv) > 1 else 200
 preset = pidga.paper_preset()
 config = TuneConfig(lower=preset.lower, upper=preset.upper, ga=GAConfig(max_generations=generations), seed=0)
-result = tune(preset, config, callback=lambda ga: print(f"\rgeneration {ga.generation}: best ISE {ga.costs[0]:.4f}", end=""))
+result = tune(
+    preset, config, callback=lambda ga: print(f"\rgeneration {ga.generation}: best ISE {ga.costs[0]:.4f}", end="")
+)
 print()
 paper = pidga.simulate(preset.robot, pidga.Gains.from_vector(PAPER_GA), preset.task).ise[0]
 print(f"PID1 ISE      {result.baselines[0].cost:.4f}")

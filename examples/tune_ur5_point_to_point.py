@@ -31,7 +31,9 @@ config = TuneConfig(
     controller=pidga.PIDConfig(derivative="measurement", anti_windup=True),
     seed=1,
 )
-result = tune(preset, config, callback=lambda ga: print(f"\rgeneration {ga.generation}: best {ga.costs[0]:.4f}", end=""))
+result = tune(
+    preset, config, callback=lambda ga: print(f"\rgeneration {ga.generation}: best {ga.costs[0]:.4f}", end="")
+)
 print()
 for ev in (result.best, *result.baselines):
     peaks = [ev.metrics["joints"][j]["peak_torque"] for j in robot.joint_names]

@@ -19,7 +19,21 @@ FORMAT = "pidga-checkpoint"
 VERSION = 1
 #: Options that say where and how to show a run, not what it computes; they may change on resume.
 RUN_ONLY = frozenset(
-    {"out", "json", "quiet", "config", "resume", "workers", "scheduler", "view", "html", "debug", "time-scale", "geometry", "port"}
+    {
+        "out",
+        "json",
+        "quiet",
+        "config",
+        "resume",
+        "workers",
+        "scheduler",
+        "view",
+        "html",
+        "debug",
+        "time-scale",
+        "geometry",
+        "port",
+    }
 )
 
 

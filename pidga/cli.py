@@ -157,7 +157,8 @@ def add_problem_options(p: argparse.ArgumentParser) -> None:
     """Options shared by every command that simulates: robot, joints, task, numerics."""
     g = p.add_argument_group("robot and task (default: the paper's arm and task)")
     g.add_argument(
-        "--robot", help="URDF file, URDF XML text, an example-robot-data name (ur5, panda, z1, ...), or 'paper' (default)"
+        "--robot",
+        help="URDF file, URDF XML text, an example-robot-data name (ur5, panda, z1, ...), or 'paper' (default)",
     )
     g.add_argument("--joints", help="comma-separated joints to control; the others are locked")
     g.add_argument("--q0", help="initial joint positions [rad or m], e.g. 'pi,pi/2'")
@@ -166,10 +167,18 @@ def add_problem_options(p: argparse.ArgumentParser) -> None:
     g.add_argument("--dt", help="physics time step [s] (default 0.001)")
     g.add_argument("--integrator", choices=INTEGRATORS, help="time stepping (default euler: semi-implicit)")
     c = p.add_argument_group("controller")
-    c.add_argument("--no-saturation", action="store_true", default=None, help="do not clip torques at the URDF effort limits")
-    c.add_argument("--no-anti-windup", action="store_true", default=None, help="integrate the error even while saturated")
-    c.add_argument("--gravity-ff", action="store_true", default=None, help="add gravity feed-forward G(q) to the PID output")
-    c.add_argument("--derivative", choices=("error", "measurement"), help="what the D term differentiates (default error)")
+    c.add_argument(
+        "--no-saturation", action="store_true", default=None, help="do not clip torques at the URDF effort limits"
+    )
+    c.add_argument(
+        "--no-anti-windup", action="store_true", default=None, help="integrate the error even while saturated"
+    )
+    c.add_argument(
+        "--gravity-ff", action="store_true", default=None, help="add gravity feed-forward G(q) to the PID output"
+    )
+    c.add_argument(
+        "--derivative", choices=("error", "measurement"), help="what the D term differentiates (default error)"
+    )
     c.add_argument("--derivative-filter", help="D-term low-pass time constant [s] (default 0: off)")
     c.add_argument("--control-period", help="controller period [s], a multiple of --dt (default: every step)")
 
@@ -196,7 +205,9 @@ def resolve_problem(args: argparse.Namespace) -> Problem:
     target = np.array(parse_list(args.target, "--target")) if args.target is not None else base.reference.target  # type: ignore[attr-defined]
     for field, values in (("--q0", q0), ("--target", target)):
         if len(values) != robot.n:
-            raise ConfigError(field, f"needs {robot.n} values for joints {', '.join(robot.joint_names)}, got {len(values)}")
+            raise ConfigError(
+                field, f"needs {robot.n} values for joints {', '.join(robot.joint_names)}, got {len(values)}"
+            )
     duration = parse_number(args.duration, "--duration") if args.duration is not None else base.duration
     if duration <= 0:
         raise ConfigError("--duration", f"must be > 0 [s], got {duration}")
@@ -290,7 +301,9 @@ def cmd_simulate(args: argparse.Namespace) -> int:
         print(json.dumps(out, indent=2))
     else:
         label = "baseline " + problem.preset.baseline_label if args.gains is None else "given gains"
-        print(format_table(metrics, 0, f"{robot.name}: {label}, {problem.task.duration:g} s at dt={problem.sim.dt:g} s"))
+        print(
+            format_table(metrics, 0, f"{robot.name}: {label}, {problem.task.duration:g} s at dt={problem.sim.dt:g} s")
+        )
     return 0
 
 
@@ -359,7 +372,9 @@ def add_ga_options(p: argparse.ArgumentParser) -> None:
     g.add_argument("--mutation", choices=MUTATIONS, help="mutation (default polynomial)")
     g.add_argument("--mutation-eta", help="polynomial mutation index (default 20)")
     g.add_argument("--mutation-scale", help="Gaussian mutation sigma as a fraction of the range (default 0.1)")
-    g.add_argument("--stall-generations", help="stop as converged after this many generations without progress (default 100)")
+    g.add_argument(
+        "--stall-generations", help="stop as converged after this many generations without progress (default 100)"
+    )
     g.add_argument("--tolerance", help="relative improvement that counts as progress (default 1e-6)")
     g.add_argument("--target-cost", help="stop when the best cost reaches this")
     g.add_argument("--max-time", help="wall-time limit [s]")
@@ -368,7 +383,9 @@ def add_ga_options(p: argparse.ArgumentParser) -> None:
     o.add_argument("--effort-weight", help="weight of int tau^2 dt added to the cost (default 0)")
     o.add_argument("--overshoot-weight", help="weight per percent overshoot added to the cost (default 0)")
     o.add_argument(
-        "--bounds", help="gain bounds: LOW:HIGH for all, or kp=LOW:HIGH,ki=...,kd=... (default: paper [0,100]; else from the robot)"
+        "--bounds",
+        help="gain bounds: LOW:HIGH for all, or kp=LOW:HIGH,ki=...,kd=... "
+        "(default: paper [0,100]; else from the robot)",
     )
     o.add_argument("--baseline", help="baseline gains to compare against, Kp1,Ki1,Kd1,... (default: the preset's)")
 
@@ -406,7 +423,9 @@ def apply_config_file(args: argparse.Namespace, parser: argparse.ArgumentParser)
     for key, value in data.items():
         dest = key.replace("-", "_")
         if dest not in valid:
-            raise ConfigError(f"{p}: key '{key}'", f"unknown (valid: {', '.join(sorted(v.replace('_', '-') for v in valid))})")
+            raise ConfigError(
+                f"{p}: key '{key}'", f"unknown (valid: {', '.join(sorted(v.replace('_', '-') for v in valid))})"
+            )
         if isinstance(value, dict):
             raise ConfigError(f"{p}: key '{key}'", "must be a value, not a table")
         if dest in flags:
@@ -465,7 +484,9 @@ def ga_config_from(args: argparse.Namespace, defaults: dict[str, Any] = TUNE_DEF
     )
 
 
-def tune_config_from(args: argparse.Namespace, problem: Problem, defaults: dict[str, Any] = TUNE_DEFAULTS) -> TuneConfig:
+def tune_config_from(
+    args: argparse.Namespace, problem: Problem, defaults: dict[str, Any] = TUNE_DEFAULTS
+) -> TuneConfig:
     preset = problem.preset
     lower, upper = preset.lower.copy(), preset.upper.copy()
     bounds = _opt(args, "bounds", defaults)
@@ -513,7 +534,9 @@ class Progress:
     def __call__(self, ga: Any) -> None:
         if self.enabled:
             best = ga.costs[0] if ga.costs is not None else math.nan
-            sys.stderr.write(f"\rgeneration {ga.generation}/{self.total}  best {best:.6g}  evaluations {ga.evaluations}")
+            sys.stderr.write(
+                f"\rgeneration {ga.generation}/{self.total}  best {best:.6g}  evaluations {ga.evaluations}"
+            )
             sys.stderr.flush()
 
     def close(self) -> None:
@@ -526,14 +549,18 @@ def run_tuning(args: argparse.Namespace, problem: Problem, config: TuneConfig, b
     from .tune import tune
 
     quiet = bool(_opt(args, "quiet", TUNE_DEFAULTS)) or bool(_opt(args, "json", TUNE_DEFAULTS))
-    progress = Progress(enabled=not quiet and sys.stdout.isatty() and sys.stderr.isatty(), total=config.ga.max_generations)
+    progress = Progress(
+        enabled=not quiet and sys.stdout.isatty() and sys.stderr.isatty(), total=config.ga.max_generations
+    )
     try:
         return tune(problem.preset, config, task=problem.task, baselines=baselines, callback=progress)
     finally:
         progress.close()
 
 
-def write_outputs(out_dir: Path, payload: dict[str, Any], problem: Problem, evaluated: list[tuple[str, Gains]], ga: Any) -> list[Path]:
+def write_outputs(
+    out_dir: Path, payload: dict[str, Any], problem: Problem, evaluated: list[tuple[str, Gains]], ga: Any
+) -> list[Path]:
     """results.json and the figures (the figures only when matplotlib is installed)."""
     from .results import atomic_write_json
 
@@ -645,7 +672,9 @@ def cmd_tune(args: argparse.Namespace, parser: argparse.ArgumentParser) -> int:
         ga.restore(checkpoint["ga"])
     out = _opt(args, "out", TUNE_DEFAULTS)
     quiet = bool(_opt(args, "quiet", TUNE_DEFAULTS)) or bool(_opt(args, "json", TUNE_DEFAULTS))
-    progress = Progress(enabled=not quiet and sys.stdout.isatty() and sys.stderr.isatty(), total=config.ga.max_generations)
+    progress = Progress(
+        enabled=not quiet and sys.stdout.isatty() and sys.stderr.isatty(), total=config.ga.max_generations
+    )
 
     from .tune import tune
 
@@ -738,9 +767,12 @@ def cmd_reproduce(args: argparse.Namespace) -> int:
     rows = [("PID1", result.baselines[0].metrics), ("paper GA", paper.metrics), ("pidga", result.best.metrics)]
     ga = result.ga
     lines = [
-        "Reproduction of 'Optimize the parameters of the PID controller using genetic algorithm for robot manipulators'",
-        f"task: q0 = [pi, pi/2] -> [pi/2, pi], {problem.task.duration:g} s, dt = {problem.sim.dt:g} s ({problem.sim.integrator})",
-        f"GA: population {config.ga.population}, crossover {config.ga.crossover_prob}, mutation {config.ga.mutation_prob}, "
+        "Reproduction of 'Optimize the parameters of the PID controller using genetic algorithm "
+        "for robot manipulators'",
+        f"task: q0 = [pi, pi/2] -> [pi/2, pi], {problem.task.duration:g} s, "
+        f"dt = {problem.sim.dt:g} s ({problem.sim.integrator})",
+        f"GA: population {config.ga.population}, crossover {config.ga.crossover_prob}, "
+        f"mutation {config.ga.mutation_prob}, "
         f"bounds [0, 100], seed {config.seed}: {ga.generations} generations, {ga.evaluations} evaluations, "
         + (f"converged at generation {ga.converged_generation}" if ga.converged else f"stopped ({ga.stop_reason})")
         + f", {result.elapsed:.1f} s",
@@ -821,7 +853,9 @@ def show(
         def ready(url: str) -> None:
             print(f"meshcat: {url}  ({', '.join(label for label, _ in labelled)}; Ctrl-C to stop)", flush=True)
 
-        serve(robot, rollouts, target, view, port=None if port is None else parse_int(port, "--port", 1), on_ready=ready)
+        serve(
+            robot, rollouts, target, view, port=None if port is None else parse_int(port, "--port", 1), on_ready=ready
+        )
     return written
 
 
@@ -833,10 +867,14 @@ def add_view_options(p: argparse.ArgumentParser, standalone: bool) -> None:
         v.add_argument("--results", help="results.json (or its folder) from 'pidga tune --out': show its tuned gains")
         v.add_argument("--html", help="write a self-contained HTML replay to this file and exit (no server)")
     else:
-        v.add_argument("--view", action="store_true", default=None, help="show tuned beside baseline in Meshcat at the end")
+        v.add_argument(
+            "--view", action="store_true", default=None, help="show tuned beside baseline in Meshcat at the end"
+        )
         v.add_argument("--html", help="write a self-contained HTML replay of tuned beside baseline")
     v.add_argument("--time-scale", help="simulated seconds per second of playback (default 1)")
-    v.add_argument("--geometry", choices=("auto", "visual", "collision"), help="which URDF geometry to draw (default auto)")
+    v.add_argument(
+        "--geometry", choices=("auto", "visual", "collision"), help="which URDF geometry to draw (default auto)"
+    )
     v.add_argument("--port", help="web port of the Meshcat server (default: first free from 7000)")
 
 

@@ -49,7 +49,7 @@ class Gains:
             arrays.append(value)
         if not (arrays[0].shape == arrays[1].shape == arrays[2].shape):
             raise ConfigError("gains", f"kp, ki, kd shapes differ: {[a.shape for a in arrays]}")
-        for name, value in zip(("kp", "ki", "kd"), arrays):
+        for name, value in zip(("kp", "ki", "kd"), arrays, strict=True):
             object.__setattr__(self, name, value)
 
     @property
@@ -76,9 +76,7 @@ class Gains:
         if arr.ndim != 2 or arr.shape[1] % 3 != 0 or arr.shape[1] == 0:
             raise ConfigError("gains", f"need 3 values per joint (Kp,Ki,Kd,...), got {arr.shape[-1]} values")
         if n is not None and arr.shape[1] != 3 * n:
-            raise ConfigError(
-                "gains", f"need {3 * n} values (Kp,Ki,Kd for each of {n} joints), got {arr.shape[1]}"
-            )
+            raise ConfigError("gains", f"need {3 * n} values (Kp,Ki,Kd for each of {n} joints), got {arr.shape[1]}")
         per = arr.reshape(arr.shape[0], -1, 3)
         return cls(kp=per[:, :, 0], ki=per[:, :, 1], kd=per[:, :, 2])
 
@@ -135,9 +133,7 @@ class PIDConfig:
             raise ConfigError("derivative", f"must be one of {', '.join(DERIVATIVE_SOURCES)}, got '{self.derivative}'")
         if not (math.isfinite(self.derivative_filter) and self.derivative_filter >= 0):
             raise ConfigError("derivative_filter", f"must be a time constant >= 0 [s], got {self.derivative_filter}")
-        if self.control_period is not None and not (
-            math.isfinite(self.control_period) and self.control_period > 0
-        ):
+        if self.control_period is not None and not (math.isfinite(self.control_period) and self.control_period > 0):
             raise ConfigError("control_period", f"must be > 0 [s], got {self.control_period}")
 
     def steps_per_update(self, dt: float) -> int:

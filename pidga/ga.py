@@ -173,7 +173,11 @@ class PolynomialMutation:
         p = 1.0 / (self.eta + 1.0)
         low_u = u < 0.5
         # Evaluate each branch only where it applies: the other one's base can be negative.
-        base = np.where(low_u, 2 * u + (1 - 2 * u) * (1 - d1) ** (self.eta + 1), 2 * (1 - u) + 2 * (u - 0.5) * (1 - d2) ** (self.eta + 1))
+        base = np.where(
+            low_u,
+            2 * u + (1 - 2 * u) * (1 - d1) ** (self.eta + 1),
+            2 * (1 - u) + 2 * (u - 0.5) * (1 - d2) ** (self.eta + 1),
+        )
         root = np.maximum(base, 0.0) ** p
         delta = np.where(low_u, root - 1.0, 1.0 - root)
         return x + mask * delta * span
@@ -296,12 +300,18 @@ class GeneticAlgorithm:
     """
 
     def __init__(
-        self, lower: np.ndarray, upper: np.ndarray, config: GAConfig | None = None, rng: np.random.Generator | None = None
+        self,
+        lower: np.ndarray,
+        upper: np.ndarray,
+        config: GAConfig | None = None,
+        rng: np.random.Generator | None = None,
     ) -> None:
         self.lower = np.asarray(lower, dtype=float).ravel()
         self.upper = np.asarray(upper, dtype=float).ravel()
         if self.lower.shape != self.upper.shape or self.lower.size == 0:
-            raise ConfigError("bounds", f"lower and upper need the same non-zero length, got {self.lower.size}, {self.upper.size}")
+            raise ConfigError(
+                "bounds", f"lower and upper need the same non-zero length, got {self.lower.size}, {self.upper.size}"
+            )
         if not (np.all(np.isfinite(self.lower)) and np.all(np.isfinite(self.upper))):
             raise ConfigError("bounds", "must be finite numbers")
         bad = np.flatnonzero(self.lower > self.upper)
@@ -458,7 +468,9 @@ class GeneticAlgorithm:
             self.population = np.array(state["population"], dtype=float)
             self.costs = np.array([math.inf if c is None else c for c in state["costs"]], dtype=float)
         self.rng.bit_generator.state = state["rng"]
-        self._history = {k: [np.asarray(v) if k == "best_x" else v for v in vals] for k, vals in state["history"].items()}
+        self._history = {
+            k: [np.asarray(v) if k == "best_x" else v for v in vals] for k, vals in state["history"].items()
+        }
         self._last_improvement = int(state["last_improvement"])
         ref = state["reference_cost"]
         self._reference_cost = math.inf if ref is None else float(ref)

@@ -93,7 +93,9 @@ def rise_time(t: np.ndarray, y: np.ndarray, y0: np.ndarray, r: np.ndarray) -> np
     return np.where(size > MIN_STEP, out, 0.0)
 
 
-def settling_time(t: np.ndarray, y: np.ndarray, y0: np.ndarray, r: np.ndarray, band: float = SETTLING_BAND) -> np.ndarray:
+def settling_time(
+    t: np.ndarray, y: np.ndarray, y0: np.ndarray, r: np.ndarray, band: float = SETTLING_BAND
+) -> np.ndarray:
     """Settling time [s]: the last time the response is outside ``r +- band*|r - y0|``.
 
     More precisely the first sample time after the last sample outside the band: 0 if the

@@ -18,7 +18,6 @@ from .robot import Robot, load_robot
 from .task import Task, default_task
 
 
-
 def _shipped_urdf(name: str) -> Path:
     """Path of a URDF from the repository's ``urdf/`` (installed as package data ``pidga.robots``)."""
     beside = Path(__file__).resolve().parent.parent / "urdf" / name

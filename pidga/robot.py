@@ -183,7 +183,7 @@ class Robot:
         full = self.full_model
         out = pin.neutral(full)
         values = dict(self.locked)
-        values.update(zip(self.joint_names, q.tolist()))
+        values.update(zip(self.joint_names, q.tolist(), strict=True))
         for jid in range(1, full.njoints):
             joint = full.joints[jid]
             value = values.get(full.names[jid])
@@ -353,7 +353,9 @@ def load_robot(
     names = tuple(model.names[1:])
     for jid in range(1, model.njoints):
         if model.joints[jid].nv != 1:
-            raise JointError(model.names[jid], "has more than one degree of freedom and can only be locked", controllable)
+            raise JointError(
+                model.names[jid], "has more than one degree of freedom and can only be locked", controllable
+            )
     types = tuple(table[n].type for n in names)
     lower = np.array([table[n].lower for n in names])
     upper = np.array([table[n].upper for n in names])
@@ -364,7 +366,9 @@ def load_robot(
         if home_arr.shape != (len(names),):
             raise JointError("home", f"needs {len(names)} values, got {home_arr.size}")
 
-    simple = [(model.joints[j].idx_q, model.joints[j].idx_v) for j in range(1, model.njoints) if model.joints[j].nq == 1]
+    simple = [
+        (model.joints[j].idx_q, model.joints[j].idx_v) for j in range(1, model.njoints) if model.joints[j].nq == 1
+    ]
     cont = [(model.joints[j].idx_q, model.joints[j].idx_v) for j in range(1, model.njoints) if model.joints[j].nq == 2]
 
     def _pairs(pairs: list[tuple[int, int]]) -> tuple[np.ndarray, np.ndarray]:

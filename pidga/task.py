@@ -59,7 +59,9 @@ class Task:
     @classmethod
     def step(cls, q0: Sequence[float] | np.ndarray, target: Sequence[float] | np.ndarray, duration: float) -> Task:
         """A held setpoint from rest: the paper's kind of task."""
-        return cls(q0=np.asarray(q0, dtype=float), reference=Setpoint(np.asarray(target, dtype=float)), duration=duration)
+        return cls(
+            q0=np.asarray(q0, dtype=float), reference=Setpoint(np.asarray(target, dtype=float)), duration=duration
+        )
 
     def check(self, robot: Robot) -> None:
         """Refuse a task that does not fit the robot: wrong sizes, or outside the joint limits."""

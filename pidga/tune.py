@@ -111,7 +111,9 @@ class TuneConfig:
         bad = np.argwhere(lower > upper)
         if bad.size:
             j, t = bad[0]
-            raise ConfigError("bounds", f"joint {j} {('kp', 'ki', 'kd')[t]}: low {lower[j, t]:g} > high {upper[j, t]:g}")
+            raise ConfigError(
+                "bounds", f"joint {j} {('kp', 'ki', 'kd')[t]}: low {lower[j, t]:g} > high {upper[j, t]:g}"
+            )
         object.__setattr__(self, "lower", lower)
         object.__setattr__(self, "upper", upper)
 
@@ -221,7 +223,9 @@ def tune(
     task = task or preset.task
     config = config or TuneConfig(lower=preset.lower, upper=preset.upper)
     if config.lower.shape != (robot.n, 3):
-        raise ConfigError("bounds", f"need one (Kp, Ki, Kd) row for each of {robot.n} joints, got {config.lower.shape[0]}")
+        raise ConfigError(
+            "bounds", f"need one (Kp, Ki, Kd) row for each of {robot.n} joints, got {config.lower.shape[0]}"
+        )
     task.check(robot)
     if ga is None:
         ga = new_ga(config)

@@ -124,7 +124,7 @@ def _check_xml_numbers(root: ET.Element, source: str) -> None:
                 try:
                     float(text)
                 except ValueError:
-                    raise RobotError(source, f"<{kind} {attr}=\"{text}\"> is not a number") from None
+                    raise RobotError(source, f'<{kind} {attr}="{text}"> is not a number') from None
     for kind, attr, default in (("axis", "xyz", "1 0 0"), ("origin", "xyz", "0 0 0"), ("origin", "rpy", "0 0 0")):
         for element in root.iter(kind):
             text = element.get(attr, default)
@@ -133,7 +133,7 @@ def _check_xml_numbers(root: ET.Element, source: str) -> None:
             except ValueError:
                 values = []
             if len(values) != 3 or not all(math.isfinite(v) for v in values):
-                raise RobotError(source, f"<{kind} {attr}=\"{text}\"> must be three finite numbers")
+                raise RobotError(source, f'<{kind} {attr}="{text}"> must be three finite numbers')
 
 
 def check_urdf(urdf: yourdfpy.URDF, source: str = "<urdf string>") -> None:

@@ -3,7 +3,6 @@
 from __future__ import annotations
 
 import json
-import os
 import signal
 import subprocess
 import sys
@@ -170,7 +169,19 @@ def test_atomic_write_keeps_the_old_file_when_writing_fails(tmp_path):
 
 
 def _tune_cmd(out: Path) -> list[str]:
-    return [sys.executable, "-m", "pidga.cli", "tune", "--out", str(out), "--generations", "30", "--population", "8", "--quiet"]
+    return [
+        sys.executable,
+        "-m",
+        "pidga.cli",
+        "tune",
+        "--out",
+        str(out),
+        "--generations",
+        "30",
+        "--population",
+        "8",
+        "--quiet",
+    ]
 
 
 @pytest.mark.parametrize("sig", [signal.SIGINT, signal.SIGTERM])
@@ -192,7 +203,9 @@ def test_interrupt_then_resume_equals_uninterrupted_run(tmp_path, sig):
 
     resumed = subprocess.run(
         [sys.executable, "-m", "pidga.cli", "tune", "--resume", str(interrupted), "--quiet"],
-        capture_output=True, text=True, timeout=300,
+        capture_output=True,
+        text=True,
+        timeout=300,
     )
     assert resumed.returncode == 0, resumed.stderr
     straight = subprocess.run(_tune_cmd(tmp_path / "straight"), capture_output=True, text=True, timeout=300)
@@ -208,7 +221,9 @@ def test_resume_refuses_changed_config_or_urdf(tmp_path, capsys):
     arm = tmp_path / "arm.urdf"
     arm.write_text(pidga.paper_robot().urdf_xml)
     out = tmp_path / "run"
-    code, _, _ = cli(capsys, "tune", "--robot", str(arm), "--out", str(out), "--generations", "2", "--population", "4", "--quiet")
+    code, _, _ = cli(
+        capsys, "tune", "--robot", str(arm), "--out", str(out), "--generations", "2", "--population", "4", "--quiet"
+    )
     assert code == 0
     code, _, err = cli(capsys, "tune", "--resume", str(out), "--seed", "9")
     assert code == 2 and "option 'seed' was '0'" in err

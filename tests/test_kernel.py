@@ -9,7 +9,11 @@ import pidga
 
 CASES = {
     "paper": lambda: (pidga.paper_robot(), pidga.paper_task(), pidga.PIDConfig()),
-    "filter+period": lambda: (pidga.paper_robot(), pidga.paper_task(), pidga.PIDConfig(derivative_filter=0.02, control_period=0.002)),
+    "filter+period": lambda: (
+        pidga.paper_robot(),
+        pidga.paper_task(),
+        pidga.PIDConfig(derivative_filter=0.02, control_period=0.002),
+    ),
     "unsaturated": lambda: (pidga.paper_robot(), pidga.paper_task(), pidga.PIDConfig(saturate=False)),
     "ur5 gravity": lambda: (pidga.load_robot("ur5"), None, pidga.PIDConfig(gravity_feedforward=True)),
     "kinova continuous": lambda: (pidga.load_robot("kinova"), None, pidga.PIDConfig(derivative="measurement")),

@@ -3,9 +3,9 @@ from __future__ import annotations
 import numpy as np
 import pinocchio as pin
 import pytest
+from paper_model import coriolis, gravity, mass_matrix
 
 import pidga
-from paper_model import coriolis, gravity, mass_matrix
 
 
 def test_paper_arm_matches_closed_form(arm, rng):

@@ -2,9 +2,9 @@ from __future__ import annotations
 
 import numpy as np
 import pytest
+from paper_model import reference_ise
 
 import pidga
-from paper_model import reference_ise
 from pidga.presets import PAPER_GA, PAPER_PID1, PAPER_Q0, PAPER_TARGET
 
 
@@ -118,7 +118,9 @@ def test_unstable_gains_diverge_with_finite_results(arm):
     m = pidga.compute_metrics(res)
     assert m.row(0)["diverged"] is True and np.isfinite(m.row(0)["ise"])
     # The healthy individual is unaffected by its diverging neighbour.
-    alone = pidga.simulate(arm, pidga.Gains.from_vector(PAPER_PID1), pidga.paper_task(), pidga.PIDConfig(saturate=False))
+    alone = pidga.simulate(
+        arm, pidga.Gains.from_vector(PAPER_PID1), pidga.paper_task(), pidga.PIDConfig(saturate=False)
+    )
     np.testing.assert_allclose(res.ise[1], alone.ise[0], rtol=1e-12)
 
 

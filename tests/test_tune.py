@@ -57,8 +57,12 @@ def test_objective_penalties_and_divergence_grading():
     with_os = Objective(overshoot_weight=0.01)(res)
     assert with_os[0] > plain[0]
     # Two failures: the one that survived longer costs less.
-    early = pidga.SimResult(**{**res.__dict__, "diverged_time": np.array([0.0, 0.01]), "diverged": np.array([True, True])})
-    late = pidga.SimResult(**{**res.__dict__, "diverged_time": np.array([0.0, 4.0]), "diverged": np.array([True, True])})
+    early = pidga.SimResult(
+        **{**res.__dict__, "diverged_time": np.array([0.0, 0.01]), "diverged": np.array([True, True])}
+    )
+    late = pidga.SimResult(
+        **{**res.__dict__, "diverged_time": np.array([0.0, 4.0]), "diverged": np.array([True, True])}
+    )
     assert Objective()(late)[1] < Objective()(early)[1]
 
 

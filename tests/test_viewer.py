@@ -9,11 +9,10 @@ import subprocess
 import sys
 import time
 
-import numpy as np
 import pytest
+from browser import changed_fraction, page, require_browser, wait_for_scene
 
 import pidga
-from browser import changed_fraction, page, require_browser, wait_for_scene
 from pidga.presets import PAPER_GA
 from pidga.viewer import Rollout, ViewConfig, build_animation, export_html, geometry_model
 
@@ -105,7 +104,9 @@ def test_live_server_serves_renders_and_stops():
     require_browser()
     proc = subprocess.Popen(
         [sys.executable, "-m", "pidga.cli", "view", "--compare", ",".join(map(str, PAPER_GA))],
-        stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True,
+        stdout=subprocess.PIPE,
+        stderr=subprocess.PIPE,
+        text=True,
     )
     try:
         line = proc.stdout.readline()
