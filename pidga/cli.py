@@ -26,6 +26,9 @@ from .controller import Gains, PIDConfig
 from .exceptions import ConfigError, PidgaError
 from .ga import (
     BlendCrossover,
+    Crossover,
+    Mutation,
+    Selection,
     GAConfig,
     GaussianMutation,
     PolynomialMutation,
@@ -453,19 +456,24 @@ def ga_config_from(args: argparse.Namespace, defaults: dict[str, Any] = TUNE_DEF
     def whole(name: str, minimum: int = 0) -> int:
         return parse_int(_opt(args, name, defaults), "--" + name.replace("_", "-"), minimum)
 
-    selection = {
-        "tournament": lambda: Tournament(size=whole("tournament_size", 1)),
-        "rank": lambda: Rank(),
-        "roulette": lambda: Roulette(),
-    }[_opt(args, "selection", defaults)]()
-    crossover = {
-        "blend": lambda: BlendCrossover(alpha=num("blend_alpha")),
-        "sbx": lambda: SBXCrossover(eta=num("sbx_eta")),
-    }[_opt(args, "crossover", defaults)]()
-    mutation = {
-        "polynomial": lambda: PolynomialMutation(eta=num("mutation_eta")),
-        "gaussian": lambda: GaussianMutation(scale=num("mutation_scale")),
-    }[_opt(args, "mutation", defaults)]()
+    selection: Selection
+    name = _opt(args, "selection", defaults)
+    if name == "tournament":
+        selection = Tournament(size=whole("tournament_size", 1))
+    elif name == "rank":
+        selection = Rank()
+    else:
+        selection = Roulette()
+    crossover: Crossover
+    if _opt(args, "crossover", defaults) == "blend":
+        crossover = BlendCrossover(alpha=num("blend_alpha"))
+    else:
+        crossover = SBXCrossover(eta=num("sbx_eta"))
+    mutation: Mutation
+    if _opt(args, "mutation", defaults) == "polynomial":
+        mutation = PolynomialMutation(eta=num("mutation_eta"))
+    else:
+        mutation = GaussianMutation(scale=num("mutation_scale"))
     target = _opt(args, "target_cost", defaults)
     max_time = _opt(args, "max_time", defaults)
     return GAConfig(
@@ -667,8 +675,8 @@ def cmd_tune(args: argparse.Namespace, parser: argparse.ArgumentParser) -> int:
     digest = urdf_hash(problem.preset.robot.urdf_xml)
     ga = new_ga(config)
     if checkpoint is not None:
-        compare_options(checkpoint["options"], options, resume)
-        check_urdf(checkpoint["urdf_sha256"], digest, problem.preset.robot.source, resume)
+        compare_options(checkpoint["options"], options, str(resume))
+        check_urdf(checkpoint["urdf_sha256"], digest, problem.preset.robot.source, str(resume))
         ga.restore(checkpoint["ga"])
     out = _opt(args, "out", TUNE_DEFAULTS)
     quiet = bool(_opt(args, "quiet", TUNE_DEFAULTS)) or bool(_opt(args, "json", TUNE_DEFAULTS))

@@ -57,7 +57,7 @@ def jsonable(value: Any) -> Any:
     return value
 
 
-def atomic_write(path: str | os.PathLike[str], write: Callable[[IO[bytes]], None]) -> Path:
+def atomic_write(path: str | os.PathLike[str], write: Callable[[IO[bytes]], object]) -> Path:
     """Write a file through ``write(handle)`` into a temporary file, then rename it into place."""
     target = Path(path)
     target.parent.mkdir(parents=True, exist_ok=True)

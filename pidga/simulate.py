@@ -216,7 +216,7 @@ class _Rollout:
         self.has_cont = self.cont.size > 0
 
         self.th = np.tile(task.q0, (B, 1))
-        self.v = np.tile(task.v0, (B, 1))
+        self.v = np.tile(task.v0 if task.v0 is not None else np.zeros(n), (B, 1))
         self.q_pin = robot.to_pin_q(self.th) if self.has_cont else self.th
         self.X = np.zeros((B, 3, n))  # rows: error, integral of the error, derivative term
         self.K = np.stack([gains.kp, gains.ki, gains.kd], axis=1)
@@ -403,7 +403,7 @@ class _Rollout:
                 np.copyto(self.th_s, th)
                 np.copyto(self.v_s, v)
                 np.copyto(self.X_s[:, 1], z)
-                if self.f_s is not None:
+                if self.f_s is not None and self.filt is not None:
                     np.copyto(self.f_s, self.filt)
             else:
                 h = dt if s == 3 else 0.5 * dt
@@ -414,7 +414,7 @@ class _Rollout:
                 if self.continuous_law:
                     np.multiply(self.k_z[s - 1], h, out=self.X_s[:, 1])
                     self.X_s[:, 1] += z
-                    if self.f_s is not None:
+                    if self.f_s is not None and self.filt is not None and self.k_f is not None:
                         np.multiply(self.k_f[s - 1], h, out=self.f_s)
                         self.f_s += self.filt
             q_pin_s = self.th_s
@@ -428,7 +428,7 @@ class _Rollout:
                 else:
                     qr, vr = self.q_mid[k], self.v_mid[k]
                 self.error(self.th_s, qr, self.X_s[:, 0])
-                if self.f_s is not None:
+                if self.f_s is not None and self.k_f is not None:
                     # Filter state ODE: f' = (de - f) / T.
                     np.subtract(vr, self.v_s, out=self.k_f[s])
                     self.k_f[s] -= self.f_s
@@ -443,7 +443,7 @@ class _Rollout:
         v += w * (self.k_v[0] + 2.0 * self.k_v[1] + 2.0 * self.k_v[2] + self.k_v[3])
         if self.continuous_law:
             z += w * (self.k_z[0] + 2.0 * self.k_z[1] + 2.0 * self.k_z[2] + self.k_z[3])
-            if self.filt is not None:
+            if self.filt is not None and self.k_f is not None:
                 self.filt += w * (self.k_f[0] + 2.0 * self.k_f[1] + 2.0 * self.k_f[2] + self.k_f[3])
         self.check(v, k, th)
         if self.dead_any:

@@ -15,7 +15,7 @@ import os
 import xml.etree.ElementTree as ET
 from dataclasses import dataclass
 from pathlib import Path
-from typing import TYPE_CHECKING
+from typing import TYPE_CHECKING, Any
 
 import numpy as np
 
@@ -193,7 +193,7 @@ def check_urdf(urdf: yourdfpy.URDF, source: str = "<urdf string>") -> None:
         raise RobotError(source, "has no movable joint (revolute, continuous or prismatic)")
 
 
-def _number(value: object, default: float) -> float:
+def _number(value: Any, default: float) -> float:
     if value is None:
         return default
     return float(value)  # yourdfpy keeps <dynamics> values as strings

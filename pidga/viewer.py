@@ -193,6 +193,13 @@ class Scene:
         self.vis["/Cameras/default/rotated/<object>"].set_property("position", [x, z, -y])
 
 
+def _positions(r: Rollout) -> np.ndarray:
+    """Recorded joint positions ``(T, n)`` of a rollout."""
+    if r.result.q is None:
+        raise ViewerError(f"rollout '{r.label}' was simulated without recording (record=False)")
+    return r.result.q[r.index]
+
+
 def build_animation(
     robot: Robot,
     vis: Any,
@@ -221,7 +228,7 @@ def build_animation(
         if target is not None:
             scene.add(f"{r.label}_target", GHOST, offset)
             scene.pose(f"{r.label}_target", np.asarray(target, dtype=float))
-        scene.pose(r.label, r.result.q[r.index, 0])
+        scene.pose(r.label, _positions(r)[0])
     span = gap * (m - 1)
     # Meshcat's camera has a 75 degree vertical field of view; frame the row of robots.
     d = 0.42 * (span + 2.5 * size)
@@ -236,7 +243,7 @@ def build_animation(
         with anim.at_frame(vis, f) as frame:
             for r in rollouts:
                 k = min(int(round(t / r.result.dt)), r.result.t.size - 1)
-                scene.pose(r.label, r.result.q[r.index, k], frame)
+                scene.pose(r.label, _positions(r)[k], frame)
     vis.set_animation(anim, play=True, repetitions=1)
     return scene
 
