@@ -27,14 +27,14 @@ from .exceptions import ConfigError, PidgaError
 from .ga import (
     BlendCrossover,
     Crossover,
-    Mutation,
-    Selection,
     GAConfig,
     GaussianMutation,
+    Mutation,
     PolynomialMutation,
     Rank,
     Roulette,
     SBXCrossover,
+    Selection,
     Tournament,
 )
 from .metrics import Metrics, compute_metrics
