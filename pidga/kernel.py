@@ -232,8 +232,7 @@ def run_euler(ro: _Rollout) -> None:
     I[I_CONT] = ro.has_cont
     W[ALV, :, 0] = 1.0
     W[DTV, :, 0] = ro.t[-1]
-    T = ro.steps + 1
-    R = np.zeros((4, B, T, n)) if ro.config.record else np.zeros((4, 1, 1, 1))
+    R = ro.rec_all if ro.config.record else np.zeros((4, 1, 1, 1))
     RV = np.stack([ro.q_ref, ro.v_ref_used])
 
     gr_ = W[GR]
@@ -267,6 +266,3 @@ def run_euler(ro: _Rollout) -> None:
             ro.first[name] = W[F0 + i].copy()
             if not ro.alive.all():
                 ro.frozen[name] = W[FR + i].copy()
-    if ro.config.record:
-        for slot, key in enumerate(("q", "v", "tau", "e")):
-            ro.rec[key] = R[slot]

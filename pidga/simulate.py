@@ -262,7 +262,9 @@ class _Rollout:
 
         if config.record:
             shape = (B, steps + 1, n)
-            self.rec = {key: np.empty(shape) for key in ("q", "v", "tau", "e")}
+            # One block (4, B, T, n): the numba kernel writes it directly, the numpy loop by name.
+            self.rec_all = np.empty((4, *shape))
+            self.rec = dict(zip(("q", "v", "tau", "e"), self.rec_all, strict=True))
         if config.integrator == "rk4":
             self.k_th = [np.empty((B, n)) for _ in range(4)]
             self.k_v = [np.empty((B, n)) for _ in range(4)]
