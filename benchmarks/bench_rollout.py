@@ -170,7 +170,6 @@ def main(argv: list[str] | None = None) -> int:
     ap.add_argument("--repeats", type=int, default=9)
     ap.add_argument("--steps", type=int, default=2000)
     ap.add_argument("--quick", action="store_true", help="fewer repeats, no Dask, no tuning run")
-    ap.add_argument("--kernel", default="auto", choices=("auto", "numba", "numpy"))
     args = ap.parse_args(argv)
     repeats = 3 if args.quick else args.repeats
     arm, ur5 = pidga.paper_robot(), pidga.load_robot("ur5")
@@ -178,7 +177,7 @@ def main(argv: list[str] | None = None) -> int:
     rows = []
     for label, robot, B in (("2link", arm, 20), ("2link", arm, 200), ("ur5", ur5, 200)):
         a, b, ratio = paired(
-            floor_fn(robot, B, args.steps), pidga_fn(robot, B, args.steps, kernel=args.kernel), repeats
+            floor_fn(robot, B, args.steps), pidga_fn(robot, B, args.steps), repeats
         )
         c = naive(robot, B, args.steps, repeats) if B == 200 else float("nan")
         key = f"{label}_b{B}"

@@ -1,4 +1,4 @@
-"""Independent per-joint PID control: gains over a population and the controller's options.
+"""Independent per-joint PID control: the gains, the options, and the control law itself.
 
 The control law for joint ``i`` of individual ``b``, with error ``e = q_ref - q``:
 
@@ -6,6 +6,12 @@ The control law for joint ``i`` of individual ``b``, with error ``e = q_ref - q`
 
 saturated at the joint's effort limit. Gains carry a leading population axis ``(B, n)``; one
 controller is a batch of one.
+
+The law is written once, here, as small compiled functions (:func:`pid_law`,
+:func:`control_sample`, the derivative filter, the tracking error) that every integrator of
+:mod:`pidga.integrators` calls. Their state is a record per individual and joint
+(:data:`STATE`) and their options one record (:data:`SETTINGS`), so the names a reader sees
+here are the names the compiled loop uses.
 """
 
 from __future__ import annotations
@@ -15,6 +21,7 @@ from collections.abc import Sequence
 from dataclasses import dataclass
 
 import numpy as np
+from numba import njit
 
 from .exceptions import ConfigError
 
@@ -147,3 +154,138 @@ class PIDConfig:
                 "control_period", f"{self.control_period} s is not a whole multiple of the time step {dt} s"
             )
         return int(k)
+
+
+# --- the law, as the compiled simulator runs it ------------------------------------------------
+
+#: Controller options, as the compiled loop reads them (one record per simulation).
+SETTINGS = np.dtype(
+    [
+        ("period_steps", np.int64),  # physics steps per controller update
+        ("period", np.float64),  # controller period [s]
+        ("filter", np.uint8),  # derivative low-pass filter on
+        ("filter_alpha", np.float64),  # discrete filter gain period / (T + period)
+        ("filter_time_constant", np.float64),  # T [s]
+        ("saturate", np.uint8),
+        ("anti_windup", np.uint8),
+        ("gravity_feedforward", np.uint8),
+    ]
+)
+
+#: Controller state of one individual on one joint.
+STATE = np.dtype(
+    [
+        ("kp", np.float64),
+        ("ki", np.float64),
+        ("kd", np.float64),
+        ("error", np.float64),  # e = q_ref - q at the last sample [rad or m]
+        ("integral", np.float64),  # integral of e [rad*s or m*s]
+        ("filtered", np.float64),  # low-passed derivative term [rad/s or m/s]
+        ("torque", np.float64),  # commanded torque after saturation, held between updates [N*m or N]
+    ]
+)
+
+_TWO_PI = 2.0 * math.pi
+
+
+def settings(config: PIDConfig, dt: float) -> np.ndarray:
+    """The :data:`SETTINGS` record of ``config`` at physics step ``dt`` [s]."""
+    rec = np.zeros(1, dtype=SETTINGS)
+    per = config.steps_per_update(dt)
+    period = per * dt
+    rec["period_steps"] = per
+    rec["period"] = period
+    rec["filter"] = config.derivative_filter > 0
+    rec["filter_alpha"] = period / (config.derivative_filter + period) if config.derivative_filter > 0 else 1.0
+    rec["filter_time_constant"] = config.derivative_filter
+    rec["saturate"] = config.saturate
+    rec["anti_windup"] = config.saturate and config.anti_windup
+    rec["gravity_feedforward"] = config.gravity_feedforward
+    return rec
+
+
+def initial_state(gains: Gains) -> np.ndarray:
+    """Controller state ``(B, n)`` at rest with these gains."""
+    state = np.zeros((gains.batch, gains.n), dtype=STATE)
+    state["kp"], state["ki"], state["kd"] = gains.kp, gains.ki, gains.kd
+    return state
+
+
+@njit(cache=True, nogil=True)
+def tracking_error(q_ref: float, q: float, continuous: bool) -> float:  # pragma: no cover - compiled
+    """``q_ref - q``, wrapped into [-pi, pi) on a continuous joint."""
+    e = q_ref - q
+    if continuous:
+        e = ((e + math.pi) % _TWO_PI) - math.pi
+    return e
+
+
+@njit(cache=True, nogil=True)
+def pid_law(
+    kp: float,
+    ki: float,
+    kd: float,
+    e: float,
+    z: float,
+    de: float,
+    feedforward: float,
+    alive: bool,
+    saturate: bool,
+    limit: float,
+    anti_windup: bool,
+) -> tuple[float, float]:  # pragma: no cover - compiled
+    """PID torque after saturation and the rate of the integral state.
+
+    Args:
+        kp, ki, kd: Gains.
+        e: Error [rad or m]; ``z`` its integral; ``de`` the derivative term [rad/s or m/s].
+        feedforward: Torque added to the PID output (gravity) [N*m or N].
+        alive: False for a diverged individual, whose torque is 0.
+        saturate, limit: Clip at +-``limit`` [N*m or N].
+        anti_windup: Clamping: no integration while saturated and pushing further the same way.
+
+    Returns:
+        ``(torque, dz)``: the torque applied and ``dz/dt`` of the integral state.
+    """
+    u = kp * e + ki * z + kd * de
+    u += feedforward
+    if not alive:
+        u = 0.0
+    torque = u
+    dz = e
+    if saturate:
+        torque = min(max(u, -limit), limit)
+        if anti_windup and torque != u and e * u > 0:
+            dz = 0.0
+    return torque, dz
+
+
+@njit(cache=True, nogil=True)
+def filter_rate(filtered: float, de: float, time_constant: float) -> float:  # pragma: no cover - compiled
+    """Rate of the first-order derivative filter, ``(de - f) / T``, for continuous-time integrators."""
+    return (de - filtered) / time_constant
+
+
+@njit(cache=True, nogil=True)
+def control_sample(
+    c, cfg, e: float, v_ref: float, v: float, feedforward: float, alive: bool, limit: float, update: bool
+) -> None:  # pragma: no cover - compiled
+    """The controller at one sample: error ``e`` in, ``c.torque`` out.
+
+    ``c`` is a :data:`STATE` record, ``cfg`` the :data:`SETTINGS` record. With ``update`` (a
+    control instant of the sampled controller) the derivative filter and the integral advance
+    by one period; without it (a continuous-time integrator, which integrates them itself) the
+    law is only evaluated.
+    """
+    c.error = e
+    de = v_ref - v
+    if cfg.filter:
+        if update:
+            c.filtered = c.filtered + (de - c.filtered) * cfg.filter_alpha
+        de = c.filtered
+    torque, dz = pid_law(
+        c.kp, c.ki, c.kd, e, c.integral, de, feedforward, alive, cfg.saturate != 0, limit, cfg.anti_windup != 0
+    )
+    c.torque = torque
+    if update:
+        c.integral += dz * cfg.period

@@ -1,9 +1,12 @@
-"""Batched forward dynamics and gravity on Pinocchio, allocated once per simulation.
+"""The plant: batched forward dynamics and gravity on Pinocchio, and joint friction.
 
 ``pin.ModelPool`` + ``pin.abaInParallel`` advance a whole population in one C++ call where the
 Pinocchio build has them (the PyPI wheel does); otherwise a plain loop over ``pin.aba`` gives
 the same numbers. Arrays are batch-first and C-ordered ``(B, nv)``, whose transpose is the
 Fortran-ordered ``(nv, B)`` view Pinocchio's parallel functions take without a copy.
+
+Joint friction (the URDF's ``<dynamics damping friction>``) is written once, in
+:func:`applied_torque`, which every integrator calls between the controller and the ABA.
 """
 
 from __future__ import annotations
@@ -11,9 +14,16 @@ from __future__ import annotations
 import os
 from collections.abc import Callable
 from functools import partial
+from typing import TYPE_CHECKING
+
+import math
 
 import numpy as np
 import pinocchio as pin
+from numba import njit
+
+if TYPE_CHECKING:
+    from .robot import Robot
 
 HAS_PARALLEL = hasattr(pin, "ModelPool") and hasattr(pin, "abaInParallel")
 
@@ -72,3 +82,74 @@ class BatchDynamics:
             for i in range(self.batch):
                 out[i] = pin.computeGeneralizedGravity(self.model, self._data, q[i])
         return out
+
+
+# --- the joints, as the compiled simulator reads them -----------------------------------------
+
+#: Per-joint plant parameters (one record per controlled joint).
+JOINT = np.dtype(
+    [
+        ("effort_limit", np.float64),  # [N*m or N]; the largest float where the URDF gives none
+        ("damping", np.float64),  # viscous friction [N*m*s/rad or N*s/m]
+        ("friction", np.float64),  # Coulomb friction level [N*m or N]
+        ("coulomb_velocity", np.float64),  # velocity scale of the smoothed Coulomb term [rad/s or m/s]
+        ("continuous", np.uint8),  # unbounded revolute joint: two entries (cos, sin) in Pinocchio's q
+        ("q_index", np.int64),  # index of the joint's first entry in Pinocchio's q
+    ]
+)
+
+#: Plant-wide switches (one record): which friction terms and joint kinds are present at all.
+PLANT = np.dtype([("damping", np.uint8), ("friction", np.uint8), ("continuous", np.uint8)])
+
+
+def coulomb_velocities(
+    friction: np.ndarray, damping: np.ndarray, inverse_mass_diagonal: np.ndarray, dt: float, base: float
+) -> np.ndarray:
+    """Velocity scale of the smoothed Coulomb friction ``friction * tanh(v / vs)`` per joint.
+
+    ``tanh(v / vs)`` has slope ``friction / vs`` at rest: on a light joint that is stiffer than
+    an explicit step can follow. ``vs`` is widened there so that
+    ``dt * (damping + slope) * Minv_jj`` stays below 1.5 (explicit Euler's limit is 2); the
+    friction level is unchanged, only the stick-slip transition is softened.
+    """
+    budget = np.maximum(1.5 / dt - damping * inverse_mass_diagonal, 0.1 / dt)
+    return np.maximum(base, friction * inverse_mass_diagonal / budget)
+
+
+def joint_table(robot: Robot, coulomb_velocity: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+    """The :data:`JOINT` records ``(n,)`` and the :data:`PLANT` record of a robot."""
+    limit = np.asarray(robot.effort_limit, dtype=float)
+    joints = np.zeros(len(limit), dtype=JOINT)
+    joints["effort_limit"] = np.where(np.isfinite(limit), limit, np.finfo(float).max)
+    joints["damping"] = robot.damping
+    joints["friction"] = robot.friction
+    joints["coulomb_velocity"] = coulomb_velocity
+    joints["continuous"] = robot.continuous
+    joints["q_index"] = robot.q_index
+    plant = np.zeros(1, dtype=PLANT)
+    plant["damping"] = bool(np.any(joints["damping"] != 0))
+    plant["friction"] = bool(np.any(joints["friction"] != 0))
+    plant["continuous"] = bool(np.any(joints["continuous"]))
+    return joints, plant
+
+
+@njit(cache=True, nogil=True)
+def applied_torque(command: float, v: float, joint, plant) -> float:  # pragma: no cover - compiled
+    """Torque reaching the joint: the command minus viscous and smoothed Coulomb friction at ``v``."""
+    tau = command
+    if plant.damping:
+        tau -= joint.damping * v
+    if plant.friction:
+        tau -= joint.friction * math.tanh(v / joint.coulomb_velocity)
+    return tau
+
+
+@njit(cache=True, nogil=True)
+def set_configuration(q_pin_row, joint, q: float) -> None:  # pragma: no cover - compiled
+    """Write joint coordinate ``q`` into a row of Pinocchio's configuration (cos, sin if continuous)."""
+    i = joint.q_index
+    if joint.continuous:
+        q_pin_row[i] = math.cos(q)
+        q_pin_row[i + 1] = math.sin(q)
+    else:
+        q_pin_row[i] = q

@@ -10,10 +10,17 @@ from __future__ import annotations
 
 import math
 from dataclasses import dataclass
+from typing import TYPE_CHECKING
 
 import numpy as np
+from numba import njit
 
-from .simulate import SimResult
+if TYPE_CHECKING:
+    from .simulate import SimResult
+
+#: The integral costs the simulator accumulates while it runs, in the order of
+#: :func:`integrand`'s ``kind``.
+INTEGRALS = ("ise", "iae", "itae", "itse", "effort")
 
 #: Settling band, as a fraction of the step.
 SETTLING_BAND = 0.02
@@ -21,6 +28,23 @@ SETTLING_BAND = 0.02
 RISE_LOW, RISE_HIGH = 0.1, 0.9
 #: Steps smaller than this [rad or m] are treated as no step: overshoot 0, times 0.
 MIN_STEP = 1e-9
+
+
+@njit(cache=True, nogil=True)
+def integrand(kind: int, e: float, tau: float, t: float) -> float:  # pragma: no cover - compiled
+    """The integrand of cost ``INTEGRALS[kind]`` at one sample: error ``e``, torque ``tau``, time ``t``.
+
+    ``ise`` e^2, ``iae`` |e|, ``itae`` t|e|, ``itse`` t e^2, ``effort`` tau^2.
+    """
+    if kind == 0:
+        return e * e
+    if kind == 1:
+        return abs(e)
+    if kind == 2:
+        return abs(e) * t
+    if kind == 3:
+        return e * e * t
+    return tau * tau
 
 
 def _trapz(t: np.ndarray, f: np.ndarray) -> np.ndarray:

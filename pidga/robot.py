@@ -108,6 +108,14 @@ class Robot:
         return np.array([t == "continuous" for t in self.joint_types], dtype=bool)
 
     @property
+    def q_index(self) -> np.ndarray:
+        """Index of each joint's first entry in Pinocchio's configuration vector ``(n,)``."""
+        index = np.zeros(self.n, dtype=np.int64)
+        index[self._q_simple[1]] = self._q_simple[0]
+        index[self._q_cont[1]] = self._q_cont[0]
+        return index
+
+    @property
     def has_continuous(self) -> bool:
         """Whether any controlled joint is continuous (so ``nq != nv``)."""
         return bool(self.continuous.any())

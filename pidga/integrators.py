@@ -1,0 +1,301 @@
+"""Time stepping of a :class:`~pidga.rollout.Rollout`: semi-implicit Euler and RK4.
+
+Each time step is Pinocchio's batched ABA (C++, called from Python) and one compiled pass over
+the batch that calls the laws of the other modules: :func:`pidga.controller.control_sample`
+and :func:`~pidga.controller.pid_law`, :func:`pidga.dynamics.applied_torque`,
+:func:`pidga.accumulators.accumulate`. Nothing here restates a law; this module only orders
+them in time.
+
+``"euler"`` is semi-implicit (symplectic) Euler, kick then drift, on a staggered grid: the
+velocity lives at half steps, so the first kick is a half kick. Without it, kick-then-drift
+samples every position half a step early, which biases the ISE by about ``dt/2 * e(0)^2``
+(-0.9 % for the paper's GA gains at 1 ms; -0.3 % with it). It keeps explicit Euler's
+stability limit for damping, ``dt * c / m < 2``.
+
+``"rk4"`` integrates the closed loop (the PID's integral and filter states included) with the
+controller evaluated at every stage; with a ``control_period`` longer than the step the
+torque is held (zero-order hold) and the controller runs on its own clock.
+"""
+
+from __future__ import annotations
+
+import math
+from collections.abc import Callable
+from typing import Any
+
+import numba
+from numba import njit
+
+from .accumulators import accumulate, close_at_divergence
+from .controller import control_sample, filter_rate, pid_law, tracking_error
+from .dynamics import applied_torque, set_configuration
+from .rollout import RK4_STAGE, Rollout
+
+INTEGRATORS = ("euler", "rk4")
+
+
+def compiled(fn: Any, *args: Any) -> Callable[..., None]:
+    """``fn`` compiled for these arguments' types, as a callable without numba's dispatch.
+
+    The hot loop calls a step once per time step with the same arrays; skipping the per-call
+    type check saves about 30 ns per argument. Falls back to ``fn`` itself where the numba
+    version has no ``overloads[...].entry_point``.
+    """
+    signature = tuple(numba.typeof(a) for a in args)
+    try:
+        fn.compile(signature)
+        return fn.overloads[signature].entry_point  # type: ignore[no-any-return]
+    except (AttributeError, KeyError, TypeError):
+        return fn  # type: ignore[no-any-return]
+
+
+# --- what happens at a sample, whatever the integrator ----------------------------------------
+
+
+@njit(cache=True, nogil=True)
+def _sample_row(b, k, v, tau, gravity, state, alive, joints, cfg, reference, samples, evaluate, update):  # pragma: no cover
+    """Sample ``k`` of individual ``b``: error, controller (when ``evaluate``), record, costs,
+    and the torque that reaches the joints until the next sample."""
+    t = k * cfg.dt
+    feedforward = cfg.controller.gravity_feedforward != 0
+    for j in range(state.shape[1]):
+        s = state[b, j]
+        c = s.controller
+        jp = joints[j]
+        ref = reference[k, j]
+        vj = v[b, j]
+        e = tracking_error(ref.q, s.q, jp.plant.continuous != 0)
+        c.error = e
+        if evaluate:
+            ff = gravity[b, j] if feedforward else 0.0
+            control_sample(c, cfg.controller, e, ref.v, vj, ff, alive, jp.plant.effort_limit, update)
+        if cfg.record:
+            r = samples[b, k, j]
+            r.q = s.q
+            r.v = vj
+            r.tau = c.torque
+            r.e = e
+        accumulate(s.costs, cfg.costs, e, c.torque, s.q, jp.goal, t, k == 0)
+        tau[b, j] = applied_torque(c.torque, vj, jp.plant, cfg.plant)
+
+
+@njit(cache=True, nogil=True)
+def _diverge(b, individuals, state, cfg, t):  # pragma: no cover - compiled
+    """Stop individual ``b`` at time ``t``, its last good sample."""
+    ind = individuals[b]
+    ind.alive = 0
+    ind.diverged_time = t
+    for j in range(state.shape[1]):
+        s = state[b, j]
+        close_at_divergence(s.costs, cfg.costs, s.controller.error, s.controller.torque, t)
+
+
+@njit(cache=True, nogil=True)
+def sample(k, v, tau, gravity, state, individuals, joints, settings, reference, samples, evaluate, update):  # pragma: no cover
+    """Sample ``k`` of every individual (see :func:`_sample_row`)."""
+    cfg = settings[0]
+    for b in range(state.shape[0]):
+        alive = individuals[b].alive != 0
+        _sample_row(b, k, v, tau, gravity, state, alive, joints, cfg, reference, samples, evaluate, update)
+
+
+# --- semi-implicit Euler -----------------------------------------------------------------------
+
+
+@njit(cache=True, nogil=True)
+def euler_step(
+    k0, advance, control, q_pin, v, a, tau, gravity, state, individuals, joints, settings, reference, samples
+):  # pragma: no cover - compiled
+    """One pass over the batch: with ``advance``, kick the velocities by the ABA accelerations
+    ``a``, check divergence and drift the positions from sample ``k0``; with ``control``, run
+    sample ``k0 + 1``. Both in one call (one dispatch, each new position controlled while
+    still in registers) unless gravity feed-forward needs Pinocchio's RNEA in between.
+    ``euler_step(-1, False, True, ...)`` runs sample 0."""
+    cfg = settings[0]
+    dt = cfg.dt
+    h = 0.5 * dt if k0 == 0 else dt
+    k = k0 + 1
+    vmax = cfg.costs.max_velocity
+    update = k % cfg.controller.period_steps == 0
+    for b in range(state.shape[0]):
+        if advance:
+            bad = False
+            for j in range(state.shape[1]):
+                vn = v[b, j] + a[b, j] * h
+                v[b, j] = vn
+                if not abs(vn) <= vmax:
+                    bad = True
+            if bad and individuals[b].alive != 0:
+                _diverge(b, individuals, state, cfg, k0 * dt)
+            if individuals[b].alive == 0:
+                for j in range(state.shape[1]):
+                    v[b, j] = 0.0
+                    a[b, j] = 0.0
+            for j in range(state.shape[1]):
+                s = state[b, j]
+                s.q = s.q + v[b, j] * dt
+                set_configuration(q_pin[b], joints[j].plant, s.q)
+        if control:
+            alive = individuals[b].alive != 0
+            _sample_row(b, k, v, tau, gravity, state, alive, joints, cfg, reference, samples, update, update)
+
+
+def run_euler(r: Rollout) -> None:
+    """Advance ``r`` over its horizon with semi-implicit Euler."""
+    arrays = (r.q_pin, r.v, r.a, r.tau, r.gravity, r.state, r.individuals, r.joints, r.settings)
+    arrays += (r.reference, r.samples)
+    step = compiled(euler_step, 0, True, True, *arrays)
+    aba = r.dynamics.aba_views(r.q_pin, r.v, r.tau, r.a)
+    feedforward = r.pid.gravity_feedforward
+    gravity = r.dynamics.gravity
+    if feedforward:
+        gravity(r.q_pin, r.gravity)
+    step(-1, False, True, *arrays)
+    for k in range(r.steps):
+        aba()
+        if feedforward:
+            step(k, True, False, *arrays)
+            gravity(r.q_pin, r.gravity)
+            step(k, False, True, *arrays)
+        else:
+            step(k, True, True, *arrays)
+
+
+# --- classic Runge-Kutta -----------------------------------------------------------------------
+
+
+@njit(cache=True, nogil=True)
+def rk4_stage_state(s_idx, q_pin_s, v_s, v, slopes, stages, state, joints, settings):  # pragma: no cover
+    """Stage ``s_idx``'s positions, velocities and controller states from the previous slopes."""
+    cfg = settings[0]
+    dt = cfg.dt
+    h = dt if s_idx == 3 else 0.5 * dt
+    for b in range(state.shape[0]):
+        for j in range(state.shape[1]):
+            g = stages[b, j]
+            s = state[b, j]
+            c = s.controller
+            if s_idx == 0:
+                g.q_prev = s.q
+                g.q = s.q
+                v_s[b, j] = v[b, j]
+                g.integral = c.integral
+                g.filtered = c.filtered
+            else:
+                g.q = g.dq[s_idx - 1] * h + s.q
+                v_s[b, j] = slopes[s_idx - 1, b, j] * h + v[b, j]
+                g.integral = g.dz[s_idx - 1] * h + c.integral
+                g.filtered = g.df[s_idx - 1] * h + c.filtered
+            set_configuration(q_pin_s[b], joints[j].plant, g.q)
+
+
+@njit(cache=True, nogil=True)
+def rk4_stage_law(
+    s_idx, k, v_s, tau, gravity, stages, state, individuals, joints, settings, reference, midpoint, on_stages
+):  # pragma: no cover - compiled
+    """Stage ``s_idx``'s torque (the law evaluated on the stage when ``on_stages``, else the
+    held sample torque) and the slopes of q, the integral and the filter."""
+    cfg = settings[0]
+    ccfg = cfg.controller
+    feedforward = ccfg.gravity_feedforward != 0
+    for b in range(state.shape[0]):
+        alive = individuals[b].alive != 0
+        for j in range(state.shape[1]):
+            g = stages[b, j]
+            c = state[b, j].controller
+            jp = joints[j]
+            vj = v_s[b, j]
+            torque = c.torque
+            if on_stages:
+                if s_idx == 0:
+                    ref = reference[k, j]
+                elif s_idx == 3:
+                    ref = reference[k + 1, j]
+                else:
+                    ref = midpoint[k, j]
+                e = tracking_error(ref.q, g.q, jp.plant.continuous != 0)
+                de = ref.v - vj
+                if ccfg.filter:
+                    g.df[s_idx] = filter_rate(g.filtered, de, ccfg.filter_time_constant)
+                    de = g.filtered
+                ff = gravity[b, j] if feedforward else 0.0
+                torque, dz = pid_law(
+                    c.kp,
+                    c.ki,
+                    c.kd,
+                    e,
+                    g.integral,
+                    de,
+                    ff,
+                    alive,
+                    ccfg.saturate != 0,
+                    jp.plant.effort_limit,
+                    ccfg.anti_windup != 0,
+                )
+                g.dz[s_idx] = dz
+            g.dq[s_idx] = vj
+            tau[b, j] = applied_torque(torque, vj, jp.plant, cfg.plant)
+
+
+@njit(cache=True, nogil=True)
+def rk4_combine(k, q_pin, v, slopes, stages, state, individuals, joints, settings, on_stages):  # pragma: no cover
+    """Combine the four stages into the state at sample ``k + 1``; stop diverging individuals."""
+    cfg = settings[0]
+    w = cfg.dt / 6.0
+    vmax = cfg.costs.max_velocity
+    for b in range(state.shape[0]):
+        bad = False
+        for j in range(state.shape[1]):
+            g = stages[b, j]
+            s = state[b, j]
+            s.q += w * (g.dq[0] + 2.0 * g.dq[1] + 2.0 * g.dq[2] + g.dq[3])
+            vn = v[b, j] + w * (slopes[0, b, j] + 2.0 * slopes[1, b, j] + 2.0 * slopes[2, b, j] + slopes[3, b, j])
+            v[b, j] = vn
+            if on_stages:
+                c = s.controller
+                c.integral += w * (g.dz[0] + 2.0 * g.dz[1] + 2.0 * g.dz[2] + g.dz[3])
+                if cfg.controller.filter:
+                    c.filtered += w * (g.df[0] + 2.0 * g.df[1] + 2.0 * g.df[2] + g.df[3])
+            if not (abs(vn) <= vmax and math.isfinite(s.q)):
+                bad = True
+        if bad and individuals[b].alive != 0:
+            _diverge(b, individuals, state, cfg, k * cfg.dt)
+        for j in range(state.shape[1]):
+            s = state[b, j]
+            if individuals[b].alive == 0:
+                s.q = stages[b, j].q_prev
+                v[b, j] = 0.0
+            set_configuration(q_pin[b], joints[j].plant, s.q)
+
+
+def run_rk4(r: Rollout) -> None:
+    """Advance ``r`` over its horizon with classic RK4."""
+    import numpy as np
+
+    B, n = r.B, r.n
+    stages = np.zeros((B, n), dtype=RK4_STAGE)
+    slopes = np.zeros((4, B, n))  # dv/dt at each stage: ABA's output, contiguous per stage
+    q_pin_s = np.empty_like(r.q_pin)
+    v_s = np.empty_like(r.v)
+    on_stages = r.continuous_law
+    per = int(r.settings["controller"]["period_steps"][0])
+    feedforward = r.pid.gravity_feedforward
+    dyn = r.dynamics
+    common = (r.state, r.individuals, r.joints, r.settings)
+    for k in range(r.steps + 1):
+        evaluate = on_stages or k % per == 0
+        if feedforward and evaluate:
+            dyn.gravity(r.q_pin, r.gravity)
+        sample(k, r.v, r.tau, r.gravity, *common, r.reference, r.samples, evaluate, not on_stages)
+        if k == r.steps:
+            break
+        for s in range(4):
+            rk4_stage_state(s, q_pin_s, v_s, r.v, slopes, stages, r.state, r.joints, r.settings)
+            if feedforward and on_stages:
+                dyn.gravity(q_pin_s, r.gravity)
+            rk4_stage_law(s, k, v_s, r.tau, r.gravity, stages, *common, r.reference, r.midpoint, on_stages)
+            dyn.aba(q_pin_s, v_s, r.tau, slopes[s])
+        rk4_combine(k, r.q_pin, r.v, slopes, stages, *common, on_stages)
+
+
+RUNNERS: dict[str, Callable[[Rollout], None]] = {"euler": run_euler, "rk4": run_rk4}

@@ -1,0 +1,142 @@
+"""The arrays of one batched simulation, allocated once and named, that the integrators advance.
+
+A :class:`Rollout` composes the concepts of the simulator, each from its own module:
+
+- the plant (:mod:`pidga.dynamics`): Pinocchio's batched ABA and gravity, joint friction, and
+  the per-joint parameters (:data:`pidga.dynamics.JOINT`);
+- the controller (:mod:`pidga.controller`): gains and controller state per individual and
+  joint (:data:`pidga.controller.STATE`) and its options (:data:`pidga.controller.SETTINGS`);
+- the accumulators (:mod:`pidga.accumulators`): running costs, peaks and divergence.
+
+Their records are nested into the few arrays the compiled step takes (:data:`STATE`,
+:data:`JOINT`, :data:`SETTINGS`, :data:`REFERENCE`, :data:`SAMPLE`), next to the contiguous
+``(B, nq)`` and ``(B, nv)`` arrays that Pinocchio reads and writes in place.
+"""
+
+from __future__ import annotations
+
+from typing import TYPE_CHECKING
+
+import numpy as np
+
+from . import accumulators, controller, dynamics
+from .exceptions import ConfigError
+
+if TYPE_CHECKING:
+    from .controller import Gains, PIDConfig
+    from .robot import Robot
+    from .simulate import SimConfig
+    from .task import Task
+
+#: Everything that evolves per individual and joint: position, controller, costs.
+STATE = np.dtype([("q", np.float64), ("controller", controller.STATE), ("costs", accumulators.COSTS)])
+#: Everything fixed per joint: plant parameters and the goal overshoot is measured against.
+JOINT = np.dtype([("plant", dynamics.JOINT), ("goal", accumulators.GOAL)])
+#: Everything fixed for the run (one record).
+SETTINGS = np.dtype(
+    [
+        ("dt", np.float64),  # physics step [s]
+        ("record", np.uint8),  # store trajectories
+        ("controller", controller.SETTINGS),
+        ("plant", dynamics.PLANT),
+        ("costs", accumulators.SETTINGS),
+    ]
+)
+#: The reference at one sample and joint: position and the velocity the D term uses.
+REFERENCE = np.dtype([("q", np.float64), ("v", np.float64)])
+#: One recorded sample of one individual and joint.
+SAMPLE = np.dtype([("q", np.float64), ("v", np.float64), ("tau", np.float64), ("e", np.float64)])
+#: Per-joint scratch of the RK4 stages.
+RK4_STAGE = np.dtype(
+    [
+        ("q", np.float64),  # stage position
+        ("integral", np.float64),  # stage integral state
+        ("filtered", np.float64),  # stage filter state
+        ("dq", np.float64, (4,)),  # slopes of q, of the integral and of the filter at each stage
+        ("dz", np.float64, (4,)),
+        ("df", np.float64, (4,)),
+        ("q_prev", np.float64),  # state before the step, restored for a diverged individual
+    ]
+)
+
+
+def _reference(q: np.ndarray, v: np.ndarray) -> np.ndarray:
+    ref = np.zeros(q.shape, dtype=REFERENCE)
+    ref["q"], ref["v"] = q, v
+    return ref
+
+
+class Rollout:
+    """The state, parameters and buffers of one batched simulation.
+
+    Attributes (besides the arguments): ``steps`` time steps of ``dt`` [s]; ``t (T,)`` sample
+    times; ``state (B, n)`` :data:`STATE`; ``individuals (B,)`` fates; ``joints (n,)``
+    :data:`JOINT`; ``settings (1,)`` :data:`SETTINGS`; ``reference (T, n)`` and, for RK4's
+    half steps, ``midpoint (T-1, n)`` :data:`REFERENCE`; ``samples (B, T, n)`` :data:`SAMPLE`
+    when recording; Pinocchio's ``q_pin (B, nq)``, ``v``, ``a``, ``tau`` and ``gravity (B, n)``.
+    """
+
+    def __init__(self, robot: Robot, gains: Gains, task: Task, pid: PIDConfig, config: SimConfig) -> None:
+        dt = float(config.dt)
+        steps = int(round(task.duration / dt))
+        if steps < 1:
+            raise ConfigError("dt", f"{dt} s is longer than the duration {task.duration} s")
+        if abs(steps * dt - task.duration) > 1e-6 * task.duration:
+            raise ConfigError("dt", f"duration {task.duration} s is not a whole number of steps of {dt} s")
+        self.robot, self.task, self.pid, self.config = robot, task, pid, config
+        self.dt, self.steps = dt, steps
+        B, n = gains.batch, robot.n
+        self.B, self.n = B, n
+        self.t = np.arange(steps + 1) * dt
+        self.integrator = config.integrator
+        #: The controller runs on the integrator's stages (RK4 at every step) rather than sampled.
+        self.continuous_law = config.integrator == "rk4" and pid.steps_per_update(dt) == 1
+
+        q_ref, v_ref = task.reference.sample(self.t)
+        self.q_ref = np.ascontiguousarray(q_ref, dtype=float)
+        self.v_ref = np.ascontiguousarray(v_ref, dtype=float)
+        measured = pid.derivative == "measurement"
+        self.reference = _reference(self.q_ref, np.zeros_like(self.v_ref) if measured else self.v_ref)
+        if self.continuous_law:
+            q_mid, v_mid = task.reference.sample(self.t[:-1] + 0.5 * dt)
+            self.midpoint = _reference(q_mid, np.zeros_like(q_mid) if measured else v_mid)
+        else:
+            self.midpoint = self.reference[:1]
+
+        self.dynamics = dynamics.BatchDynamics(robot.model, B, threads=config.threads)
+        friction = np.asarray(robot.friction, dtype=float)
+        cv = np.full(n, config.coulomb_velocity)
+        if np.any(friction != 0):
+            minv = np.diag(robot.inverse_mass_matrix(task.q0))
+            cv = dynamics.coulomb_velocities(friction, robot.damping, minv, dt, config.coulomb_velocity)
+        plant_joints, plant = dynamics.joint_table(robot, cv)
+        self.joints = np.zeros(n, dtype=JOINT)
+        self.joints["plant"] = plant_joints
+        self.step_vector = self.q_ref[-1] - task.q0
+        self.joints["goal"] = accumulators.goal(task.q0, self.q_ref[-1])
+
+        self.settings = np.zeros(1, dtype=SETTINGS)
+        self.settings["dt"] = dt
+        self.settings["record"] = config.record
+        self.settings["controller"] = controller.settings(pid, dt)
+        if not np.isfinite(robot.effort_limit).any():
+            # Nothing to saturate at: the controller output is never clipped.
+            self.settings["controller"]["saturate"] = 0
+            self.settings["controller"]["anti_windup"] = 0
+        self.settings["plant"] = plant
+        self.settings["costs"] = accumulators.settings(config.integrals, config.max_velocity)
+        self.costs_settings = self.settings["costs"]
+
+        self.state = np.zeros((B, n), dtype=STATE)
+        self.state["q"] = task.q0
+        self.state["controller"] = controller.initial_state(gains)
+        costs, self.individuals = accumulators.initial(B, n, float(self.t[-1]))
+        self.state["costs"] = costs
+
+        # Pinocchio's arrays: C-ordered (B, .), whose transposes it reads and writes in place.
+        self.q_pin = np.ascontiguousarray(robot.to_pin_q(np.tile(task.q0, (B, 1))))
+        self.v = np.tile(np.asarray(task.v0, dtype=float), (B, 1))
+        self.a = np.zeros((B, n))
+        self.tau = np.zeros((B, n))
+        self.gravity = np.zeros((B, n))
+        self.samples = np.zeros((B, steps + 1, n) if config.record else (1, 1, 1), dtype=SAMPLE)
