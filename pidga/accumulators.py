@@ -67,11 +67,23 @@ def goal(q0: np.ndarray, final_reference: np.ndarray) -> np.ndarray:
     return rec
 
 
-@njit(cache=True, nogil=True)
-def accumulate(c, cfg, e: float, tau: float, q: float, g, t: float, first: bool) -> None:  # pragma: no cover
-    """Add the sample at time ``t`` (error ``e``, torque ``tau``, position ``q``) to ``c``."""
+@njit(cache=True, nogil=True, error_model="numpy")
+def mask(cfg) -> int:  # pragma: no cover - compiled
+    """The costs switched on in the :data:`SETTINGS` record, as bits ``1 << kind`` of one integer
+    (read once per compiled call and kept in a register)."""
+    m = 0
     for i in range(_K):
         if cfg.on[i]:
+            m |= 1 << i
+    return m
+
+
+@njit(cache=True, nogil=True, error_model="numpy", inline="always")
+def accumulate(c, on: int, e: float, tau: float, q: float, g, t: float, first: bool) -> None:  # pragma: no cover
+    """Add the sample at time ``t`` (error ``e``, torque ``tau``, position ``q``) to ``c``;
+    ``on`` is :func:`mask`."""
+    for i in range(_K):
+        if on & (1 << i):
             f = integrand(i, e, tau, t)
             c.running[i] += f
             if first:
@@ -84,15 +96,15 @@ def accumulate(c, cfg, e: float, tau: float, q: float, g, t: float, first: bool)
         c.excursion = x
 
 
-@njit(cache=True, nogil=True)
-def close_at_divergence(c, cfg, e: float, tau: float, t: float) -> None:  # pragma: no cover - compiled
+@njit(cache=True, nogil=True, error_model="numpy")
+def close_at_divergence(c, on: int, e: float, tau: float, t: float) -> None:  # pragma: no cover - compiled
     """Close the trapezoid at the last good sample (time ``t``): the sums stop there."""
     for i in range(_K):
-        if cfg.on[i]:
+        if on & (1 << i):
             c.frozen[i] = c.running[i] - 0.5 * integrand(i, e, tau, t)
 
 
-@njit(cache=True, nogil=True)
+@njit(cache=True, nogil=True, error_model="numpy")
 def finish(costs, individuals, cfg, dt: float, t: float, e, tau, out) -> None:  # pragma: no cover - compiled
     """The integrals ``out (K, B, n)`` from the sums, closed with the last sample ``e, tau`` at ``t``."""
     for b in range(costs.shape[0]):

@@ -17,6 +17,7 @@ here are the names the compiled loop uses.
 from __future__ import annotations
 
 import math
+from collections import namedtuple
 from collections.abc import Sequence
 from dataclasses import dataclass
 
@@ -187,6 +188,10 @@ STATE = np.dtype(
 
 _TWO_PI = 2.0 * math.pi
 
+#: :data:`SETTINGS` read into registers once per compiled call (records in memory are reloaded
+#: at every use, since the compiler cannot prove the state arrays do not alias them).
+Options = namedtuple("Options", "period filter filter_alpha filter_time_constant saturate anti_windup feedforward")
+
 
 def settings(config: PIDConfig, dt: float) -> np.ndarray:
     """The :data:`SETTINGS` record of ``config`` at physics step ``dt`` [s]."""
@@ -211,7 +216,21 @@ def initial_state(gains: Gains) -> np.ndarray:
     return state
 
 
-@njit(cache=True, nogil=True)
+@njit(cache=True, nogil=True, error_model="numpy")
+def options(cfg) -> Options:  # pragma: no cover - compiled
+    """The :data:`SETTINGS` record ``cfg`` as an :data:`Options` tuple of locals."""
+    return Options(
+        cfg.period,
+        cfg.filter != 0,
+        cfg.filter_alpha,
+        cfg.filter_time_constant,
+        cfg.saturate != 0,
+        cfg.anti_windup != 0,
+        cfg.gravity_feedforward != 0,
+    )
+
+
+@njit(cache=True, nogil=True, error_model="numpy", inline="always")
 def tracking_error(q_ref: float, q: float, continuous: bool) -> float:  # pragma: no cover - compiled
     """``q_ref - q``, wrapped into [-pi, pi) on a continuous joint."""
     e = q_ref - q
@@ -220,7 +239,7 @@ def tracking_error(q_ref: float, q: float, continuous: bool) -> float:  # pragma
     return e
 
 
-@njit(cache=True, nogil=True)
+@njit(cache=True, nogil=True, error_model="numpy", inline="always")
 def pid_law(
     kp: float,
     ki: float,
@@ -260,32 +279,30 @@ def pid_law(
     return torque, dz
 
 
-@njit(cache=True, nogil=True)
+@njit(cache=True, nogil=True, error_model="numpy", inline="always")
 def filter_rate(filtered: float, de: float, time_constant: float) -> float:  # pragma: no cover - compiled
     """Rate of the first-order derivative filter, ``(de - f) / T``, for continuous-time integrators."""
     return (de - filtered) / time_constant
 
 
-@njit(cache=True, nogil=True)
+@njit(cache=True, nogil=True, error_model="numpy", inline="always")
 def control_sample(
-    c, cfg, e: float, v_ref: float, v: float, feedforward: float, alive: bool, limit: float, update: bool
+    c, opt, e: float, v_ref: float, v: float, feedforward: float, alive: bool, limit: float, update: bool
 ) -> None:  # pragma: no cover - compiled
     """The controller at one sample: error ``e`` in, ``c.torque`` out.
 
-    ``c`` is a :data:`STATE` record, ``cfg`` the :data:`SETTINGS` record. With ``update`` (a
+    ``c`` is a :data:`STATE` record, ``opt`` the :data:`Options`. With ``update`` (a
     control instant of the sampled controller) the derivative filter and the integral advance
     by one period; without it (a continuous-time integrator, which integrates them itself) the
     law is only evaluated.
     """
     c.error = e
     de = v_ref - v
-    if cfg.filter:
+    if opt.filter:
         if update:
-            c.filtered = c.filtered + (de - c.filtered) * cfg.filter_alpha
+            c.filtered = c.filtered + (de - c.filtered) * opt.filter_alpha
         de = c.filtered
-    torque, dz = pid_law(
-        c.kp, c.ki, c.kd, e, c.integral, de, feedforward, alive, cfg.saturate != 0, limit, cfg.anti_windup != 0
-    )
+    torque, dz = pid_law(c.kp, c.ki, c.kd, e, c.integral, de, feedforward, alive, opt.saturate, limit, opt.anti_windup)
     c.torque = torque
     if update:
-        c.integral += dz * cfg.period
+        c.integral += dz * opt.period

@@ -12,6 +12,7 @@ Joint friction (the URDF's ``<dynamics damping friction>``) is written once, in
 from __future__ import annotations
 
 import os
+from collections import namedtuple
 from collections.abc import Callable
 from functools import partial
 from typing import TYPE_CHECKING
@@ -100,6 +101,8 @@ JOINT = np.dtype(
 
 #: Plant-wide switches (one record): which friction terms and joint kinds are present at all.
 PLANT = np.dtype([("damping", np.uint8), ("friction", np.uint8), ("continuous", np.uint8)])
+#: :data:`PLANT` read into registers once per compiled call.
+Options = namedtuple("Options", "damping friction continuous")
 
 
 def coulomb_velocities(
@@ -133,23 +136,29 @@ def joint_table(robot: Robot, coulomb_velocity: np.ndarray) -> tuple[np.ndarray,
     return joints, plant
 
 
-@njit(cache=True, nogil=True)
-def applied_torque(command: float, v: float, joint, plant) -> float:  # pragma: no cover - compiled
+@njit(cache=True, nogil=True, error_model="numpy")
+def options(plant) -> Options:  # pragma: no cover - compiled
+    """The :data:`PLANT` record as an :data:`Options` tuple of locals."""
+    return Options(plant.damping != 0, plant.friction != 0, plant.continuous != 0)
+
+
+@njit(cache=True, nogil=True, error_model="numpy", inline="always")
+def applied_torque(command: float, v: float, joint, opt) -> float:  # pragma: no cover - compiled
     """Torque reaching the joint: the command minus viscous and smoothed Coulomb friction at ``v``."""
     tau = command
-    if plant.damping:
+    if opt.damping:
         tau -= joint.damping * v
-    if plant.friction:
+    if opt.friction:
         tau -= joint.friction * math.tanh(v / joint.coulomb_velocity)
     return tau
 
 
-@njit(cache=True, nogil=True)
-def set_configuration(q_pin_row, joint, q: float) -> None:  # pragma: no cover - compiled
-    """Write joint coordinate ``q`` into a row of Pinocchio's configuration (cos, sin if continuous)."""
+@njit(cache=True, nogil=True, error_model="numpy", inline="always")
+def set_configuration(q_pin, b: int, joint, q: float) -> None:  # pragma: no cover - compiled
+    """Write joint coordinate ``q`` into row ``b`` of Pinocchio's configurations (cos, sin if continuous)."""
     i = joint.q_index
     if joint.continuous:
-        q_pin_row[i] = math.cos(q)
-        q_pin_row[i + 1] = math.sin(q)
+        q_pin[b, i] = math.cos(q)
+        q_pin[b, i + 1] = math.sin(q)
     else:
-        q_pin_row[i] = q
+        q_pin[b, i] = q

@@ -20,18 +20,38 @@ torque is held (zero-order hold) and the controller runs on its own clock.
 from __future__ import annotations
 
 import math
+from collections import namedtuple
 from collections.abc import Callable
 from typing import Any
 
 import numba
 from numba import njit
 
-from .accumulators import accumulate, close_at_divergence
+from . import controller, dynamics
+from .accumulators import accumulate, close_at_divergence, mask
 from .controller import control_sample, filter_rate, pid_law, tracking_error
 from .dynamics import applied_torque, set_configuration
 from .rollout import RK4_STAGE, Rollout
 
 INTEGRATORS = ("euler", "rk4")
+
+#: The run's settings as locals, read once per compiled call.
+Constants = namedtuple("Constants", "dt record max_velocity costs period_steps controller plant")
+
+
+@njit(cache=True, nogil=True, error_model="numpy")
+def constants(settings) -> Constants:  # pragma: no cover - compiled
+    """The :data:`pidga.rollout.SETTINGS` record as :data:`Constants`."""
+    cfg = settings[0]
+    return Constants(
+        cfg.dt,
+        cfg.record != 0,
+        cfg.costs.max_velocity,
+        mask(cfg.costs),
+        cfg.controller.period_steps,
+        controller.options(cfg.controller),
+        dynamics.options(cfg.plant),
+    )
 
 
 def compiled(fn: Any, *args: Any) -> Callable[..., None]:
@@ -52,19 +72,19 @@ def compiled(fn: Any, *args: Any) -> Callable[..., None]:
 # --- what happens at a sample, whatever the integrator ----------------------------------------
 
 
-@njit(cache=True, nogil=True)
+@njit(cache=True, nogil=True, error_model="numpy", inline="always")
 def _sample_row(b, k, v, tau, gravity, state, alive, joints, cfg, reference, samples, evaluate, update):  # pragma: no cover
     """Sample ``k`` of individual ``b``: error, controller (when ``evaluate``), record, costs,
     and the torque that reaches the joints until the next sample."""
     t = k * cfg.dt
-    feedforward = cfg.controller.gravity_feedforward != 0
+    feedforward = cfg.controller.feedforward
     for j in range(state.shape[1]):
         s = state[b, j]
         c = s.controller
         jp = joints[j]
         ref = reference[k, j]
         vj = v[b, j]
-        e = tracking_error(ref.q, s.q, jp.plant.continuous != 0)
+        e = tracking_error(ref.q, s.q, cfg.plant.continuous and jp.plant.continuous != 0)
         c.error = e
         if evaluate:
             ff = gravity[b, j] if feedforward else 0.0
@@ -79,7 +99,7 @@ def _sample_row(b, k, v, tau, gravity, state, alive, joints, cfg, reference, sam
         tau[b, j] = applied_torque(c.torque, vj, jp.plant, cfg.plant)
 
 
-@njit(cache=True, nogil=True)
+@njit(cache=True, nogil=True, error_model="numpy")
 def _diverge(b, individuals, state, cfg, t):  # pragma: no cover - compiled
     """Stop individual ``b`` at time ``t``, its last good sample."""
     ind = individuals[b]
@@ -90,10 +110,10 @@ def _diverge(b, individuals, state, cfg, t):  # pragma: no cover - compiled
         close_at_divergence(s.costs, cfg.costs, s.controller.error, s.controller.torque, t)
 
 
-@njit(cache=True, nogil=True)
+@njit(cache=True, nogil=True, error_model="numpy")
 def sample(k, v, tau, gravity, state, individuals, joints, settings, reference, samples, evaluate, update):  # pragma: no cover
     """Sample ``k`` of every individual (see :func:`_sample_row`)."""
-    cfg = settings[0]
+    cfg = constants(settings)
     for b in range(state.shape[0]):
         alive = individuals[b].alive != 0
         _sample_row(b, k, v, tau, gravity, state, alive, joints, cfg, reference, samples, evaluate, update)
@@ -102,7 +122,7 @@ def sample(k, v, tau, gravity, state, individuals, joints, settings, reference, 
 # --- semi-implicit Euler -----------------------------------------------------------------------
 
 
-@njit(cache=True, nogil=True)
+@njit(cache=True, nogil=True, error_model="numpy")
 def euler_step(
     k0, advance, control, q_pin, v, a, tau, gravity, state, individuals, joints, settings, reference, samples
 ):  # pragma: no cover - compiled
@@ -111,12 +131,12 @@ def euler_step(
     sample ``k0 + 1``. Both in one call (one dispatch, each new position controlled while
     still in registers) unless gravity feed-forward needs Pinocchio's RNEA in between.
     ``euler_step(-1, False, True, ...)`` runs sample 0."""
-    cfg = settings[0]
+    cfg = constants(settings)
     dt = cfg.dt
     h = 0.5 * dt if k0 == 0 else dt
     k = k0 + 1
-    vmax = cfg.costs.max_velocity
-    update = k % cfg.controller.period_steps == 0
+    vmax = cfg.max_velocity
+    update = k % cfg.period_steps == 0
     for b in range(state.shape[0]):
         if advance:
             bad = False
@@ -134,7 +154,7 @@ def euler_step(
             for j in range(state.shape[1]):
                 s = state[b, j]
                 s.q = s.q + v[b, j] * dt
-                set_configuration(q_pin[b], joints[j].plant, s.q)
+                set_configuration(q_pin, b, joints[j].plant, s.q)
         if control:
             alive = individuals[b].alive != 0
             _sample_row(b, k, v, tau, gravity, state, alive, joints, cfg, reference, samples, update, update)
@@ -164,11 +184,10 @@ def run_euler(r: Rollout) -> None:
 # --- classic Runge-Kutta -----------------------------------------------------------------------
 
 
-@njit(cache=True, nogil=True)
+@njit(cache=True, nogil=True, error_model="numpy")
 def rk4_stage_state(s_idx, q_pin_s, v_s, v, slopes, stages, state, joints, settings):  # pragma: no cover
     """Stage ``s_idx``'s positions, velocities and controller states from the previous slopes."""
-    cfg = settings[0]
-    dt = cfg.dt
+    dt = settings[0].dt
     h = dt if s_idx == 3 else 0.5 * dt
     for b in range(state.shape[0]):
         for j in range(state.shape[1]):
@@ -186,18 +205,18 @@ def rk4_stage_state(s_idx, q_pin_s, v_s, v, slopes, stages, state, joints, setti
                 v_s[b, j] = slopes[s_idx - 1, b, j] * h + v[b, j]
                 g.integral = g.dz[s_idx - 1] * h + c.integral
                 g.filtered = g.df[s_idx - 1] * h + c.filtered
-            set_configuration(q_pin_s[b], joints[j].plant, g.q)
+            set_configuration(q_pin_s, b, joints[j].plant, g.q)
 
 
-@njit(cache=True, nogil=True)
+@njit(cache=True, nogil=True, error_model="numpy")
 def rk4_stage_law(
     s_idx, k, v_s, tau, gravity, stages, state, individuals, joints, settings, reference, midpoint, on_stages
 ):  # pragma: no cover - compiled
     """Stage ``s_idx``'s torque (the law evaluated on the stage when ``on_stages``, else the
     held sample torque) and the slopes of q, the integral and the filter."""
-    cfg = settings[0]
+    cfg = constants(settings)
     ccfg = cfg.controller
-    feedforward = ccfg.gravity_feedforward != 0
+    feedforward = ccfg.feedforward
     for b in range(state.shape[0]):
         alive = individuals[b].alive != 0
         for j in range(state.shape[1]):
@@ -213,7 +232,7 @@ def rk4_stage_law(
                     ref = reference[k + 1, j]
                 else:
                     ref = midpoint[k, j]
-                e = tracking_error(ref.q, g.q, jp.plant.continuous != 0)
+                e = tracking_error(ref.q, g.q, cfg.plant.continuous and jp.plant.continuous != 0)
                 de = ref.v - vj
                 if ccfg.filter:
                     g.df[s_idx] = filter_rate(g.filtered, de, ccfg.filter_time_constant)
@@ -228,21 +247,21 @@ def rk4_stage_law(
                     de,
                     ff,
                     alive,
-                    ccfg.saturate != 0,
+                    ccfg.saturate,
                     jp.plant.effort_limit,
-                    ccfg.anti_windup != 0,
+                    ccfg.anti_windup,
                 )
                 g.dz[s_idx] = dz
             g.dq[s_idx] = vj
             tau[b, j] = applied_torque(torque, vj, jp.plant, cfg.plant)
 
 
-@njit(cache=True, nogil=True)
+@njit(cache=True, nogil=True, error_model="numpy")
 def rk4_combine(k, q_pin, v, slopes, stages, state, individuals, joints, settings, on_stages):  # pragma: no cover
     """Combine the four stages into the state at sample ``k + 1``; stop diverging individuals."""
-    cfg = settings[0]
+    cfg = constants(settings)
     w = cfg.dt / 6.0
-    vmax = cfg.costs.max_velocity
+    vmax = cfg.max_velocity
     for b in range(state.shape[0]):
         bad = False
         for j in range(state.shape[1]):
@@ -265,7 +284,7 @@ def rk4_combine(k, q_pin, v, slopes, stages, state, individuals, joints, setting
             if individuals[b].alive == 0:
                 s.q = stages[b, j].q_prev
                 v[b, j] = 0.0
-            set_configuration(q_pin[b], joints[j].plant, s.q)
+            set_configuration(q_pin, b, joints[j].plant, s.q)
 
 
 def run_rk4(r: Rollout) -> None:

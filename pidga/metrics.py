@@ -30,7 +30,7 @@ RISE_LOW, RISE_HIGH = 0.1, 0.9
 MIN_STEP = 1e-9
 
 
-@njit(cache=True, nogil=True)
+@njit(cache=True, nogil=True, error_model="numpy", inline="always")
 def integrand(kind: int, e: float, tau: float, t: float) -> float:  # pragma: no cover - compiled
     """The integrand of cost ``INTEGRALS[kind]`` at one sample: error ``e``, torque ``tau``, time ``t``.
 
