@@ -176,9 +176,7 @@ def main(argv: list[str] | None = None) -> int:
     out: dict[str, object] = {"steps": args.steps, "repeats": repeats, "threads": {}}
     rows = []
     for label, robot, B in (("2link", arm, 20), ("2link", arm, 200), ("ur5", ur5, 200)):
-        a, b, ratio = paired(
-            floor_fn(robot, B, args.steps), pidga_fn(robot, B, args.steps), repeats
-        )
+        a, b, ratio = paired(floor_fn(robot, B, args.steps), pidga_fn(robot, B, args.steps), repeats)
         c = naive(robot, B, args.steps, repeats) if B == 200 else float("nan")
         key = f"{label}_b{B}"
         out["threads"][key] = default_threads(B)  # type: ignore[index]

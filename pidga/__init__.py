@@ -2,16 +2,19 @@
 
 Pinocchio gives the dynamics (ABA over a whole population at once), yourdfpy reads and checks
 the URDF, and a real-coded GA with an ask/tell interface searches the gains. The tuning loop is
-``pidga.tune.tune``; the viewer is ``pidga.viewer`` (meshcat, imported on use).
+``pidga.tune.tune``, with :class:`Run` for checkpoints, resume and output files; the viewer is
+``pidga.viewer`` (meshcat, imported on use).
 """
 
 from .controller import Gains, PIDConfig
 from .exceptions import ConfigError, JointError, PidgaError, ResumeError, RobotError
 from .ga import GAConfig, GAResult, GeneticAlgorithm, minimize
 from .metrics import Metrics, compute_metrics
+from .optimizer import Optimizer, OptimizerResult
 from .presets import Preset, default_bounds, default_gains, paper_preset, paper_robot, paper_task, robot_preset
 from .reference import QuinticMove, Sampled, Setpoint, Sinusoid
 from .robot import Robot, RobotSpec, load_robot
+from .run import Run
 from .simulate import SimConfig, SimResult, simulate
 from .task import Task, default_task
 from .tune import Objective, TuneConfig, TuneResult
@@ -28,6 +31,8 @@ __all__ = [
     "JointError",
     "Metrics",
     "Objective",
+    "Optimizer",
+    "OptimizerResult",
     "PIDConfig",
     "PidgaError",
     "Preset",
@@ -36,6 +41,7 @@ __all__ = [
     "Robot",
     "RobotError",
     "RobotSpec",
+    "Run",
     "Sampled",
     "Setpoint",
     "SimConfig",

@@ -11,13 +11,12 @@ Joint friction (the URDF's ``<dynamics damping friction>``) is written once, in
 
 from __future__ import annotations
 
+import math
 import os
 from collections import namedtuple
 from collections.abc import Callable
 from functools import partial
 from typing import TYPE_CHECKING
-
-import math
 
 import numpy as np
 import pinocchio as pin

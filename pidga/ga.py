@@ -17,188 +17,43 @@ from __future__ import annotations
 
 import math
 import time
-from collections.abc import Callable
 from dataclasses import dataclass, field
-from typing import Any, Protocol
+from typing import Any
 
 import numpy as np
 
-from .exceptions import ConfigError
+from .exceptions import ConfigError, ResumeError
+from .operators import (
+    BlendCrossover,
+    Crossover,
+    GaussianMutation,
+    Mutation,
+    PolynomialMutation,
+    Rank,
+    Roulette,
+    SBXCrossover,
+    Selection,
+    Tournament,
+    into_bounds,
+)
+from .optimizer import OptimizerResult, minimize
 
-# --- operators -------------------------------------------------------------------------------
-
-
-class Selection(Protocol):
-    def __call__(self, costs: np.ndarray, count: int, rng: np.random.Generator) -> np.ndarray:
-        """Indices ``(count,)`` of the parents chosen from a population with these costs."""
-        ...
-
-
-class Crossover(Protocol):
-    def __call__(
-        self, a: np.ndarray, b: np.ndarray, lower: np.ndarray, upper: np.ndarray, rng: np.random.Generator
-    ) -> tuple[np.ndarray, np.ndarray]:
-        """Two children ``(m, d)`` each from parent rows ``a`` and ``b``."""
-        ...
-
-
-class Mutation(Protocol):
-    def __call__(self, x: np.ndarray, lower: np.ndarray, upper: np.ndarray, rng: np.random.Generator) -> np.ndarray:
-        """Mutated copies of the rows of ``x``."""
-        ...
-
-
-@dataclass(frozen=True)
-class Tournament:
-    """Tournament selection: the best of ``size`` individuals drawn at random, with replacement."""
-
-    size: int = 3
-
-    def __post_init__(self) -> None:
-        if self.size < 1:
-            raise ConfigError("tournament.size", f"must be >= 1, got {self.size}")
-
-    def __call__(self, costs: np.ndarray, count: int, rng: np.random.Generator) -> np.ndarray:
-        entrants = rng.integers(0, costs.size, size=(count, self.size))
-        return entrants[np.arange(count), np.argmin(costs[entrants], axis=1)]
-
-
-@dataclass(frozen=True)
-class Rank:
-    """Linear ranking selection: probability falls linearly with rank; ``pressure`` in [1, 2]."""
-
-    pressure: float = 1.7
-
-    def __post_init__(self) -> None:
-        if not 1.0 <= self.pressure <= 2.0:
-            raise ConfigError("rank.pressure", f"must be in [1, 2], got {self.pressure}")
-
-    def __call__(self, costs: np.ndarray, count: int, rng: np.random.Generator) -> np.ndarray:
-        m = costs.size
-        order = np.argsort(costs, kind="stable")
-        if m == 1:
-            return np.zeros(count, dtype=int)
-        ranks = np.arange(m)
-        p = (self.pressure - 2 * (self.pressure - 1) * ranks / (m - 1)) / m
-        return order[rng.choice(m, size=count, p=p / p.sum())]
-
-
-@dataclass(frozen=True)
-class Roulette:
-    """Fitness-proportional selection on ``worst - cost`` (the worst gets a small share)."""
-
-    def __call__(self, costs: np.ndarray, count: int, rng: np.random.Generator) -> np.ndarray:
-        finite = np.isfinite(costs)
-        if not finite.any():
-            return rng.integers(0, costs.size, size=count)
-        worst = costs[finite].max()
-        best = costs[finite].min()
-        span = max(worst - best, 1e-12 * max(1.0, abs(worst)))
-        w = np.where(finite, (worst - costs) + 0.05 * span, 0.0)
-        return rng.choice(costs.size, size=count, p=w / w.sum())
-
-
-@dataclass(frozen=True)
-class BlendCrossover:
-    """BLX-alpha: each child gene uniform on the parents' interval widened by ``alpha`` each side."""
-
-    alpha: float = 0.5
-
-    def __post_init__(self) -> None:
-        if not (math.isfinite(self.alpha) and self.alpha >= 0):
-            raise ConfigError("blend.alpha", f"must be >= 0, got {self.alpha}")
-
-    def __call__(
-        self, a: np.ndarray, b: np.ndarray, lower: np.ndarray, upper: np.ndarray, rng: np.random.Generator
-    ) -> tuple[np.ndarray, np.ndarray]:
-        lo, hi = np.minimum(a, b), np.maximum(a, b)
-        span = hi - lo
-        lo, hi = lo - self.alpha * span, hi + self.alpha * span
-        return rng.uniform(lo, hi), rng.uniform(lo, hi)
-
-
-@dataclass(frozen=True)
-class SBXCrossover:
-    """Simulated binary crossover (Deb and Agrawal) with distribution index ``eta``."""
-
-    eta: float = 15.0
-
-    def __post_init__(self) -> None:
-        if not (math.isfinite(self.eta) and self.eta >= 0):
-            raise ConfigError("sbx.eta", f"must be >= 0, got {self.eta}")
-
-    def __call__(
-        self, a: np.ndarray, b: np.ndarray, lower: np.ndarray, upper: np.ndarray, rng: np.random.Generator
-    ) -> tuple[np.ndarray, np.ndarray]:
-        u = rng.random(a.shape)
-        beta = np.where(u <= 0.5, (2 * u) ** (1 / (self.eta + 1)), (1 / (2 * (1 - u))) ** (1 / (self.eta + 1)))
-        mean, half = 0.5 * (a + b), 0.5 * (b - a)
-        return mean - beta * half, mean + beta * half
-
-
-@dataclass(frozen=True)
-class GaussianMutation:
-    """Add N(0, (scale * (upper - lower))^2) to each gene of a mutated child with probability
-    ``gene_rate`` (default ``1/d``, at least one gene)."""
-
-    scale: float = 0.1
-    gene_rate: float | None = None
-
-    def __post_init__(self) -> None:
-        if not (math.isfinite(self.scale) and self.scale > 0):
-            raise ConfigError("gaussian.scale", f"must be > 0, got {self.scale}")
-
-    def __call__(self, x: np.ndarray, lower: np.ndarray, upper: np.ndarray, rng: np.random.Generator) -> np.ndarray:
-        mask = _gene_mask(x.shape, self.gene_rate, rng)
-        return x + mask * rng.normal(0.0, 1.0, x.shape) * (self.scale * (upper - lower))
-
-
-@dataclass(frozen=True)
-class PolynomialMutation:
-    """Deb's polynomial mutation with distribution index ``eta``, bounded by construction."""
-
-    eta: float = 20.0
-    gene_rate: float | None = None
-
-    def __post_init__(self) -> None:
-        if not (math.isfinite(self.eta) and self.eta >= 0):
-            raise ConfigError("polynomial.eta", f"must be >= 0, got {self.eta}")
-
-    def __call__(self, x: np.ndarray, lower: np.ndarray, upper: np.ndarray, rng: np.random.Generator) -> np.ndarray:
-        mask = _gene_mask(x.shape, self.gene_rate, rng)
-        span = np.where(upper > lower, upper - lower, 1.0)
-        d1 = np.clip((x - lower) / span, 0.0, 1.0)
-        d2 = np.clip((upper - x) / span, 0.0, 1.0)
-        u = rng.random(x.shape)
-        p = 1.0 / (self.eta + 1.0)
-        low_u = u < 0.5
-        # Evaluate each branch only where it applies: the other one's base can be negative.
-        base = np.where(
-            low_u,
-            2 * u + (1 - 2 * u) * (1 - d1) ** (self.eta + 1),
-            2 * (1 - u) + 2 * (u - 0.5) * (1 - d2) ** (self.eta + 1),
-        )
-        root = np.maximum(base, 0.0) ** p
-        delta = np.where(low_u, root - 1.0, 1.0 - root)
-        return x + mask * delta * span
-
-
-def _gene_mask(shape: tuple[int, ...], rate: float | None, rng: np.random.Generator) -> np.ndarray:
-    m, d = shape
-    p = 1.0 / d if rate is None else rate
-    mask = rng.random(shape) < p
-    # At least one gene of every mutated child changes.
-    none = ~mask.any(axis=1)
-    mask[np.flatnonzero(none), rng.integers(0, d, size=int(none.sum()))] = True
-    return mask
-
-
-def _into_bounds(x: np.ndarray, lower: np.ndarray, upper: np.ndarray) -> np.ndarray:
-    """Reflect at the bounds once, then clip: keeps diversity near a bound, never leaves the box."""
-    x = np.where(x < lower, 2 * lower - x, x)
-    x = np.where(x > upper, 2 * upper - x, x)
-    return np.clip(x, lower, upper)
-
+__all__ = [
+    "BlendCrossover",
+    "Crossover",
+    "GAConfig",
+    "GAResult",
+    "GaussianMutation",
+    "GeneticAlgorithm",
+    "Mutation",
+    "PolynomialMutation",
+    "Rank",
+    "Roulette",
+    "SBXCrossover",
+    "Selection",
+    "Tournament",
+    "minimize",
+]
 
 # --- configuration and result --------------------------------------------------------------
 
@@ -255,42 +110,13 @@ class GAConfig:
             raise ConfigError("max_time", f"must be > 0 [s], got {self.max_time}")
 
 
-@dataclass(frozen=True)
-class GAResult:
-    """Outcome of a GA run.
-
-    Attributes:
-        x: Best candidate ``(d,)``.
-        cost: Its cost.
-        generations: Generations evaluated (the first, random one counts as 1).
-        evaluations: Cost evaluations made.
-        converged: Whether it stopped on the stall criterion or the target cost.
-        converged_generation: Generation in which the best cost last improved by more than
-            the tolerance (the paper's "converged after 82 generations").
-        stop_reason: ``"stall"``, ``"target"``, ``"max_generations"`` or ``"max_time"``.
-        best: Best cost after each generation ``(G,)``.
-        mean: Mean finite cost of each generation's population ``(G,)``.
-        worst: Worst finite cost of each generation's population ``(G,)``.
-        best_x: Best candidate after each generation ``(G, d)``.
-        elapsed: Wall time [s].
-    """
-
-    x: np.ndarray
-    cost: float
-    generations: int
-    evaluations: int
-    converged: bool
-    converged_generation: int
-    stop_reason: str
-    best: np.ndarray
-    mean: np.ndarray
-    worst: np.ndarray
-    best_x: np.ndarray
-    elapsed: float
+#: The GA's result is the common optimizer result (see :class:`pidga.optimizer.OptimizerResult`).
+GAResult = OptimizerResult
 
 
 class GeneticAlgorithm:
-    """Ask/tell real-coded GA over the box ``[lower, upper]`` (minimisation).
+    """Ask/tell real-coded GA over the box ``[lower, upper]`` (minimisation); an
+    :class:`~pidga.optimizer.Optimizer`.
 
     Args:
         lower: Lower bounds ``(d,)``.
@@ -331,9 +157,16 @@ class GeneticAlgorithm:
         self._start = time.monotonic()
         self._elapsed_before = 0.0
 
+    name = "ga"
+
     @property
     def dimension(self) -> int:
         return int(self.lower.size)
+
+    @property
+    def best_cost(self) -> float:
+        """Best cost so far (``inf`` before the first generation)."""
+        return math.inf if self.costs is None else float(self.costs[0])
 
     def ask(self) -> np.ndarray:
         """Candidates to evaluate this generation, ``(m, d)``, inside the bounds."""
@@ -352,11 +185,11 @@ class GeneticAlgorithm:
             cross = rng.random(pairs) < cfg.crossover_prob
             c1 = np.where(cross[:, None], c1, a)
             c2 = np.where(cross[:, None], c2, b)
-            x = _into_bounds(np.concatenate([c1, c2])[:m], self.lower, self.upper)
+            x = into_bounds(np.concatenate([c1, c2])[:m], self.lower, self.upper)
             mutate = rng.random(m) < cfg.mutation_prob
             if mutate.any():
                 x[mutate] = cfg.mutation(x[mutate], self.lower, self.upper, rng)
-            x = _into_bounds(x, self.lower, self.upper)
+            x = into_bounds(x, self.lower, self.upper)
         self._pending = x
         return x.copy()
 
@@ -461,36 +294,96 @@ class GeneticAlgorithm:
         }
 
     def restore(self, state: dict[str, Any]) -> None:
-        """Continue from :meth:`state` (same bounds and config assumed)."""
-        self.generation = int(state["generation"])
-        self.evaluations = int(state["evaluations"])
-        if state["population"] is not None:
-            self.population = np.array(state["population"], dtype=float)
-            self.costs = np.array([math.inf if c is None else c for c in state["costs"]], dtype=float)
-        self.rng.bit_generator.state = state["rng"]
-        self._history = {
-            k: [np.asarray(v) if k == "best_x" else v for v in vals] for k, vals in state["history"].items()
-        }
-        self._last_improvement = int(state["last_improvement"])
-        ref = state["reference_cost"]
-        self._reference_cost = math.inf if ref is None else float(ref)
-        self._elapsed_before = float(state["elapsed"])
+        """Continue from :meth:`state` (same bounds and config); :class:`ResumeError` names what
+        is malformed: a checkpoint is user input."""
+        st = _checked_state(state, self.config.population, self.config.elitism, self.lower, self.upper)
+        self.generation = st["generation"]
+        self.evaluations = st["evaluations"]
+        self.population, self.costs = st["population"], st["costs"]
+        try:
+            self.rng.bit_generator.state = state["rng"]
+        except (TypeError, ValueError, KeyError) as exc:
+            raise ResumeError(f"checkpoint: 'rng' is not a random generator state ({exc})") from None
+        self._history = st["history"]
+        self._last_improvement = st["last_improvement"]
+        self._reference_cost = st["reference_cost"]
+        self._elapsed_before = st["elapsed"]
         self._start = time.monotonic()
         self._pending = None
 
 
-def minimize(
-    cost: Callable[[np.ndarray], np.ndarray],
-    ga: GeneticAlgorithm,
-    callback: Callable[[GeneticAlgorithm], object] | None = None,
-) -> GAResult:
-    """Run ``ga`` on ``cost`` (which maps ``(m, d)`` candidates to ``(m,)`` costs) until it stops.
+def _checked_state(state: Any, population: int, elitism: int, lower: np.ndarray, upper: np.ndarray) -> dict[str, Any]:
+    """The fields of a GA state, converted and checked (types, shapes, finite, in bounds)."""
 
-    ``callback(ga)`` runs after every generation; returning ``True`` stops the run.
-    """
-    while not ga.stop():
-        x = ga.ask()
-        ga.tell(x, cost(x))
-        if callback is not None and callback(ga) is True:
-            break
-    return ga.result
+    def fail(field: str, problem: str) -> ResumeError:
+        return ResumeError(f"checkpoint: '{field}' {problem}")
+
+    if not isinstance(state, dict):
+        raise fail("ga", f"must be an object, got {type(state).__name__}")
+    missing = [k for k in _STATE_KEYS if k not in state]
+    if missing:
+        raise fail(missing[0], "is missing")
+
+    def whole(field: str) -> int:
+        value = state[field]
+        if isinstance(value, bool) or not isinstance(value, int) or value < 0:
+            raise fail(field, f"must be a whole number >= 0, got {value!r}")
+        return value
+
+    def number(field: str, allow_none: bool = False) -> float:
+        value = state[field]
+        if value is None and allow_none:
+            return math.inf
+        if isinstance(value, bool) or not isinstance(value, (int, float)) or not math.isfinite(value):
+            raise fail(field, f"must be a finite number, got {value!r}")
+        return float(value)
+
+    out: dict[str, Any] = {
+        "generation": whole("generation"),
+        "evaluations": whole("evaluations"),
+        "last_improvement": whole("last_improvement"),
+        "reference_cost": number("reference_cost", allow_none=True),
+        "elapsed": number("elapsed"),
+    }
+    d = lower.size
+    pop, costs = state["population"], state["costs"]
+    if pop is None:
+        out["population"] = out["costs"] = None
+    else:
+        try:
+            x = np.array(pop, dtype=float)
+            c = np.array([math.inf if v is None else v for v in costs], dtype=float)
+        except (TypeError, ValueError):
+            raise fail("population", "must be a table of numbers with a cost per row") from None
+        if x.ndim != 2 or x.shape[1] != d or x.shape[0] not in (population, population + elitism) or len(c) != len(x):
+            raise fail("population", f"must be {population} rows of {d} genes with a cost each, got {x.shape}")
+        if not np.all(np.isfinite(x)):
+            raise fail("population", "holds non-finite genes")
+        if np.any(x < lower - 1e-12 * np.abs(lower)) or np.any(x > upper + 1e-12 * np.abs(upper)):
+            raise fail("population", "holds genes outside the gain bounds of this run")
+        if np.any(np.isnan(c)):
+            raise fail("costs", "holds NaN")
+        out["population"], out["costs"] = x, c
+    hist = state["history"]
+    if not isinstance(hist, dict) or set(hist) != {"best", "mean", "worst", "best_x"}:
+        raise fail("history", "must hold best, mean, worst and best_x")
+    lengths = {len(v) if isinstance(v, list) else -1 for v in hist.values()}
+    if lengths != {out["generation"]}:
+        raise fail("history", f"must have one entry per generation ({out['generation']})")
+    out["history"] = {k: [np.asarray(v) if k == "best_x" else v for v in vals] for k, vals in hist.items()}
+    if out["last_improvement"] > out["generation"]:
+        raise fail("last_improvement", "is after the last generation")
+    return out
+
+
+_STATE_KEYS = (
+    "generation",
+    "evaluations",
+    "population",
+    "costs",
+    "rng",
+    "history",
+    "last_improvement",
+    "reference_cost",
+    "elapsed",
+)

@@ -73,7 +73,9 @@ def compiled(fn: Any, *args: Any) -> Callable[..., None]:
 
 
 @njit(cache=True, nogil=True, error_model="numpy", inline="always")
-def _sample_row(b, k, v, tau, gravity, state, alive, joints, cfg, reference, samples, evaluate, update):  # pragma: no cover
+def _sample_row(
+    b, k, v, tau, gravity, state, alive, joints, cfg, reference, samples, evaluate, update
+):  # pragma: no cover
     """Sample ``k`` of individual ``b``: error, controller (when ``evaluate``), record, costs,
     and the torque that reaches the joints until the next sample."""
     t = k * cfg.dt
@@ -111,7 +113,9 @@ def _diverge(b, individuals, state, cfg, t):  # pragma: no cover - compiled
 
 
 @njit(cache=True, nogil=True, error_model="numpy")
-def sample(k, v, tau, gravity, state, individuals, joints, settings, reference, samples, evaluate, update):  # pragma: no cover
+def sample(
+    k, v, tau, gravity, state, individuals, joints, settings, reference, samples, evaluate, update
+):  # pragma: no cover
     """Sample ``k`` of every individual (see :func:`_sample_row`)."""
     cfg = constants(settings)
     for b in range(state.shape[0]):
@@ -162,8 +166,8 @@ def euler_step(
 
 def run_euler(r: Rollout) -> None:
     """Advance ``r`` over its horizon with semi-implicit Euler."""
-    arrays = (r.q_pin, r.v, r.a, r.tau, r.gravity, r.state, r.individuals, r.joints, r.settings)
-    arrays += (r.reference, r.samples)
+    arrays: tuple[Any, ...] = (r.q_pin, r.v, r.a, r.tau, r.gravity, r.state, r.individuals, r.joints)
+    arrays += (r.settings, r.reference, r.samples)
     step = compiled(euler_step, 0, True, True, *arrays)
     aba = r.dynamics.aba_views(r.q_pin, r.v, r.tau, r.a)
     feedforward = r.pid.gravity_feedforward

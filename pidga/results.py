@@ -14,11 +14,14 @@ import tempfile
 from collections.abc import Callable
 from importlib import metadata
 from pathlib import Path
-from typing import IO, Any
+from typing import IO, TYPE_CHECKING, Any
 
 import numpy as np
 
-from .tune import Evaluation, TuneResult
+if TYPE_CHECKING:
+    from .simulate import SimConfig
+    from .task import Task
+    from .tune import Evaluation, TuneResult
 
 PACKAGES = ("pidga", "pin", "numpy", "yourdfpy", "example-robot-data", "meshcat", "matplotlib")
 
@@ -99,6 +102,21 @@ def evaluation_dict(ev: Evaluation) -> dict[str, Any]:
     }
 
 
+def task_dict(task: Task, sim: SimConfig) -> dict[str, Any]:
+    """The task and numerics of a run as JSON-ready data."""
+    reference = task.reference
+    return jsonable(
+        {
+            "q0": task.q0,
+            "target": getattr(reference, "target", None),
+            "reference": type(reference).__name__,
+            "duration": task.duration,
+            "dt": sim.dt,
+            "integrator": sim.integrator,
+        }
+    )
+
+
 def tune_result_dict(result: TuneResult) -> dict[str, Any]:
     """The whole tuning result as JSON-ready data (``best``, ``baselines``, ``history``, ...)."""
     ga = result.ga
@@ -112,7 +130,9 @@ def tune_result_dict(result: TuneResult) -> dict[str, Any]:
             "evaluations": ga.evaluations,
             "converged": ga.converged,
             "converged_generation": ga.converged_generation,
-            "stop_reason": ga.stop_reason,
+            "stop_reason": "interrupted" if result.interrupted else ga.stop_reason,
+            "interrupted": result.interrupted,
+            "optimizer": result.optimizer,
             "elapsed": result.elapsed,
             "history": {
                 "best": ga.best,

@@ -8,24 +8,22 @@ displacement [m] of a prismatic one. Pinocchio stores a continuous joint as ``(c
 
 from __future__ import annotations
 
-import difflib
 import math
 import os
 from collections.abc import Mapping, Sequence
 from dataclasses import dataclass, field
-from pathlib import Path
 from typing import Any
 
 import numpy as np
 import pinocchio as pin
 
 from .exceptions import JointError, RobotError
-from .urdf import CONTROLLABLE_TYPES, check_urdf, joint_table, parse_urdf, read_urdf_file
+from .sources import joint_positions, resolve_source
+from .urdf import CONTROLLABLE_TYPES, check_urdf, joint_table, parse_urdf
 
 #: Joints whose name contains one of these words are locked unless asked for: a gripper's
 #: fingers are not arm joints, and their tiny masses would force a much smaller time step.
 GRIPPER_WORDS = ("finger", "gripper")
-_URDF_LABEL = "<urdf string>"
 
 
 @dataclass(frozen=True)
@@ -208,75 +206,6 @@ class Robot:
         return np.clip(q, self.lower, self.upper)
 
 
-def example_robot_names() -> list[str]:
-    """Names of the robots example-robot-data ships with a URDF."""
-    import example_robot_data as erd
-
-    return sorted(name for name, loader in erd.ROBOTS.items() if getattr(loader, "urdf_filename", ""))
-
-
-def _example_robot(name: str) -> tuple[str, str, tuple[str, ...], dict[str, float]]:
-    """Return URDF path, text, package dirs and reference posture of an example-robot-data robot."""
-    import example_robot_data as erd
-
-    loader = erd.ROBOTS.get(name)
-    if loader is None or not getattr(loader, "urdf_filename", ""):
-        names = example_robot_names()
-        close = difflib.get_close_matches(name, names, n=5, cutoff=0.5)
-        hint = f"; did you mean {', '.join(close)}?" if close else f"; known: {', '.join(names)}"
-        raise RobotError(name, f"no such file and not an example-robot-data robot{hint}")
-    sub = os.path.join(loader.path, loader.urdf_subpath, loader.urdf_filename)
-    model_path = erd.getModelPath(sub)
-    path = os.path.normpath(os.path.join(model_path, sub))
-    xml = read_urdf_file(path)
-    posture: dict[str, float] = {}
-    if getattr(loader, "srdf_filename", ""):
-        srdf = os.path.join(model_path, loader.path, loader.srdf_subpath, loader.srdf_filename)
-        try:
-            full = pin.buildModelFromXML(xml)
-            pin.loadReferenceConfigurations(full, srdf)
-            if loader.ref_posture in full.referenceConfigurations:
-                q = np.array(full.referenceConfigurations[loader.ref_posture])
-                posture = _joint_positions(full, q)
-        except Exception:  # a broken SRDF only loses the home pose, never the robot
-            posture = {}
-    package_dirs = (os.path.normpath(model_path), os.path.normpath(os.path.join(model_path, "..", "..")))
-    return path, xml, package_dirs, posture
-
-
-def _joint_positions(model: pin.Model, q: np.ndarray) -> dict[str, float]:
-    """Joint coordinates of the 1-DoF joints of ``model`` at Pinocchio configuration ``q``."""
-    out: dict[str, float] = {}
-    for jid in range(1, model.njoints):
-        joint = model.joints[jid]
-        if joint.nv != 1:
-            continue
-        iq = joint.idx_q
-        if joint.nq == 2:
-            out[model.names[jid]] = float(math.atan2(q[iq + 1], q[iq]))
-        else:
-            out[model.names[jid]] = float(q[iq])
-    return out
-
-
-def _resolve(source: str | os.PathLike[str]) -> tuple[str, str, tuple[str, ...], dict[str, float]]:
-    """Turn a path, URDF text or example-robot-data name into (label, xml, package dirs, posture)."""
-    if isinstance(source, os.PathLike):
-        path = Path(source)
-        return str(path), read_urdf_file(path), (str(path.parent.resolve()),), {}
-    if not isinstance(source, str) or not source.strip():
-        raise RobotError(str(source), "robot must be a URDF path, URDF text or example-robot-data name")
-    text = source.strip()
-    if text.startswith("<"):
-        return _URDF_LABEL, source, (), {}
-    path = Path(text).expanduser()
-    looks_like_path = os.sep in text or text.lower().endswith((".urdf", ".xml")) or text.startswith(".")
-    if path.exists() or looks_like_path:
-        return str(path), read_urdf_file(path), (str(path.parent.resolve()),), {}
-    label, xml, dirs, posture = _example_robot(text)
-    return text, xml, dirs, posture
-
-
 def load_robot(
     source: str | os.PathLike[str] | RobotSpec,
     joints: Sequence[str] | None = None,
@@ -306,7 +235,7 @@ def load_robot(
         home = source.home if home is None else home
         posture: dict[str, float] = {}
     else:
-        label, xml, package_dirs, posture = _resolve(source)
+        label, xml, package_dirs, posture = resolve_source(source)
     urdf = parse_urdf(xml, label)
     check_urdf(urdf, label)
     table = joint_table(urdf)
@@ -356,7 +285,7 @@ def load_robot(
             q_full[joint.idx_q] = value
     lock_ids = [full.getJointId(n) for n in movable if n not in chosen_set]
     model = pin.buildReducedModel(full, lock_ids, q_full) if lock_ids else full.copy()
-    locked_out = {full.names[j]: _joint_positions(full, q_full).get(full.names[j], 0.0) for j in lock_ids}
+    locked_out = {full.names[j]: joint_positions(full, q_full).get(full.names[j], 0.0) for j in lock_ids}
 
     names = tuple(model.names[1:])
     for jid in range(1, model.njoints):

@@ -1,8 +1,10 @@
-"""Tuning: the GA searching PID gains of any robot, one batched simulation per generation.
+"""Tuning: an optimizer searching PID gains of any robot, one batched simulation per generation.
 
 The chromosome is the paper's: ``Kp1, Ki1, Kd1, Kp2, Ki2, Kd2, ...``. Each generation's
 candidates are simulated together (optionally split over an executor's workers); the result
-reports the tuned gains beside the baseline on every metric.
+reports the tuned gains beside the baseline on every metric. The optimizer is anything with
+the :class:`~pidga.optimizer.Optimizer` interface (the paper's GA by default); a
+:class:`~pidga.run.Run` adds checkpoints, resume, interrupts and the output files.
 """
 
 from __future__ import annotations
@@ -11,16 +13,19 @@ import math
 import time
 from collections.abc import Callable
 from concurrent.futures import Executor
-from dataclasses import dataclass, field
+from dataclasses import dataclass, field, replace
+from pathlib import Path
 
 import numpy as np
 
 from .controller import Gains, PIDConfig
 from .exceptions import ConfigError
-from .ga import GAConfig, GAResult, GeneticAlgorithm
+from .ga import GAConfig, GeneticAlgorithm
 from .metrics import compute_metrics
+from .optimizer import Optimizer, OptimizerResult
 from .presets import Preset
 from .robot import Robot
+from .run import Run
 from .simulate import SimConfig, SimResult, simulate
 from .task import Task
 
@@ -135,18 +140,24 @@ class TuneResult:
     Attributes:
         best: The tuned gains, evaluated on the task with all metrics.
         baselines: The baseline gains evaluated the same way.
-        ga: The GA's own result (history, generations, convergence).
+        ga: The optimizer's own result (history, generations, convergence).
         robot: Robot source.
         joint_names: Joints, in gain order.
         elapsed: Wall time of the whole run [s].
+        interrupted: Stopped by SIGINT/SIGTERM: ``best`` is the best so far.
+        optimizer: Name of the optimizer (``"ga"``).
+        written: Files the run wrote (results, figures).
     """
 
     best: Evaluation
     baselines: tuple[Evaluation, ...]
-    ga: GAResult
+    ga: OptimizerResult
     robot: str
     joint_names: tuple[str, ...]
     elapsed: float
+    interrupted: bool = False
+    optimizer: str = "ga"
+    written: tuple[Path, ...] = ()
 
     @property
     def gains(self) -> Gains:
@@ -178,8 +189,6 @@ def make_cost(
 
 
 def _quiet(sim: SimConfig, objective: Objective) -> SimConfig:
-    from dataclasses import replace
-
     return replace(sim, record=False, integrals=objective.integrals)
 
 
@@ -200,12 +209,15 @@ def tune(
     *,
     task: Task | None = None,
     baselines: dict[str, Gains] | None = None,
-    callback: Callable[[GeneticAlgorithm], object] | None = None,
+    callback: Callable[[Optimizer], object] | None = None,
     executor: Executor | None = None,
     chunks: int | None = None,
-    ga: GeneticAlgorithm | None = None,
+    optimizer: Optimizer | None = None,
+    out: str | Path | None = None,
+    resume: bool = False,
+    run: Run | None = None,
 ) -> TuneResult:
-    """Tune the PID gains of ``preset.robot`` on a task with the GA.
+    """Tune the PID gains of ``preset.robot`` on a task.
 
     Args:
         preset: Robot, default task, baseline and bounds (:func:`pidga.paper_preset`,
@@ -213,10 +225,15 @@ def tune(
         config: Settings; default: the preset's bounds and the paper's GA.
         task: Task to tune on; default the preset's.
         baselines: Gains to report beside the tuned ones; default the preset's baseline.
-        callback: Called with the GA after each generation; returning ``True`` stops.
+        callback: Called with the optimizer after each generation; returning ``True`` stops.
         executor: Optional :class:`concurrent.futures.Executor` to spread each generation.
         chunks: Chunks per generation with an executor (default: its worker count).
-        ga: A GA to continue (e.g. restored from a checkpoint) instead of a new one.
+        optimizer: The search method (default: the GA of ``config``, seeded from ``config.seed``).
+        out: Folder for checkpoints, ``results.json`` and figures (a :class:`~pidga.run.Run`);
+            SIGINT/SIGTERM then stop the run cleanly after the current generation.
+        resume: Continue the run whose checkpoint is in ``out``, to exactly the result of an
+            uninterrupted run.
+        run: A :class:`~pidga.run.Run` to use instead of one made from ``out``.
     """
     start = time.monotonic()
     robot = preset.robot
@@ -227,27 +244,34 @@ def tune(
             "bounds", f"need one (Kp, Ki, Kd) row for each of {robot.n} joints, got {config.lower.shape[0]}"
         )
     task.check(robot)
-    if ga is None:
-        ga = new_ga(config)
+    run = run or Run(out)
+    opt = optimizer or new_ga(config)
+    run.begin(opt, robot, config, task, resume)
     cost = make_cost(robot, task, config, executor, chunks)
-    while not ga.stop():
-        x = ga.ask()
-        ga.tell(x, cost(x))
-        if callback is not None and callback(ga) is True:
-            break
-    ga_result = ga.result
-    best_gains = Gains.from_vector(ga_result.x, robot.n)
+    with run:
+        while not opt.stop():
+            x = opt.ask()
+            opt.tell(x, cost(x))
+            if run.after_generation(opt) or (callback is not None and callback(opt) is True):
+                break
+    interrupted = run.interrupts.requested
+    history = opt.result
+    best_gains = Gains.from_vector(history.x, robot.n)
     baselines = {preset.baseline_label: preset.baseline} if baselines is None else baselines
     labels = ["tuned", *baselines]
     evaluated = evaluate(robot, task, Gains.stack([best_gains, *baselines.values()]), config, labels)
-    return TuneResult(
+    result = TuneResult(
         best=evaluated[0],
         baselines=tuple(evaluated[1:]),
-        ga=ga_result,
+        ga=history,
         robot=robot.source,
         joint_names=robot.joint_names,
         elapsed=time.monotonic() - start,
+        interrupted=interrupted,
+        optimizer=opt.name,
     )
+    written = run.finish(result, opt, robot, config, task)
+    return replace(result, written=tuple(written)) if written else result
 
 
 def new_ga(config: TuneConfig) -> GeneticAlgorithm:

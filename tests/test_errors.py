@@ -191,7 +191,7 @@ def test_interrupt_then_resume_equals_uninterrupted_run(tmp_path, sig):
     checkpoint = interrupted / "checkpoint.json"
     deadline = time.monotonic() + 120
     while time.monotonic() < deadline:
-        if checkpoint.exists() and json.loads(checkpoint.read_text())["ga"]["generation"] >= 3:
+        if checkpoint.exists() and json.loads(checkpoint.read_text())["optimizer"]["state"]["generation"] >= 3:
             break
         time.sleep(0.05)
     proc.send_signal(sig)
@@ -226,7 +226,7 @@ def test_resume_refuses_changed_config_or_urdf(tmp_path, capsys):
     )
     assert code == 0
     code, _, err = cli(capsys, "tune", "--resume", str(out), "--seed", "9")
-    assert code == 2 and "option 'seed' was '0'" in err
+    assert code == 2 and "'config.seed' was 0" in err
     arm.write_text(pidga.scale_link_mass(arm.read_text(), "link2", 1.5))
     code, _, err = cli(capsys, "tune", "--resume", str(out))
     assert code == 2 and "URDF of" in err and "changed" in err

@@ -1,0 +1,284 @@
+"""Option parsing shared by every command: numbers, lists, bounds, the robot and task, TOML files.
+
+Written once here; each command module adds its own options and reads them through
+:func:`option`, which falls back to the documented defaults.
+"""
+
+from __future__ import annotations
+
+import argparse
+import ast
+import math
+import operator
+import tomllib
+from dataclasses import dataclass
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+
+from ..controller import Gains, PIDConfig
+from ..exceptions import ConfigError
+from ..presets import PAPER_URDF, Preset, paper_preset, robot_preset
+from ..robot import load_robot
+from ..simulate import INTEGRATORS, SimConfig
+from ..task import Task
+
+_OPS = {ast.Add: operator.add, ast.Sub: operator.sub, ast.Mult: operator.mul, ast.Div: operator.truediv}
+
+
+def parse_number(text: str, field: str) -> float:
+    """A number, allowing ``pi`` and simple arithmetic (``pi/2``, ``-3*pi/4``)."""
+
+    def ev(node: ast.AST) -> float:
+        if isinstance(node, ast.Constant) and isinstance(node.value, (int, float)) and not isinstance(node.value, bool):
+            return float(node.value)
+        if isinstance(node, ast.Name) and node.id == "pi":
+            return math.pi
+        if isinstance(node, ast.UnaryOp) and isinstance(node.op, (ast.USub, ast.UAdd)):
+            value = ev(node.operand)
+            return -value if isinstance(node.op, ast.USub) else value
+        if isinstance(node, ast.BinOp) and type(node.op) in _OPS:
+            return _OPS[type(node.op)](ev(node.left), ev(node.right))
+        raise ValueError(text)
+
+    try:
+        value = ev(ast.parse(str(text).strip(), mode="eval").body)
+    except (SyntaxError, ValueError, ZeroDivisionError, OverflowError):
+        raise ConfigError(field, f"'{text}' is not a number (numbers, pi and + - * / are allowed)") from None
+    if not math.isfinite(value):
+        raise ConfigError(field, f"'{text}' is not a finite number")
+    return value
+
+
+def parse_int(text: str, field: str, minimum: int = 0) -> int:
+    """A whole number of at least ``minimum``."""
+    try:
+        value = int(str(text).strip())
+    except ValueError:
+        raise ConfigError(field, f"'{text}' is not a whole number") from None
+    if value < minimum:
+        raise ConfigError(field, f"must be >= {minimum}, got {value}")
+    return value
+
+
+def parse_list(text: str, field: str) -> list[float]:
+    """Comma- or space-separated numbers."""
+    tokens = [t for t in str(text).replace(",", " ").split() if t]
+    if not tokens:
+        raise ConfigError(field, "needs at least one number")
+    return [parse_number(t, field) for t in tokens]
+
+
+def parse_bounds(text: str, n: int, field: str = "--bounds") -> tuple[np.ndarray, np.ndarray]:
+    """Gain bounds: ``LOW:HIGH`` for every gain, or ``kp=LOW:HIGH,ki=...,kd=...`` per term.
+
+    Terms not named keep their defaults (see :func:`pidga.default_bounds`), returned as NaN.
+    """
+    lower = np.full((n, 3), np.nan)
+    upper = np.full((n, 3), np.nan)
+    allowed = "LOW:HIGH or kp=LOW:HIGH,ki=LOW:HIGH,kd=LOW:HIGH"
+
+    def span(part: str) -> tuple[float, float]:
+        if part.count(":") != 1:
+            raise ConfigError(field, f"'{part}' must be LOW:HIGH (allowed: {allowed})")
+        lo_s, hi_s = part.split(":")
+        lo, hi = parse_number(lo_s, field), parse_number(hi_s, field)
+        if lo > hi:
+            raise ConfigError(field, f"low {lo:g} > high {hi:g} in '{part}'")
+        return lo, hi
+
+    text = str(text).strip()
+    if "=" not in text:
+        lo, hi = span(text)
+        lower[:], upper[:] = lo, hi
+        return lower, upper
+    terms = {"kp": 0, "ki": 1, "kd": 2}
+    for item in text.split(","):
+        if "=" not in item:
+            raise ConfigError(field, f"'{item}' must be TERM=LOW:HIGH (allowed: {allowed})")
+        key, value = (s.strip() for s in item.split("=", 1))
+        if key.lower() not in terms:
+            raise ConfigError(field, f"unknown term '{key}' (valid: kp, ki, kd)")
+        lo, hi = span(value)
+        lower[:, terms[key.lower()]], upper[:, terms[key.lower()]] = lo, hi
+    return lower, upper
+
+
+@dataclass(frozen=True)
+class Problem:
+    """What the robot/task options of a command resolve to."""
+
+    preset: Preset
+    task: Task
+    sim: SimConfig
+    controller: PIDConfig
+
+
+# Options every simulating command takes, with their documented defaults (None: the preset's).
+
+
+PROBLEM_DEFAULTS: dict[str, Any] = {
+    "robot": "paper",
+    "joints": None,
+    "q0": None,
+    "target": None,
+    "duration": None,
+    "dt": None,
+    "integrator": "euler",
+    "no_saturation": False,
+    "no_anti_windup": False,
+    "gravity_ff": False,
+    "derivative": "error",
+    "derivative_filter": "0",
+    "control_period": None,
+}
+
+
+def add_problem_options(p: argparse.ArgumentParser) -> None:
+    """Options shared by every command that simulates: robot, joints, task, numerics."""
+    g = p.add_argument_group("robot and task (default: the paper's arm and task)")
+    g.add_argument(
+        "--robot",
+        help="URDF file, URDF XML text, an example-robot-data name (ur5, panda, z1, ...), or 'paper' (default)",
+    )
+    g.add_argument("--joints", help="comma-separated joints to control; the others are locked")
+    g.add_argument("--q0", help="initial joint positions [rad or m], e.g. 'pi,pi/2'")
+    g.add_argument("--target", help="held target positions [rad or m], e.g. 'pi/2,pi'")
+    g.add_argument("--duration", help="horizon [s] (paper: 5; other robots: 3)")
+    g.add_argument("--dt", help="physics time step [s] (default 0.001)")
+    g.add_argument("--integrator", choices=INTEGRATORS, help="time stepping (default euler: semi-implicit)")
+    c = p.add_argument_group("controller")
+    c.add_argument(
+        "--no-saturation", action="store_true", default=None, help="do not clip torques at the URDF effort limits"
+    )
+    c.add_argument(
+        "--no-anti-windup", action="store_true", default=None, help="integrate the error even while saturated"
+    )
+    c.add_argument(
+        "--gravity-ff", action="store_true", default=None, help="add gravity feed-forward G(q) to the PID output"
+    )
+    c.add_argument(
+        "--derivative", choices=("error", "measurement"), help="what the D term differentiates (default error)"
+    )
+    c.add_argument("--derivative-filter", help="D-term low-pass time constant [s] (default 0: off)")
+    c.add_argument("--control-period", help="controller period [s], a multiple of --dt (default: every step)")
+
+
+def option(args: argparse.Namespace, name: str, defaults: dict[str, Any]) -> Any:
+    value = getattr(args, name, None)
+    return defaults.get(name) if value is None else value
+    """The value of option ``name``: given, else from ``defaults``."""
+
+
+def resolve_problem(args: argparse.Namespace) -> Problem:
+    """Build preset, task and settings from parsed options."""
+    d = PROBLEM_DEFAULTS
+    joints_text = option(args, "joints", d)
+    joints = [j.strip() for j in str(joints_text).split(",") if j.strip()] if joints_text else None
+    source = str(option(args, "robot", d))
+    if source == "paper" and joints is None:
+        preset = paper_preset()
+    else:
+        robot = load_robot(str(PAPER_URDF) if source == "paper" else source, joints=joints)
+        preset = robot_preset(robot)
+    robot = preset.robot
+    base = preset.task
+    q0 = np.array(parse_list(args.q0, "--q0")) if args.q0 is not None else base.q0
+    target = np.array(parse_list(args.target, "--target")) if args.target is not None else base.reference.target  # type: ignore[attr-defined]
+    for field, values in (("--q0", q0), ("--target", target)):
+        if len(values) != robot.n:
+            raise ConfigError(
+                field, f"needs {robot.n} values for joints {', '.join(robot.joint_names)}, got {len(values)}"
+            )
+    duration = parse_number(args.duration, "--duration") if args.duration is not None else base.duration
+    if duration <= 0:
+        raise ConfigError("--duration", f"must be > 0 [s], got {duration}")
+    dt = parse_number(args.dt, "--dt") if args.dt is not None else preset.dt
+    if dt <= 0:
+        raise ConfigError("--dt", f"must be > 0 [s], got {dt}")
+    if dt > duration:
+        raise ConfigError("--dt", f"{dt} s is longer than the duration {duration} s")
+    task = Task.step(q0, target, duration)
+    task.check(robot)
+    period_text = option(args, "control_period", d)
+    period = parse_number(period_text, "--control-period") if period_text is not None else None
+    controller = PIDConfig(
+        saturate=not option(args, "no_saturation", d),
+        anti_windup=not option(args, "no_anti_windup", d),
+        derivative=str(option(args, "derivative", d)),
+        derivative_filter=parse_number(option(args, "derivative_filter", d), "--derivative-filter"),
+        gravity_feedforward=bool(option(args, "gravity_ff", d)),
+        control_period=period,
+    )
+    controller.steps_per_update(dt)
+    sim = SimConfig(dt=dt, integrator=str(option(args, "integrator", d)))
+    return Problem(preset=preset, task=task, sim=sim, controller=controller)
+
+
+def parse_gains(text: str | None, problem: Problem, field: str = "--gains") -> Gains:
+    """Gains in the paper's order (Kp1,Ki1,Kd1,Kp2,...), or the preset's baseline when absent."""
+    if text is None:
+        return problem.preset.baseline
+    values = parse_list(text, field)
+    robot = problem.preset.robot
+    if len(values) != 3 * robot.n:
+        raise ConfigError(
+            field, f"needs {3 * robot.n} values, Kp,Ki,Kd for each of {', '.join(robot.joint_names)}; got {len(values)}"
+        )
+    return Gains.from_vector(values, robot.n)
+
+
+def apply_config_file(args: argparse.Namespace, parser: argparse.ArgumentParser) -> dict[str, Any]:
+    """Fill options not given on the command line from ``--config FILE.toml``.
+
+    Keys are the long option names (``population``, ``crossover-prob`` or ``crossover_prob``);
+    unknown keys are errors. Returns what the file set.
+    """
+    path = getattr(args, "config", None)
+    if not path:
+        return {}
+    p = Path(path)
+    if not p.is_file():
+        raise ConfigError(str(p), "config file not found")
+    try:
+        data = tomllib.loads(p.read_text(encoding="utf-8"))
+    except (tomllib.TOMLDecodeError, UnicodeDecodeError) as exc:
+        raise ConfigError(str(p), f"is not valid TOML ({exc})") from None
+    flags = {a.dest for a in parser._actions if isinstance(a, argparse._StoreTrueAction)}
+    valid = {a.dest for a in parser._actions if a.dest not in ("help", "config", "debug", "func", "command")}
+    used: dict[str, Any] = {}
+    for key, value in data.items():
+        dest = key.replace("-", "_")
+        if dest not in valid:
+            raise ConfigError(
+                f"{p}: key '{key}'", f"unknown (valid: {', '.join(sorted(v.replace('_', '-') for v in valid))})"
+            )
+        if isinstance(value, dict):
+            raise ConfigError(f"{p}: key '{key}'", "must be a value, not a table")
+        if dest in flags:
+            if not isinstance(value, bool):
+                raise ConfigError(f"{p}: key '{key}'", f"must be true or false, got {value!r}")
+        elif isinstance(value, bool):
+            raise ConfigError(f"{p}: key '{key}'", f"must be a number or text, got {value!r}")
+        elif isinstance(value, list):
+            value = ",".join(str(v) for v in value)
+        else:
+            value = str(value)
+        action = next(a for a in parser._actions if a.dest == dest)
+        if action.choices is not None and value not in action.choices:
+            raise ConfigError(f"{p}: key '{key}'", f"must be one of {', '.join(action.choices)}, got '{value}'")
+        if getattr(args, dest, None) is None:
+            setattr(args, dest, value)
+        used[key] = value
+    return used
+
+
+def effective_options(args: argparse.Namespace, *defaults: dict[str, Any]) -> dict[str, Any]:
+    """Every option with the value in force (given, from the config file, or default)."""
+    merged: dict[str, Any] = {}
+    for table in defaults:
+        for key, default in table.items():
+            value = getattr(args, key, None)
+            merged[key.replace("_", "-")] = default if value is None else value
+    return merged

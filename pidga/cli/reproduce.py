@@ -1,0 +1,91 @@
+"""``pidga reproduce``: the paper's study in one command, its table and its figures."""
+
+from __future__ import annotations
+
+import argparse
+import json
+import sys
+from typing import Any
+
+from ..controller import Gains
+from ..presets import PAPER_GA
+from ..results import atomic_write_text, evaluation_dict, package_versions, task_dict, tune_result_dict, urdf_hash
+from ..run import Run, check_out_dir, write_results
+from ..tune import evaluate, tune
+from .options import PROBLEM_DEFAULTS, effective_options, option, resolve_problem
+from .tables import format_rows
+from .tune import TUNE_DEFAULTS, Progress, tune_config_from
+
+
+def run(args: argparse.Namespace) -> int:
+    """The paper's study: GA with the paper's settings, then PID1 / paper GA / pidga tuned."""
+    out = check_out_dir(str(option(args, "out", {"out": "pidga-reproduce"})))
+    problem = resolve_problem(argparse.Namespace(**{k: None for k in PROBLEM_DEFAULTS}))
+    config = tune_config_from(args, problem)
+    quiet = bool(option(args, "quiet", TUNE_DEFAULTS)) or bool(option(args, "json", TUNE_DEFAULTS))
+    progress = Progress(
+        enabled=not quiet and sys.stdout.isatty() and sys.stderr.isatty(), total=config.ga.max_generations
+    )
+    try:
+        result = tune(
+            problem.preset,
+            config,
+            task=problem.task,
+            baselines={"PID1": problem.preset.baseline},
+            run=Run(progress=[progress]),
+        )
+    finally:
+        progress.close()
+    paper = evaluate(problem.preset.robot, problem.task, Gains.from_vector(PAPER_GA, 2), config, ["paper GA"])[0]
+    rows = [("PID1", result.baselines[0].metrics), ("paper GA", paper.metrics), ("pidga", result.best.metrics)]
+    ga = result.ga
+    lines = [
+        "Reproduction of 'Optimize the parameters of the PID controller using genetic algorithm "
+        "for robot manipulators'",
+        f"task: q0 = [pi, pi/2] -> [pi/2, pi], {problem.task.duration:g} s, "
+        f"dt = {problem.sim.dt:g} s ({problem.sim.integrator})",
+        f"GA: population {config.ga.population}, crossover {config.ga.crossover_prob}, "
+        f"mutation {config.ga.mutation_prob}, "
+        f"bounds [0, 100], seed {config.seed}: {ga.generations} generations, {ga.evaluations} evaluations, "
+        + (f"converged at generation {ga.converged_generation}" if ga.converged else f"stopped ({ga.stop_reason})")
+        + f", {result.elapsed:.1f} s",
+        "",
+        "gains (Kp1, Ki1, Kd1, Kp2, Ki2, Kd2):",
+        "  PID1     " + ", ".join(f"{x:g}" for x in problem.preset.baseline.to_vector()[0]),
+        "  paper GA " + ", ".join(f"{x:g}" for x in PAPER_GA),
+        "  pidga    " + ", ".join(f"{x:.4g}" for x in result.best.gains.to_vector()[0]),
+        "",
+        format_rows(rows, "metrics:"),
+        "",
+        f"ISE: PID1 {rows[0][1]['ise']:.4f}, paper GA {rows[1][1]['ise']:.4f}, pidga {rows[2][1]['ise']:.4f} "
+        f"({100 * (1 - rows[2][1]['ise'] / rows[1][1]['ise']):.1f} % below the paper's GA gains)",
+    ]
+    table = "\n".join(lines)
+    payload = tune_result_dict(result)
+    payload["task"] = task_dict(problem.task, problem.sim)
+    payload["config"] = effective_options(args, TUNE_DEFAULTS)
+    payload["urdf_sha256"] = urdf_hash(problem.preset.robot.urdf_xml)
+    payload["versions"] = package_versions()
+    payload["paper_ga"] = evaluation_dict(paper)
+    evaluated = [("PID1", problem.preset.baseline), ("paper GA", paper.gains), ("pidga", result.best.gains)]
+    written = write_results(
+        out, payload, problem.preset.robot, problem.task, problem.controller, problem.sim, evaluated, ga
+    )
+    written.append(atomic_write_text(out / "table.txt", table + "\n"))
+    if option(args, "json", TUNE_DEFAULTS):
+        print(json.dumps(payload, indent=2))
+    else:
+        print(table)
+        for path in written:
+            print(f"wrote {path}")
+    return 0
+
+
+def add_parser(sub: Any) -> None:
+    p = sub.add_parser("reproduce", help="the paper's study in one command: table and figures")
+    p.add_argument("--out", help="output folder (default pidga-reproduce)")
+    p.add_argument("--seed", help="random seed (default 0)")
+    p.add_argument("--generations", help="maximum generations (default 1000, the paper's)")
+    p.add_argument("--json", action="store_true", default=None, help="print the result as one JSON object")
+    p.add_argument("--quiet", action="store_true", default=None, help="no progress line")
+    p.set_defaults(func=run)

@@ -1,0 +1,48 @@
+"""``pidga simulate``: simulate one gain set and print its metrics."""
+
+from __future__ import annotations
+
+import argparse
+import json
+from typing import Any
+
+from ..metrics import compute_metrics
+from ..results import task_dict
+from ..simulate import simulate
+from .options import add_problem_options, parse_gains, resolve_problem
+from .tables import format_table
+
+
+def run(args: argparse.Namespace) -> int:
+    problem = resolve_problem(args)
+    gains = parse_gains(args.gains, problem)
+    robot = problem.preset.robot
+    result = simulate(robot, gains, problem.task, problem.controller, problem.sim)
+    metrics = compute_metrics(result)
+    if args.json:
+        row = metrics.row(0)
+        out = {
+            "robot": robot.source,
+            "joint_names": list(robot.joint_names),
+            "gains": {k: v[0] for k, v in gains.as_dict().items()},
+            "ise": row["ise"],
+            "diverged": row["diverged"],
+            "diverged_time": float(result.diverged_time[0]) if result.diverged[0] else None,
+            "metrics": row["joints"],
+            "task": task_dict(problem.task, problem.sim),
+        }
+        print(json.dumps(out, indent=2))
+    else:
+        label = "baseline " + problem.preset.baseline_label if args.gains is None else "given gains"
+        print(
+            format_table(metrics, 0, f"{robot.name}: {label}, {problem.task.duration:g} s at dt={problem.sim.dt:g} s")
+        )
+    return 0
+
+
+def add_parser(sub: Any) -> None:
+    p = sub.add_parser("simulate", help="simulate one gain set and print its metrics")
+    add_problem_options(p)
+    p.add_argument("--gains", help="Kp1,Ki1,Kd1,Kp2,Ki2,Kd2,... (default: the preset's baseline, PID1 for the paper)")
+    p.add_argument("--json", action="store_true", help="print one JSON object instead of a table")
+    p.set_defaults(func=run)

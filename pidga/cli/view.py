@@ -1,0 +1,119 @@
+"""``pidga view``: watch gains move the robot in Meshcat, or export an HTML replay."""
+
+from __future__ import annotations
+
+import argparse
+import json
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+
+from ..controller import Gains
+from ..exceptions import ConfigError
+from ..simulate import simulate
+from .options import Problem, add_problem_options, parse_gains, parse_int, parse_number, resolve_problem
+
+
+def check_html_path(path: str, field: str = "--html") -> Path:
+    """An HTML output file that can be written, checked before any work is done."""
+    from ..run import check_out_dir
+
+    p = Path(path)
+    if p.is_dir() or str(path).endswith(("/", "\\")):
+        raise ConfigError(field, f"{p} is a folder; give a file name such as replay.html")
+    check_out_dir(p.parent if str(p.parent) else ".", field)
+    return p
+
+
+def gains_from_results(path: str, problem: Problem) -> Gains:
+    """The tuned gains of a ``results.json`` written by ``pidga tune --out``."""
+    p = Path(path)
+    if p.is_dir():
+        p = p / "results.json"
+    if not p.is_file():
+        raise ConfigError("--results", f"{p}: no such file")
+    try:
+        data = json.loads(p.read_text(encoding="utf-8"))
+        vector = data["best"]["vector"]
+    except (json.JSONDecodeError, UnicodeDecodeError, KeyError, TypeError):
+        raise ConfigError("--results", f"{p}: not a pidga results.json (needs best.vector)") from None
+    n = problem.preset.robot.n
+    if len(vector) != 3 * n:
+        raise ConfigError("--results", f"{p}: has gains for {len(vector) // 3} joints, the robot has {n}")
+    return Gains.from_vector(vector, n)
+
+
+def show(
+    args: argparse.Namespace, problem: Problem, labelled: list[tuple[str, Gains]], html: str | None, serve_live: bool
+) -> list[Path]:
+    """Simulate the labelled gain sets and show them (live server) or export them (HTML)."""
+    from ..viewer import Rollout, ViewConfig, export_html, serve
+
+    robot = problem.preset.robot
+    gains = Gains.stack([g for _, g in labelled])
+    result = simulate(robot, gains, problem.task, problem.controller, problem.sim)
+    rollouts = [Rollout(label, result, i) for i, (label, _) in enumerate(labelled)]
+    target = np.asarray(problem.task.reference.target)  # type: ignore[attr-defined]
+    scale = parse_number(getattr(args, "time_scale", None) or "1", "--time-scale")
+    if scale <= 0:
+        raise ConfigError("--time-scale", f"must be > 0, got {scale}")
+    view = ViewConfig(time_scale=scale, geometry=getattr(args, "geometry", None) or "auto")
+    written: list[Path] = []
+    if html:
+        written.append(export_html(html, robot, rollouts, target, view))
+        print(f"wrote {written[-1]}")
+    if serve_live:
+        port = getattr(args, "port", None)
+
+        def ready(url: str) -> None:
+            print(f"meshcat: {url}  ({', '.join(label for label, _ in labelled)}; Ctrl-C to stop)", flush=True)
+
+        serve(
+            robot, rollouts, target, view, port=None if port is None else parse_int(port, "--port", 1), on_ready=ready
+        )
+    return written
+
+
+def add_view_options(p: argparse.ArgumentParser, standalone: bool) -> None:
+    v = p.add_argument_group("viewer (pidga[viz])")
+    if standalone:
+        v.add_argument("--gains", help="gains to show, Kp1,Ki1,Kd1,... (default: the preset's baseline)")
+        v.add_argument("--compare", help="a second gain set to show beside the first")
+        v.add_argument("--results", help="results.json (or its folder) from 'pidga tune --out': show its tuned gains")
+        v.add_argument("--html", help="write a self-contained HTML replay to this file and exit (no server)")
+    else:
+        v.add_argument(
+            "--view", action="store_true", default=None, help="show tuned beside baseline in Meshcat at the end"
+        )
+        v.add_argument("--html", help="write a self-contained HTML replay of tuned beside baseline")
+    v.add_argument("--time-scale", help="simulated seconds per second of playback (default 1)")
+    v.add_argument(
+        "--geometry", choices=("auto", "visual", "collision"), help="which URDF geometry to draw (default auto)"
+    )
+    v.add_argument("--port", help="web port of the Meshcat server (default: first free from 7000)")
+
+
+def run(args: argparse.Namespace) -> int:
+    problem = resolve_problem(args)
+    labelled: list[tuple[str, Gains]] = []
+    if args.results:
+        labelled.append(("tuned", gains_from_results(args.results, problem)))
+    if args.gains is not None or not labelled:
+        label = "gains" if args.gains is not None else problem.preset.baseline_label
+        labelled.append((label, parse_gains(args.gains, problem)))
+    if args.compare is not None:
+        labelled.append(("compare", parse_gains(args.compare, problem, "--compare")))
+    elif args.results and args.gains is None:
+        labelled.append((problem.preset.baseline_label, problem.preset.baseline))
+    if args.html:
+        check_html_path(args.html)
+    show(args, problem, labelled, args.html, serve_live=not args.html)
+    return 0
+
+
+def add_parser(sub: Any) -> None:
+    p = sub.add_parser("view", help="watch gains move the robot in Meshcat, or export an HTML replay")
+    add_problem_options(p)
+    add_view_options(p, standalone=True)
+    p.set_defaults(func=run)

@@ -1,0 +1,238 @@
+"""A tuning run that owns its folder: checkpoints, exact resume, interrupts, results and figures.
+
+:func:`pidga.tune.tune` drives the optimizer; a :class:`Run` gives it everything around the
+search that a long job needs, the same from Python and from ``pidga tune``:
+
+- after every generation the optimizer's state is written to ``OUT/checkpoint.json``
+  (atomically), and progress callbacks are called;
+- ``resume=True`` continues from that checkpoint to exactly the result of an uninterrupted
+  run, and refuses a checkpoint whose configuration, task or URDF differ;
+- the first SIGINT or SIGTERM stops the run after the current generation, with the best result
+  so far and a checkpoint written (a second one stops at once);
+- at the end ``OUT/results.json`` and the figures are written.
+"""
+
+from __future__ import annotations
+
+import signal
+import sys
+import threading
+from collections.abc import Callable, Sequence
+from pathlib import Path
+from typing import TYPE_CHECKING, Any
+
+from .checkpoint import FILENAME, check_identity, check_urdf, describe, load_checkpoint, save_checkpoint
+from .exceptions import ConfigError, ResumeError
+from .results import atomic_write_json, package_versions, task_dict, tune_result_dict, urdf_hash
+
+if TYPE_CHECKING:
+    from .controller import Gains, PIDConfig
+    from .optimizer import Optimizer, OptimizerResult
+    from .robot import Robot
+    from .simulate import SimConfig
+    from .task import Task
+    from .tune import TuneConfig, TuneResult
+
+Progress = Callable[["Optimizer"], object]
+
+
+def check_out_dir(path: str | Path, field: str = "--out") -> Path:
+    """``path`` as an output folder that can be written, checked before any work is done."""
+    p = Path(path)
+    if str(path) == "":
+        raise ConfigError(field, "must name a folder")
+    if p.exists() and not p.is_dir():
+        raise ConfigError(field, f"{p} exists and is not a folder")
+    parent = p
+    while not parent.exists():
+        parent = parent.parent
+    if not parent.is_dir():
+        raise ConfigError(field, f"{p}: {parent} is not a folder")
+    import os
+
+    if not os.access(parent, os.W_OK | os.X_OK):
+        raise ConfigError(field, f"{p}: {parent} is not writable")
+    return p
+
+
+class Interrupts:
+    """Turns the first SIGINT/SIGTERM into a request to stop after the current generation.
+
+    Signal handlers can only be set from the main thread; elsewhere this does nothing.
+    """
+
+    def __init__(self, enabled: bool = True) -> None:
+        self.enabled = enabled and threading.current_thread() is threading.main_thread()
+        self.signal: int | None = None
+        self._old: dict[int, Any] = {}
+
+    def __enter__(self) -> Interrupts:
+        if self.enabled:
+            for sig in (signal.SIGINT, signal.SIGTERM):
+                self._old[sig] = signal.signal(sig, self._handle)
+        return self
+
+    def _handle(self, signum: int, _frame: Any) -> None:
+        if self.signal is not None:
+            raise KeyboardInterrupt  # a second signal: stop now
+        self.signal = signum
+
+    def __exit__(self, *exc: object) -> None:
+        for sig, handler in self._old.items():
+            signal.signal(sig, handler)
+        self._old.clear()
+
+    @property
+    def requested(self) -> bool:
+        return self.signal is not None
+
+    @property
+    def exit_code(self) -> int:
+        """The shell's convention for a run stopped by a signal: 128 + its number."""
+        return 128 + int(self.signal or 0)
+
+
+class Run:
+    """The folder, checkpoints, signals and progress of one tuning run.
+
+    Args:
+        out: Folder for ``checkpoint.json``, ``results.json`` and the figures; ``None`` keeps
+            everything in memory (unless interrupted with ``interrupt_out`` set).
+        options: The command-line options the run was started with, stored in the checkpoint
+            and ``results.json`` so that ``pidga tune --resume`` can rebuild the run.
+        interrupt_out: Where an interrupted run without ``out`` writes its checkpoint and
+            results (the CLI uses ``pidga-tune-interrupted``).
+        handle_signals: Catch SIGINT/SIGTERM (main thread only). Default: when there is a
+            folder to write the checkpoint to.
+        figures: Write the PNG figures beside ``results.json`` (needs matplotlib).
+        progress: Callables run after every generation with the optimizer; one returning
+            ``True`` stops the run.
+    """
+
+    def __init__(
+        self,
+        out: str | Path | None = None,
+        *,
+        options: dict[str, Any] | None = None,
+        interrupt_out: str | Path | None = None,
+        handle_signals: bool | None = None,
+        figures: bool = True,
+        progress: Sequence[Progress] = (),
+    ) -> None:
+        self.out = None if out is None else check_out_dir(out)
+        self.interrupt_out = None if interrupt_out is None else Path(interrupt_out)
+        self.options = options
+        self.figures = figures
+        self.progress = list(progress)
+        enabled = (self.out is not None or self.interrupt_out is not None) if handle_signals is None else handle_signals
+        self.interrupts = Interrupts(enabled)
+        self.identity: Any = None
+        self.urdf_sha256 = ""
+        self.written: list[Path] = []
+
+    # --- the run's lifetime -------------------------------------------------------------------
+    def __enter__(self) -> Run:
+        self.interrupts.__enter__()
+        return self
+
+    def __exit__(self, *exc: object) -> None:
+        self.interrupts.__exit__(*exc)
+
+    def begin(self, optimizer: Optimizer, robot: Robot, config: TuneConfig, task: Task, resume: bool) -> None:
+        """Record what the run computes; with ``resume``, restore ``optimizer`` from the checkpoint."""
+        self.identity = describe({"config": config, "task": task})
+        self.urdf_sha256 = urdf_hash(robot.urdf_xml)
+        if not resume:
+            return
+        if self.out is None:
+            raise ConfigError("resume", "needs the run's folder (out=...)")
+        data = load_checkpoint(self.out)
+        check_urdf(data["urdf_sha256"], self.urdf_sha256, robot.source, self.out)
+        check_identity(data["identity"], self.identity, self.out)
+        stored = data["optimizer"]["name"]
+        if stored != optimizer.name:
+            raise ResumeError(f"{self.out / FILENAME}: the run used optimizer '{stored}', not '{optimizer.name}'")
+        optimizer.restore(data["optimizer"]["state"])
+
+    def checkpoint(self, optimizer: Optimizer, directory: Path | None = None) -> Path | None:
+        """Write the checkpoint of ``optimizer`` into ``directory`` (default: the run's folder)."""
+        directory = directory or self.out
+        if directory is None:
+            return None
+        data = {
+            "options": self.options,
+            "identity": self.identity,
+            "urdf_sha256": self.urdf_sha256,
+            "optimizer": {"name": optimizer.name, "state": optimizer.state()},
+        }
+        return save_checkpoint(directory, data)
+
+    def after_generation(self, optimizer: Optimizer) -> bool:
+        """Checkpoint, tell the progress callbacks; ``True`` when the run should stop now."""
+        self.checkpoint(optimizer)
+        stop = False
+        for callback in self.progress:
+            stop = (callback(optimizer) is True) or stop
+        return stop or self.interrupts.requested
+
+    def payload(self, result: TuneResult, config: TuneConfig, task: Task) -> dict[str, Any]:
+        """``results.json``'s content: the result, the task, the configuration, versions."""
+        payload = tune_result_dict(result)
+        payload["task"] = task_dict(task, config.sim)
+        payload["config"] = self.options if self.options is not None else self.identity["config"]
+        payload["urdf_sha256"] = self.urdf_sha256
+        payload["versions"] = package_versions()
+        return payload
+
+    def finish(
+        self, result: TuneResult, optimizer: Optimizer, robot: Robot, config: TuneConfig, task: Task
+    ) -> list[Path]:
+        """Write ``results.json`` and the figures; an interrupted run without a folder goes to
+        ``interrupt_out`` with its checkpoint."""
+        out = self.out
+        if out is None and result.interrupted and self.interrupt_out is not None:
+            out = check_out_dir(self.interrupt_out)
+            self.checkpoint(optimizer, out)
+        if out is None:
+            return []
+        payload = self.payload(result, config, task)
+        labelled = [("tuned", result.best.gains)] + [(b.label, b.gains) for b in result.baselines]
+        self.written = write_results(
+            out, payload, robot, task, config.controller, config.sim, labelled, result.ga, self.figures
+        )
+        return self.written
+
+
+def write_results(
+    out: str | Path,
+    payload: dict[str, Any],
+    robot: Robot,
+    task: Task,
+    controller: PIDConfig,
+    sim: SimConfig,
+    labelled: Sequence[tuple[str, Gains]],
+    history: OptimizerResult | None,
+    figures: bool = True,
+) -> list[Path]:
+    """``OUT/results.json`` and, when matplotlib imports, the response and convergence figures."""
+    out = check_out_dir(out)
+    written = [atomic_write_json(out / "results.json", payload)]
+    if not figures:
+        return written
+    try:
+        import matplotlib  # noqa: F401
+    except ImportError:
+        print("pidga: note: matplotlib not installed, no figures (pip install matplotlib)", file=sys.stderr)
+        return written
+    from dataclasses import replace
+
+    from .controller import Gains
+    from .plots import Run as PlotRun
+    from .plots import save_report_figures
+    from .simulate import simulate
+
+    gains = Gains.stack([g for _, g in labelled])
+    res = simulate(robot, gains, task, controller, replace(sim, record=True))
+    runs = [PlotRun(label, res, i) for i, (label, _) in enumerate(labelled)]
+    written += save_report_figures(out, runs, history)
+    return written

@@ -1,0 +1,91 @@
+"""Where a robot description comes from: a URDF file, URDF text, or example-robot-data.
+
+:func:`resolve_source` turns what a user passes as ``--robot`` (or to
+:func:`pidga.load_robot`) into the URDF text, the folders its ``package://`` meshes resolve in,
+and the robot's reference posture when example-robot-data ships an SRDF.
+"""
+
+from __future__ import annotations
+
+import difflib
+import math
+import os
+from pathlib import Path
+
+import numpy as np
+import pinocchio as pin
+
+from .exceptions import RobotError
+from .urdf import read_urdf_file
+
+#: The label of a robot given as URDF text rather than a file or a name.
+URDF_LABEL = "<urdf string>"
+
+
+def example_robot_names() -> list[str]:
+    """Names of the robots example-robot-data ships with a URDF."""
+    import example_robot_data as erd
+
+    return sorted(name for name, loader in erd.ROBOTS.items() if getattr(loader, "urdf_filename", ""))
+
+
+def example_robot(name: str) -> tuple[str, str, tuple[str, ...], dict[str, float]]:
+    """Return URDF path, text, package dirs and reference posture of an example-robot-data robot."""
+    import example_robot_data as erd
+
+    loader = erd.ROBOTS.get(name)
+    if loader is None or not getattr(loader, "urdf_filename", ""):
+        names = example_robot_names()
+        close = difflib.get_close_matches(name, names, n=5, cutoff=0.5)
+        hint = f"; did you mean {', '.join(close)}?" if close else f"; known: {', '.join(names)}"
+        raise RobotError(name, f"no such file and not an example-robot-data robot{hint}")
+    sub = os.path.join(loader.path, loader.urdf_subpath, loader.urdf_filename)
+    model_path = erd.getModelPath(sub)
+    path = os.path.normpath(os.path.join(model_path, sub))
+    xml = read_urdf_file(path)
+    posture: dict[str, float] = {}
+    if getattr(loader, "srdf_filename", ""):
+        srdf = os.path.join(model_path, loader.path, loader.srdf_subpath, loader.srdf_filename)
+        try:
+            full = pin.buildModelFromXML(xml)
+            pin.loadReferenceConfigurations(full, srdf)
+            if loader.ref_posture in full.referenceConfigurations:
+                q = np.array(full.referenceConfigurations[loader.ref_posture])
+                posture = joint_positions(full, q)
+        except Exception:  # a broken SRDF only loses the home pose, never the robot
+            posture = {}
+    package_dirs = (os.path.normpath(model_path), os.path.normpath(os.path.join(model_path, "..", "..")))
+    return path, xml, package_dirs, posture
+
+
+def joint_positions(model: pin.Model, q: np.ndarray) -> dict[str, float]:
+    """Joint coordinates of the 1-DoF joints of ``model`` at Pinocchio configuration ``q``."""
+    out: dict[str, float] = {}
+    for jid in range(1, model.njoints):
+        joint = model.joints[jid]
+        if joint.nv != 1:
+            continue
+        iq = joint.idx_q
+        if joint.nq == 2:
+            out[model.names[jid]] = float(math.atan2(q[iq + 1], q[iq]))
+        else:
+            out[model.names[jid]] = float(q[iq])
+    return out
+
+
+def resolve_source(source: str | os.PathLike[str]) -> tuple[str, str, tuple[str, ...], dict[str, float]]:
+    """Turn a path, URDF text or example-robot-data name into (label, xml, package dirs, posture)."""
+    if isinstance(source, os.PathLike):
+        path = Path(source)
+        return str(path), read_urdf_file(path), (str(path.parent.resolve()),), {}
+    if not isinstance(source, str) or not source.strip():
+        raise RobotError(str(source), "robot must be a URDF path, URDF text or example-robot-data name")
+    text = source.strip()
+    if text.startswith("<"):
+        return URDF_LABEL, source, (), {}
+    path = Path(text).expanduser()
+    looks_like_path = os.sep in text or text.lower().endswith((".urdf", ".xml")) or text.startswith(".")
+    if path.exists() or looks_like_path:
+        return str(path), read_urdf_file(path), (str(path.parent.resolve()),), {}
+    label, xml, dirs, posture = example_robot(text)
+    return text, xml, dirs, posture
