@@ -39,6 +39,7 @@ def run(args: argparse.Namespace) -> int:
     paper = evaluate(problem.preset.robot, problem.task, Gains.from_vector(PAPER_GA, 2), config, ["paper GA"])[0]
     rows = [("PID1", result.baselines[0].metrics), ("paper GA", paper.metrics), ("pidga", result.best.metrics)]
     ga = result.ga
+    ise = [float(row["ise"]) for _, row in rows]  # type: ignore[arg-type]
     lines = [
         "Reproduction of 'Optimize the parameters of the PID controller using genetic algorithm "
         "for robot manipulators'",
@@ -57,8 +58,8 @@ def run(args: argparse.Namespace) -> int:
         "",
         format_rows(rows, "metrics:"),
         "",
-        f"ISE: PID1 {rows[0][1]['ise']:.4f}, paper GA {rows[1][1]['ise']:.4f}, pidga {rows[2][1]['ise']:.4f} "
-        f"({100 * (1 - rows[2][1]['ise'] / rows[1][1]['ise']):.1f} % below the paper's GA gains)",
+        f"ISE: PID1 {ise[0]:.4f}, paper GA {ise[1]:.4f}, pidga {ise[2]:.4f} "
+        f"({100 * (1 - ise[2] / ise[1]):.1f} % below the paper's GA gains)",
     ]
     table = "\n".join(lines)
     payload = tune_result_dict(result)
