@@ -4,11 +4,13 @@ For each case (model, batch B), on the same model and the same number of steps:
   (a) floor:  pin.abaInParallel on a batch of B, nothing else;
   (b) pidga:  pidga.simulate of B gain sets (record off, ISE accumulated), as the tuner calls it;
   (c) naive:  one individual at a time, pin.aba per step in Python with a numpy PID.
-Ratios: floor_ratio = b / a (1.0 is the floor), naive_speedup = c / b. Also the speedup of
-two local Dask workers over serial evaluation of a UR5 population of 200, and the wall time of
-a GA tuning run on the paper's arm against generations x population x the floor's rollout cost.
+Ratios: floor_ratio = b / a (1.0 is the floor), naive_speedup = c / b; both at pidga's
+default thread count for the batch (``--threads N`` to force one). Also the speedup of two
+local Dask workers over serial evaluation of a UR5 population of 200, the wall time of a GA
+tuning run on the paper's arm against generations x population x the floor's rollout cost,
+and the contention and core-scaling figures of ``benchmarks/contention.py``.
 
-Usage: python benchmarks/bench_rollout.py [--json] [--repeats N] [--steps N] [--quick]
+Usage: python benchmarks/bench_rollout.py [--json] [--repeats N] [--steps N] [--threads N] [--quick]
 """
 
 from __future__ import annotations
@@ -37,8 +39,8 @@ def median_time(fn, repeats: int) -> float:
     return statistics.median(times)
 
 
-def floor_fn(robot: pidga.Robot, B: int, steps: int):
-    dyn = BatchDynamics(robot.model, B)
+def floor_fn(robot: pidga.Robot, B: int, steps: int, threads: int | None = None):
+    dyn = BatchDynamics(robot.model, B, threads=threads)
     rng = np.random.default_rng(0)
     q = robot.to_pin_q(rng.uniform(-1, 1, (B, robot.n)))
     v, tau, a = rng.normal(size=(B, robot.n)), rng.normal(size=(B, robot.n)), np.empty((B, robot.n))
@@ -123,7 +125,7 @@ def dask_speedup(B: int, steps: int, repeats: int) -> dict[str, float]:
     task = task_for(robot, steps, 1e-3)
     x = population(robot, B).to_vector()
     serial_1 = make_cost(robot, task, TuneConfig(preset.lower, preset.upper, sim=pidga.SimConfig(threads=1)))
-    serial_2 = make_cost(robot, task, TuneConfig(preset.lower, preset.upper))
+    serial_2 = make_cost(robot, task, TuneConfig(preset.lower, preset.upper, sim=pidga.SimConfig(threads=2)))
     t_serial_1 = median_time(lambda: serial_1(x), repeats)
     t_serial_2 = median_time(lambda: serial_2(x), repeats)
     with LocalCluster(n_workers=2, threads_per_worker=1, processes=True, dashboard_address=None) as cluster:
@@ -169,17 +171,20 @@ def main(argv: list[str] | None = None) -> int:
     ap.add_argument("--json", action="store_true")
     ap.add_argument("--repeats", type=int, default=9)
     ap.add_argument("--steps", type=int, default=2000)
-    ap.add_argument("--quick", action="store_true", help="fewer repeats, no Dask, no tuning run")
+    ap.add_argument("--threads", type=int, default=None, help="per-step ABA threads (default: pidga's rule)")
+    ap.add_argument("--quick", action="store_true", help="fewer repeats, no Dask, no tuning run, no contention")
     args = ap.parse_args(argv)
     repeats = 3 if args.quick else args.repeats
     arm, ur5 = pidga.paper_robot(), pidga.load_robot("ur5")
     out: dict[str, object] = {"steps": args.steps, "repeats": repeats, "threads": {}}
     rows = []
     for label, robot, B in (("2link", arm, 20), ("2link", arm, 200), ("ur5", ur5, 200)):
-        a, b, ratio = paired(floor_fn(robot, B, args.steps), pidga_fn(robot, B, args.steps), repeats)
+        a, b, ratio = paired(
+            floor_fn(robot, B, args.steps, args.threads), pidga_fn(robot, B, args.steps, threads=args.threads), repeats
+        )
         c = naive(robot, B, args.steps, repeats) if B == 200 else float("nan")
         key = f"{label}_b{B}"
-        out["threads"][key] = default_threads(B)  # type: ignore[index]
+        out["threads"][key] = args.threads or default_threads(B, robot.model.nv)  # type: ignore[index]
         out[f"floor_ratio_{key}"] = ratio
         out[f"floor_us_per_step_{key}"] = a / args.steps * 1e6
         out[f"pidga_us_per_individual_step_{key}"] = b / args.steps / B * 1e6
@@ -189,6 +194,9 @@ def main(argv: list[str] | None = None) -> int:
     if not args.quick:
         out.update(dask_speedup(200, args.steps, repeats))
         out.update(reproduce_time(50))
+        from contention import measure
+
+        out.update(measure(max(3, repeats // 2), args.steps, 120.0))
     if args.json:
         print(json.dumps(out, indent=2))
         return 0

@@ -7,7 +7,7 @@ the URDF, and a real-coded GA with an ask/tell interface searches the gains. The
 """
 
 from .controller import Gains, PIDConfig
-from .exceptions import ConfigError, JointError, PidgaError, ResumeError, RobotError
+from .exceptions import ConfigError, JointError, PidgaError, ResumeError, RobotError, WorkerError
 from .ga import GAConfig, GAResult, GeneticAlgorithm, minimize
 from .metrics import Metrics, compute_metrics
 from .optimizer import Optimizer, OptimizerResult
@@ -50,6 +50,7 @@ __all__ = [
     "Task",
     "TuneConfig",
     "TuneResult",
+    "WorkerError",
     "__version__",
     "compute_metrics",
     "default_bounds",

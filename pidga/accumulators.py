@@ -38,13 +38,15 @@ INDIVIDUAL = np.dtype([("alive", np.uint8), ("diverged_time", np.float64)])
 GOAL = np.dtype([("final_reference", np.float64), ("step_sign", np.float64)])
 
 #: Which costs to accumulate, and when an individual counts as diverged.
-SETTINGS = np.dtype([("on", np.uint8, (_K,)), ("max_velocity", np.float64)])
+SETTINGS = np.dtype([("on", np.uint8, (_K,)), ("mask", np.int64), ("max_velocity", np.float64)])
 
 
 def settings(integrals: Sequence[str], max_velocity: float) -> np.ndarray:
     """The :data:`SETTINGS` record: costs to accumulate (names of ``INTEGRALS``), speed limit."""
     rec = np.zeros(1, dtype=SETTINGS)
-    rec["on"][0] = [name in integrals for name in INTEGRALS]
+    on = [name in integrals for name in INTEGRALS]
+    rec["on"][0] = on
+    rec["mask"] = sum(1 << i for i, flag in enumerate(on) if flag)
     rec["max_velocity"] = max_velocity
     return rec
 
@@ -71,11 +73,7 @@ def goal(q0: np.ndarray, final_reference: np.ndarray) -> np.ndarray:
 def mask(cfg) -> int:  # pragma: no cover - compiled
     """The costs switched on in the :data:`SETTINGS` record, as bits ``1 << kind`` of one integer
     (read once per compiled call and kept in a register)."""
-    m = 0
-    for i in range(_K):
-        if cfg.on[i]:
-            m |= 1 << i
-    return m
+    return cfg.mask
 
 
 @njit(cache=True, nogil=True, error_model="numpy", inline="always")

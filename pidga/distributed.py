@@ -19,6 +19,7 @@ from typing import TYPE_CHECKING
 import numpy as np
 
 from .controller import Gains, PIDConfig
+from .exceptions import WorkerError
 from .robot import Robot, RobotSpec, load_robot
 from .simulate import SimConfig, simulate
 from .task import Task
@@ -66,7 +67,9 @@ class DistributedCost:
         task, controller, sim, objective: As for a serial evaluation.
         executor: Where the chunks run.
         chunks: Number of chunks per generation; default: the executor's worker count
-            (``_max_workers`` of a process pool, else 2).
+            (``_max_workers`` of a process pool, else 2), or twice that for generations of at
+            least 64 individuals per worker, so that a worker slowed by other work on its core
+            takes fewer chunks (the others pull the rest from the queue).
     """
 
     def __init__(
@@ -84,23 +87,67 @@ class DistributedCost:
         sim = replace(sim, threads=sim.threads or 1)
         self.task, self.controller, self.sim, self.objective = task, controller, sim, objective
         self.executor = executor
-        self.chunks = chunks or int(getattr(executor, "_max_workers", 0) or 2)
+        self.workers = int(getattr(executor, "_max_workers", 0) or 2)
+        self.chunks = chunks
 
     def __call__(self, x: np.ndarray) -> np.ndarray:
-        parts = [p for p in np.array_split(np.asarray(x, dtype=float), self.chunks) if len(p)]
-        futures = [
-            self.executor.submit(evaluate_chunk, self.spec, self.task, self.controller, self.sim, self.objective, p)
-            for p in parts
-        ]
-        return np.concatenate([f.result() for f in futures])
+        from concurrent.futures import BrokenExecutor, CancelledError
+
+        x = np.asarray(x, dtype=float)
+        chunks = self.chunks or (2 * self.workers if len(x) >= 64 * self.workers else self.workers)
+        parts = [p for p in np.array_split(x, chunks) if len(p)]
+        try:
+            futures = [
+                self.executor.submit(evaluate_chunk, self.spec, self.task, self.controller, self.sim, self.objective, p)
+                for p in parts
+            ]
+            return np.concatenate([f.result() for f in futures])
+        except (BrokenExecutor, CancelledError, EOFError, ConnectionError) as exc:
+            kind = type(exc).__name__
+            raise WorkerError(
+                f"a worker stopped while evaluating a generation ({kind}); the generation was lost"
+            ) from None
+
+
+def _ignore_interrupts() -> None:
+    """Worker start-up: Ctrl-C goes to the whole terminal's process group; only the parent
+    decides what it means (stop after this generation), so the workers ignore it."""
+    import signal
+
+    signal.signal(signal.SIGINT, signal.SIG_IGN)
 
 
 def process_pool(workers: int) -> Executor:
-    """A local pool of ``workers`` processes (spawned: no state forked from the parent)."""
+    """A local pool of ``workers`` persistent processes (spawned: no state forked from the
+    parent), each building the robot model once and keeping it for the whole run."""
     import multiprocessing
     from concurrent.futures import ProcessPoolExecutor
 
-    return ProcessPoolExecutor(max_workers=workers, mp_context=multiprocessing.get_context("spawn"))
+    return ProcessPoolExecutor(
+        max_workers=workers, mp_context=multiprocessing.get_context("spawn"), initializer=_ignore_interrupts
+    )
+
+
+#: Serial work per generation [s] from which local worker processes pay off (sending a
+#: generation to them costs about 1 ms) ...
+AUTO_WORKERS_MIN_GENERATION_S = 0.03
+#: ... and for the whole run [s] (starting them costs about 1-2 s once).
+AUTO_WORKERS_MIN_RUN_S = 5.0
+
+
+def auto_workers(robot: Robot, task: Task, sim: SimConfig, population: int, generations: int = 1000) -> int:
+    """Local worker processes for ``--workers auto``: one per idle core when a generation's
+    serial rollouts are estimated to take at least :data:`AUTO_WORKERS_MIN_GENERATION_S`, the
+    run at least :data:`AUTO_WORKERS_MIN_RUN_S`, and there are two idle cores; 0 (serial)
+    otherwise."""
+    from .dynamics import ABA_US_PER_DOF, idle_cores
+
+    steps = task.duration / sim.dt
+    estimate = population * steps * (robot.model.nv * ABA_US_PER_DOF + 0.1) * 1e-6
+    if estimate < AUTO_WORKERS_MIN_GENERATION_S or estimate * generations < AUTO_WORKERS_MIN_RUN_S or population < 2:
+        return 0
+    idle = idle_cores()
+    return min(idle, population) if idle >= 2 else 0
 
 
 def dask_executor(address: str) -> tuple[Executor, object]:

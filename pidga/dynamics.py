@@ -28,10 +28,68 @@ if TYPE_CHECKING:
 HAS_PARALLEL = hasattr(pin, "ModelPool") and hasattr(pin, "abaInParallel")
 
 
-def default_threads(batch: int) -> int:
-    """Threads for a batch: all cores (at most 2 here) once a batch is big enough to share."""
-    cores = len(os.sched_getaffinity(0)) if hasattr(os, "sched_getaffinity") else (os.cpu_count() or 1)
-    return max(1, min(cores, batch // 8 or 1))
+#: Single-threaded ABA cost per degree of freedom and individual [us], measured on this
+#: project's 2-core machine: 0.28 (paper arm, nv 2), 0.29 (UR5, nv 6), 0.28 (Panda, nv 7).
+ABA_US_PER_DOF = 0.3
+#: Per-step ABA work [us] from which a second thread is worth its barrier. Idle, two threads
+#: are faster from B = 10 on; but every step then ends in a barrier, and on a busy machine a
+#: descheduled thread makes each barrier wait a scheduler slice (milliseconds): a 5 s rollout of
+#: the paper's arm at B = 20 went from 0.2 s to 0.7-1.4 s. Only steps long against that wait are
+#: split; whole rollouts are spread over processes instead (:mod:`pidga.distributed`).
+PARALLEL_STEP_US = 1000.0
+_IDLE_CACHE: dict[str, float] = {}
+
+
+def machine_cores() -> int:
+    """Cores this process may run on."""
+    return len(os.sched_getaffinity(0)) if hasattr(os, "sched_getaffinity") else (os.cpu_count() or 1)
+
+
+def idle_cores(sample: float = 0.05, max_age: float = 5.0) -> int:
+    """Cores not busy with other work right now: from ``/proc/stat`` over ``sample`` seconds
+    (Linux), else from the load average; cached for ``max_age`` seconds."""
+    import time
+
+    now = time.monotonic()
+    if now - _IDLE_CACHE.get("time", -math.inf) < max_age:
+        return int(_IDLE_CACHE["idle"])
+    cores = machine_cores()
+    busy = _busy_cores(sample)
+    idle = max(1, min(cores, int(round(cores - busy))))
+    _IDLE_CACHE.update(time=now, idle=idle)
+    return idle
+
+
+def _busy_cores(sample: float) -> float:
+    import time
+
+    def read() -> tuple[float, float] | None:
+        try:
+            with open("/proc/stat", encoding="ascii") as f:
+                fields = [float(x) for x in f.readline().split()[1:]]
+        except (OSError, ValueError):
+            return None
+        idle = fields[3] + (fields[4] if len(fields) > 4 else 0.0)
+        return sum(fields), idle
+
+    first = read()
+    if first is None:
+        return os.getloadavg()[0] if hasattr(os, "getloadavg") else 0.0
+    time.sleep(sample)
+    second = read()
+    if second is None or second[0] <= first[0]:
+        return 0.0
+    total, idle = second[0] - first[0], second[1] - first[1]
+    return (1.0 - idle / total) * (os.cpu_count() or 1)
+
+
+def default_threads(batch: int, nv: int = 1) -> int:
+    """Threads for the per-step batched ABA: 1, unless one step's work (``batch`` individuals of
+    ``nv`` degrees of freedom, :data:`ABA_US_PER_DOF` each) reaches :data:`PARALLEL_STEP_US`;
+    then as many as there are idle cores."""
+    if batch * nv * ABA_US_PER_DOF < PARALLEL_STEP_US:
+        return 1
+    return max(1, min(idle_cores(), batch))
 
 
 class BatchDynamics:
@@ -47,7 +105,7 @@ class BatchDynamics:
     def __init__(self, model: pin.Model, batch: int, threads: int | None = None, parallel: bool | None = None) -> None:
         self.model = model
         self.batch = batch
-        self.threads = default_threads(batch) if threads is None else max(1, int(threads))
+        self.threads = default_threads(batch, model.nv) if threads is None else max(1, int(threads))
         self.parallel = HAS_PARALLEL if parallel is None else (parallel and HAS_PARALLEL)
         if self.parallel:
             self._pool = pin.ModelPool(model, self.threads)

@@ -60,3 +60,10 @@ class ConfigError(PidgaError):
 
 class ResumeError(PidgaError):
     """A checkpoint cannot be resumed (missing, corrupt, or for another robot or config)."""
+
+
+class WorkerError(PidgaError):
+    """A worker process or the cluster evaluating a generation failed (died, or was lost).
+
+    The run's last checkpoint is still valid: resume from it.
+    """

@@ -22,9 +22,11 @@ from __future__ import annotations
 import math
 from collections import namedtuple
 from collections.abc import Callable
+from functools import partial
 from typing import Any
 
 import numba
+import numpy as np
 from numba import njit
 
 from . import controller, dynamics
@@ -58,15 +60,31 @@ def compiled(fn: Any, *args: Any) -> Callable[..., None]:
     """``fn`` compiled for these arguments' types, as a callable without numba's dispatch.
 
     The hot loop calls a step once per time step with the same arrays; skipping the per-call
-    type check saves about 30 ns per argument. Falls back to ``fn`` itself where the numba
-    version has no ``overloads[...].entry_point``.
+    type check saves about 30 ns per argument. The entry is looked up once per kind of
+    arguments (numba's own type inference on record arrays costs about 0.4 ms, 3 % of a
+    rollout of the paper's arm). Falls back to ``fn`` itself where the numba version has no
+    ``overloads[...].entry_point``.
     """
-    signature = tuple(numba.typeof(a) for a in args)
-    try:
-        fn.compile(signature)
-        return fn.overloads[signature].entry_point  # type: ignore[no-any-return]
-    except (AttributeError, KeyError, TypeError):
-        return fn  # type: ignore[no-any-return]
+    key = (fn, tuple(_kind(a) for a in args))
+    entry = _ENTRIES.get(key)
+    if entry is None:
+        signature = tuple(numba.typeof(a) for a in args)
+        try:
+            fn.compile(signature)
+            entry = fn.overloads[signature].entry_point
+        except (AttributeError, KeyError, TypeError):
+            entry = fn
+        _ENTRIES[key] = entry
+    return entry  # type: ignore[no-any-return]
+
+
+def _kind(value: Any) -> Any:
+    if isinstance(value, np.ndarray):
+        return (value.dtype, value.ndim, value.flags.c_contiguous, value.flags.writeable)
+    return type(value)
+
+
+_ENTRIES: dict[Any, Any] = {}
 
 
 # --- what happens at a sample, whatever the integrator ----------------------------------------
@@ -128,17 +146,21 @@ def sample(
 
 @njit(cache=True, nogil=True, error_model="numpy")
 def euler_step(
-    k0, advance, control, q_pin, v, a, tau, gravity, state, individuals, joints, settings, reference, samples
+    advance, control, clock, q_pin, v, a, tau, gravity, state, individuals, joints, settings, reference, samples
 ):  # pragma: no cover - compiled
-    """One pass over the batch: with ``advance``, kick the velocities by the ABA accelerations
-    ``a``, check divergence and drift the positions from sample ``k0``; with ``control``, run
-    sample ``k0 + 1``. Both in one call (one dispatch, each new position controlled while
-    still in registers) unless gravity feed-forward needs Pinocchio's RNEA in between.
-    ``euler_step(-1, False, True, ...)`` runs sample 0."""
+    """One pass over the batch. ``clock[0]`` is the last sample controlled, ``k0``: with
+    ``advance``, kick the velocities by the ABA accelerations ``a``, check divergence and drift
+    the positions from sample ``k0``; with ``control``, run sample ``k0 + 1`` and move the
+    clock to it. Both in one call (one dispatch, each new position controlled while still in
+    registers) unless gravity feed-forward needs Pinocchio's RNEA in between. The clock lives
+    in an array so that the hot loop calls the step with the same arguments every time."""
     cfg = constants(settings)
     dt = cfg.dt
+    k0 = clock[0]
     h = 0.5 * dt if k0 == 0 else dt
     k = k0 + 1
+    if control:
+        clock[0] = k
     vmax = cfg.max_velocity
     update = k % cfg.period_steps == 0
     for b in range(state.shape[0]):
@@ -166,23 +188,29 @@ def euler_step(
 
 def run_euler(r: Rollout) -> None:
     """Advance ``r`` over its horizon with semi-implicit Euler."""
-    arrays: tuple[Any, ...] = (r.q_pin, r.v, r.a, r.tau, r.gravity, r.state, r.individuals, r.joints)
+    clock = np.full(1, -1, dtype=np.int64)
+    arrays: tuple[Any, ...] = (clock, r.q_pin, r.v, r.a, r.tau, r.gravity, r.state, r.individuals, r.joints)
     arrays += (r.settings, r.reference, r.samples)
-    step = compiled(euler_step, 0, True, True, *arrays)
+    entry = compiled(euler_step, True, True, *arrays)
+    # Bound once: the loop below makes two C-level calls per step and builds no arguments.
+    step = partial(entry, True, True, *arrays)
+    kick = partial(entry, True, False, *arrays)
+    control = partial(entry, False, True, *arrays)
     aba = r.dynamics.aba_views(r.q_pin, r.v, r.tau, r.a)
-    feedforward = r.pid.gravity_feedforward
-    gravity = r.dynamics.gravity
-    if feedforward:
-        gravity(r.q_pin, r.gravity)
-    step(-1, False, True, *arrays)
-    for k in range(r.steps):
-        aba()
-        if feedforward:
-            step(k, True, False, *arrays)
-            gravity(r.q_pin, r.gravity)
-            step(k, False, True, *arrays)
-        else:
-            step(k, True, True, *arrays)
+    if r.pid.gravity_feedforward:
+        gravity = partial(r.dynamics.gravity, r.q_pin, r.gravity)
+        gravity()
+        control()
+        for _ in range(r.steps):
+            aba()
+            kick()
+            gravity()
+            control()
+    else:
+        control()
+        for _ in range(r.steps):
+            aba()
+            step()
 
 
 # --- classic Runge-Kutta -----------------------------------------------------------------------
@@ -293,8 +321,6 @@ def rk4_combine(k, q_pin, v, slopes, stages, state, individuals, joints, setting
 
 def run_rk4(r: Rollout) -> None:
     """Advance ``r`` over its horizon with classic RK4."""
-    import numpy as np
-
     B, n = r.B, r.n
     stages = np.zeros((B, n), dtype=RK4_STAGE)
     slopes = np.zeros((4, B, n))  # dv/dt at each stage: ABA's output, contiguous per stage

@@ -129,6 +129,8 @@ class Run:
         self.identity: Any = None
         self.urdf_sha256 = ""
         self.written: list[Path] = []
+        self._last: dict[str, Any] | None = None
+        self._finished = 0
 
     # --- the run's lifetime -------------------------------------------------------------------
     def __enter__(self) -> Run:
@@ -155,17 +157,41 @@ class Run:
         optimizer.restore(data["optimizer"]["state"])
 
     def checkpoint(self, optimizer: Optimizer, directory: Path | None = None) -> Path | None:
-        """Write the checkpoint of ``optimizer`` into ``directory`` (default: the run's folder)."""
-        directory = directory or self.out
-        if directory is None:
+        """Record the state of ``optimizer`` (between generations) and write it into
+        ``directory`` (default: the run's folder)."""
+        self._finished = optimizer.generation
+        if (directory or self.out or self.interrupt_out) is None:
+            return None  # nowhere to write it: skip the conversion
+        self._last = {"name": optimizer.name, "state": optimizer.state()}
+        return self._write_checkpoint(directory or self.out)
+
+    def _write_checkpoint(self, directory: Path | None) -> Path | None:
+        if directory is None or self._last is None:
             return None
         data = {
             "options": self.options,
             "identity": self.identity,
             "urdf_sha256": self.urdf_sha256,
-            "optimizer": {"name": optimizer.name, "state": optimizer.state()},
+            "optimizer": self._last,
         }
         return save_checkpoint(directory, data)
+
+    def fault(self, optimizer: Optimizer) -> str:
+        """After a failed generation: make sure a checkpoint of the last good one exists and
+        say where (for the one-line error)."""
+        # The optimizer may have drawn the failed generation already: the checkpoint is the state
+        # recorded after the last finished one, never the optimizer as it is now.
+        directory = self.out or self.interrupt_out
+        if self._finished == 0:
+            return "no generation had finished, nothing to resume"
+        if directory is None or self._last is None:
+            return "no checkpoint was kept (give an output folder to make a run resumable)"
+        if directory != self.out:
+            self._write_checkpoint(check_out_dir(directory))
+        return (
+            f"the checkpoint after generation {self._last['state'].get('generation', '?')} is in {directory}; "
+            f"continue with: pidga tune --resume {directory}"
+        )
 
     def after_generation(self, optimizer: Optimizer) -> bool:
         """Checkpoint, tell the progress callbacks; ``True`` when the run should stop now."""
@@ -192,7 +218,7 @@ class Run:
         out = self.out
         if out is None and result.interrupted and self.interrupt_out is not None:
             out = check_out_dir(self.interrupt_out)
-            self.checkpoint(optimizer, out)
+            self._write_checkpoint(out)
         if out is None:
             return []
         payload = self.payload(result, config, task)

@@ -46,8 +46,11 @@ class SimConfig:
         coulomb_velocity: Velocity scale [rad/s or m/s] of the smoothed Coulomb friction
             ``friction * tanh(v / coulomb_velocity)``; raised on a joint whose inertia is too
             small for the step to follow it (see :func:`pidga.dynamics.coulomb_velocities`).
-        threads: Threads for Pinocchio's parallel ABA; default uses the machine's cores once the
-            batch is big enough to share.
+        threads: Threads for Pinocchio's per-step parallel ABA. Default 1, unless one step's
+            work is long enough to be worth a barrier between threads every step (see
+            :func:`pidga.dynamics.default_threads`); the cores are better used by spreading
+            whole rollouts over processes (``pidga tune --workers``). Results are bit-identical
+            for any thread count.
         record: Store the trajectories ``q, v, tau, e``; off, only the integral costs are kept.
         integrals: Which integral costs to accumulate (a subset of ``INTEGRALS``).
     """

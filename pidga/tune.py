@@ -19,7 +19,7 @@ from pathlib import Path
 import numpy as np
 
 from .controller import Gains, PIDConfig
-from .exceptions import ConfigError
+from .exceptions import ConfigError, WorkerError
 from .ga import GAConfig, GeneticAlgorithm
 from .metrics import compute_metrics
 from .optimizer import Optimizer, OptimizerResult
@@ -249,11 +249,14 @@ def tune(
     run.begin(opt, robot, config, task, resume)
     cost = make_cost(robot, task, config, executor, chunks)
     with run:
-        while not opt.stop():
-            x = opt.ask()
-            opt.tell(x, cost(x))
-            if run.after_generation(opt) or (callback is not None and callback(opt) is True):
-                break
+        try:
+            while not opt.stop():
+                x = opt.ask()
+                opt.tell(x, cost(x))
+                if run.after_generation(opt) or (callback is not None and callback(opt) is True):
+                    break
+        except WorkerError as exc:
+            raise WorkerError(f"{exc}; {run.fault(opt)}") from None
     interrupted = run.interrupts.requested
     history = opt.result
     best_gains = Gains.from_vector(history.x, robot.n)

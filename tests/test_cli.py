@@ -125,3 +125,20 @@ def test_reproduce_writes_table_and_figures(tmp_path, capsys):
     assert "ISE: PID1 1.59" in table
     for name in ("joint_angles.png", "errors.png", "torques.png", "convergence.png", "results.json"):
         assert (tmp_path / name).exists()
+
+
+def test_threads_and_workers_options(capsys, tmp_path):
+    code, out, _ = run(capsys, "simulate", "--threads", "2", "--json")
+    assert code == 0 and json.loads(out)["ise"] == pytest.approx(1.5917, abs=1e-4)
+    code, _, err = run(capsys, "simulate", "--threads", "0")
+    assert code == 2 and "--threads" in err
+    serial = tmp_path / "serial"
+    code, _, _ = run(capsys, "tune", "--generations", "3", "--workers", "0", "--quiet", "--out", str(serial))
+    assert code == 0
+    cfg = tmp_path / "run.toml"
+    cfg.write_text('threads = 1\nworkers = "0"\ngenerations = 3\n')
+    code, out, _ = run(capsys, "tune", "--config", str(cfg), "--json")
+    assert code == 0
+    data = json.loads(out)
+    assert data["config"]["threads"] == "1" and data["config"]["workers"] == "0"
+    assert data["best"]["vector"] == json.loads((serial / "results.json").read_text())["best"]["vector"]

@@ -126,6 +126,7 @@ PROBLEM_DEFAULTS: dict[str, Any] = {
     "duration": None,
     "dt": None,
     "integrator": "euler",
+    "threads": None,
     "no_saturation": False,
     "no_anti_windup": False,
     "gravity_ff": False,
@@ -148,6 +149,10 @@ def add_problem_options(p: argparse.ArgumentParser) -> None:
     g.add_argument("--duration", help="horizon [s] (paper: 5; other robots: 3)")
     g.add_argument("--dt", help="physics time step [s] (default 0.001)")
     g.add_argument("--integrator", choices=INTEGRATORS, help="time stepping (default euler: semi-implicit)")
+    g.add_argument(
+        "--threads",
+        help="threads for the per-step batched ABA (default 1 unless a step is long, see the README's Speed section)",
+    )
     c = p.add_argument_group("controller")
     c.add_argument(
         "--no-saturation", action="store_true", default=None, help="do not clip torques at the URDF effort limits"
@@ -212,7 +217,9 @@ def resolve_problem(args: argparse.Namespace) -> Problem:
         control_period=period,
     )
     controller.steps_per_update(dt)
-    sim = SimConfig(dt=dt, integrator=str(option(args, "integrator", d)))
+    threads_text = option(args, "threads", d)
+    threads = None if threads_text is None else parse_int(threads_text, "--threads", 1)
+    sim = SimConfig(dt=dt, integrator=str(option(args, "integrator", d)), threads=threads)
     return Problem(preset=preset, task=task, sim=sim, controller=controller)
 
 

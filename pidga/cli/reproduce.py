@@ -14,7 +14,7 @@ from ..run import Run, check_out_dir, write_results
 from ..tune import evaluate, tune
 from .options import PROBLEM_DEFAULTS, effective_options, option, resolve_problem
 from .tables import format_rows
-from .tune import TUNE_DEFAULTS, Progress, tune_config_from
+from .tune import TUNE_DEFAULTS, Progress, make_executor, tune_config_from
 
 
 def run(args: argparse.Namespace) -> int:
@@ -26,16 +26,21 @@ def run(args: argparse.Namespace) -> int:
     progress = Progress(
         enabled=not quiet and sys.stdout.isatty() and sys.stderr.isatty(), total=config.ga.max_generations
     )
+    executor, _, chunks = make_executor(args, problem, config.ga.population, config.ga.max_generations)
     try:
         result = tune(
             problem.preset,
             config,
             task=problem.task,
             baselines={"PID1": problem.preset.baseline},
+            executor=executor,
+            chunks=chunks,
             run=Run(progress=[progress]),
         )
     finally:
         progress.close()
+        if executor is not None:
+            executor.shutdown(wait=True)
     paper = evaluate(problem.preset.robot, problem.task, Gains.from_vector(PAPER_GA, 2), config, ["paper GA"])[0]
     rows = [("PID1", result.baselines[0].metrics), ("paper GA", paper.metrics), ("pidga", result.best.metrics)]
     ga = result.ga
@@ -89,4 +94,5 @@ def add_parser(sub: Any) -> None:
     p.add_argument("--generations", help="maximum generations (default 1000, the paper's)")
     p.add_argument("--json", action="store_true", default=None, help="print the result as one JSON object")
     p.add_argument("--quiet", action="store_true", default=None, help="no progress line")
+    p.add_argument("--workers", help="local worker processes: N, 0 (serial) or auto (default)")
     p.set_defaults(func=run)

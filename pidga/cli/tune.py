@@ -74,7 +74,7 @@ TUNE_DEFAULTS: dict[str, Any] = {
     "out": None,
     "json": False,
     "quiet": False,
-    "workers": None,
+    "workers": "auto",
     "scheduler": None,
     "view": False,
     "html": None,
@@ -134,7 +134,11 @@ def add_output_options(p: argparse.ArgumentParser) -> None:
     out.add_argument("--quiet", action="store_true", default=None, help="no progress line")
     out.add_argument("--config", help="TOML file setting any of these options (command-line options win)")
     d = p.add_argument_group("distributed evaluation")
-    d.add_argument("--workers", help="evaluate each generation on N local worker processes")
+    d.add_argument(
+        "--workers",
+        help="local worker processes per generation: N, 0 (serial), or auto (default: one per idle core "
+        "when a generation takes long enough to pay for them)",
+    )
     d.add_argument("--scheduler", help="evaluate each generation on the Dask scheduler at ADDRESS (pidga[dist])")
 
 
@@ -232,24 +236,33 @@ class Progress:
             sys.stderr.flush()
 
 
-def make_executor(args: argparse.Namespace) -> tuple[Any, Any, int | None]:
-    """(executor, dask client, chunks) from ``--workers`` / ``--scheduler``; Nones for serial."""
+def make_executor(
+    args: argparse.Namespace, problem: Problem, population: int, generations: int = 1000
+) -> tuple[Any, Any, int | None]:
+    """(executor, dask client, chunks) from ``--workers`` / ``--scheduler``; Nones for serial.
+
+    ``--workers auto`` (the default) starts one persistent worker process per idle core when a
+    generation is long enough to pay for it (:func:`pidga.distributed.auto_workers`); ``0`` is
+    serial, in this process."""
     workers = option(args, "workers", TUNE_DEFAULTS)
     scheduler = option(args, "scheduler", TUNE_DEFAULTS)
-    if workers is not None and scheduler is not None:
-        raise ConfigError("--workers", "give either --workers or --scheduler, not both")
-    if workers is not None:
-        from ..distributed import process_pool
-
-        n = parse_int(workers, "--workers", 1)
-        return process_pool(n), None, n
     if scheduler is not None:
+        if str(workers).strip().lower() != "auto":
+            raise ConfigError("--workers", "give either --workers or --scheduler, not both")
         from ..distributed import dask_executor
 
         executor, client = dask_executor(str(scheduler))
         n = max(1, len(client.scheduler_info().get("workers", {})))  # type: ignore[attr-defined]
         return executor, client, n
-    return None, None, None
+    from ..distributed import auto_workers, process_pool
+
+    if str(workers).strip().lower() == "auto":
+        n = auto_workers(problem.preset.robot, problem.task, problem.sim, population, generations)
+    else:
+        n = parse_int(workers, "--workers", 0)
+    if n == 0:
+        return None, None, None
+    return process_pool(n), None, None
 
 
 def run(args: argparse.Namespace, parser: argparse.ArgumentParser) -> int:
@@ -290,7 +303,7 @@ def run(args: argparse.Namespace, parser: argparse.ArgumentParser) -> int:
         handle_signals=True,
         progress=[progress],
     )
-    executor, client, chunks = make_executor(args)
+    executor, client, chunks = make_executor(args, problem, config.ga.population, config.ga.max_generations)
     try:
         result = tune(
             problem.preset,
