@@ -87,10 +87,22 @@ def task_for(robot: pidga.Robot, steps: int, dt: float) -> pidga.Task:
     return pidga.Task.step(preset.task.q0, preset.task.reference.target, steps * dt)
 
 
-def pidga_fn(robot: pidga.Robot, B: int, steps: int, dt: float = 1e-3, **sim: object):
+#: Every sensor and actuator model on: noise, a 4096-count encoder, velocity by differencing,
+#: a one-period delay, a 5 ms torque lag and a rate limit.
+HARDWARE = pidga.PIDConfig(
+    sensors=pidga.SensorConfig(
+        position_noise=1e-4, velocity_noise=1e-3, encoder_counts=4096, velocity="difference", delay=1
+    ),
+    actuator=pidga.ActuatorConfig(lag=0.005, torque_rate=1e4),
+)
+
+
+def pidga_fn(
+    robot: pidga.Robot, B: int, steps: int, dt: float = 1e-3, controller: pidga.PIDConfig | None = None, **sim: object
+):
     gains, task = population(robot, B), task_for(robot, steps, dt)
     cfg = pidga.SimConfig(dt=dt, record=False, integrals=("ise",), **sim)  # type: ignore[arg-type]
-    return lambda: pidga.simulate(robot, gains, task, config=cfg)
+    return lambda: pidga.simulate(robot, gains, task, controller, config=cfg)
 
 
 def naive(robot: pidga.Robot, B: int, steps: int, repeats: int, dt: float = 1e-3) -> float:
@@ -191,6 +203,13 @@ def main(argv: list[str] | None = None) -> int:
         if B == 200:
             out[f"naive_speedup_{key}"] = c / b
         rows.append((key, a / args.steps * 1e6, b / args.steps * 1e6, ratio, c / b if B == 200 else None))
+        if B == 200:
+            _, _, hw_ratio = paired(
+                floor_fn(robot, B, args.steps, args.threads),
+                pidga_fn(robot, B, args.steps, controller=HARDWARE, threads=args.threads),
+                repeats,
+            )
+            out[f"floor_ratio_{key}_hw"] = hw_ratio
     if not args.quick:
         out.update(dask_speedup(200, args.steps, repeats))
         out.update(reproduce_time(50))

@@ -6,6 +6,7 @@ the URDF, and a real-coded GA with an ask/tell interface searches the gains. The
 ``pidga.viewer`` (meshcat, imported on use).
 """
 
+from .actuators import ActuatorConfig
 from .controller import Gains, PIDConfig
 from .exceptions import ConfigError, JointError, PidgaError, ResumeError, RobotError, WorkerError
 from .ga import GAConfig, GAResult, GeneticAlgorithm, minimize
@@ -15,6 +16,7 @@ from .presets import Preset, default_bounds, default_gains, paper_preset, paper_
 from .reference import QuinticMove, Sampled, Setpoint, Sinusoid
 from .robot import Robot, RobotSpec, load_robot
 from .run import Run
+from .sensors import SensorConfig
 from .simulate import SimConfig, SimResult, simulate
 from .task import Task, default_task
 from .tune import Objective, TuneConfig, TuneResult
@@ -23,6 +25,7 @@ from .urdf import scale_link_mass
 __version__ = "0.1.0"
 
 __all__ = [
+    "ActuatorConfig",
     "ConfigError",
     "GAConfig",
     "GAResult",
@@ -43,6 +46,7 @@ __all__ = [
     "RobotSpec",
     "Run",
     "Sampled",
+    "SensorConfig",
     "Setpoint",
     "SimConfig",
     "SimResult",

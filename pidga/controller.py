@@ -19,12 +19,14 @@ from __future__ import annotations
 import math
 from collections import namedtuple
 from collections.abc import Sequence
-from dataclasses import dataclass
+from dataclasses import dataclass, field
 
 import numpy as np
 from numba import njit
 
+from .actuators import ActuatorConfig
 from .exceptions import ConfigError
+from .sensors import SensorConfig
 
 DERIVATIVE_SOURCES = ("error", "measurement")
 
@@ -127,6 +129,10 @@ class PIDConfig:
             Off by default: the paper has none.
         control_period: Controller update period [s]; ``None`` updates at every physics step.
             Must be a whole multiple of the time step; the torque is held in between.
+        sensors: What the controller measures (noise, encoder quantization, velocity
+            estimate, delay); default the exact state (:class:`pidga.sensors.SensorConfig`).
+        actuator: The drive between command and joint (torque lag, rate limit); default ideal
+            (:class:`pidga.actuators.ActuatorConfig`).
     """
 
     saturate: bool = True
@@ -135,8 +141,14 @@ class PIDConfig:
     derivative_filter: float = 0.0
     gravity_feedforward: bool = False
     control_period: float | None = None
+    sensors: SensorConfig = field(default_factory=SensorConfig)
+    actuator: ActuatorConfig = field(default_factory=ActuatorConfig)
 
     def __post_init__(self) -> None:
+        if not isinstance(self.sensors, SensorConfig):
+            raise ConfigError("sensors", f"must be a SensorConfig, got {type(self.sensors).__name__}")
+        if not isinstance(self.actuator, ActuatorConfig):
+            raise ConfigError("actuator", f"must be an ActuatorConfig, got {type(self.actuator).__name__}")
         if self.derivative not in DERIVATIVE_SOURCES:
             raise ConfigError("derivative", f"must be one of {', '.join(DERIVATIVE_SOURCES)}, got '{self.derivative}'")
         if not (math.isfinite(self.derivative_filter) and self.derivative_filter >= 0):

@@ -29,16 +29,18 @@ import numba
 import numpy as np
 from numba import njit
 
-from . import controller, dynamics
+from . import actuators, controller, dynamics, sensors
 from .accumulators import accumulate, close_at_divergence, mask
+from .actuators import actuate
 from .controller import control_sample, filter_rate, pid_law, tracking_error
 from .dynamics import applied_torque, set_configuration
 from .rollout import RK4_STAGE, Rollout
+from .sensors import delayed, measure
 
 INTEGRATORS = ("euler", "rk4")
 
 #: The run's settings as locals, read once per compiled call.
-Constants = namedtuple("Constants", "dt record max_velocity costs period_steps controller plant")
+Constants = namedtuple("Constants", "dt record max_velocity costs period_steps controller sensor actuator plant")
 
 
 @njit(cache=True, nogil=True, error_model="numpy")
@@ -52,6 +54,8 @@ def constants(settings) -> Constants:  # pragma: no cover - compiled
         mask(cfg.costs),
         cfg.controller.period_steps,
         controller.options(cfg.controller),
+        sensors.options(cfg.sensor),
+        actuators.options(cfg.actuator),
         dynamics.options(cfg.plant),
     )
 
@@ -92,10 +96,17 @@ _ENTRIES: dict[Any, Any] = {}
 
 @njit(cache=True, nogil=True, error_model="numpy", inline="always")
 def _sample_row(
-    b, k, v, tau, gravity, state, alive, joints, cfg, reference, samples, evaluate, update
-):  # pragma: no cover
-    """Sample ``k`` of individual ``b``: error, controller (when ``evaluate``), record, costs,
-    and the torque that reaches the joints until the next sample."""
+    b, k, v, tau, gravity, state, history, alive, joints, cfg, reference, samples, evaluate, update
+):  # pragma: no cover - compiled
+    """Sample ``k`` of individual ``b``: the true error; at a control instant (``evaluate``) the
+    measurement, the controller and the delay; the actuator; record and costs; and the torque
+    that reaches the joints until the next sample.
+
+    This is where the loop a controller runs in is assembled: what it measures
+    (:func:`pidga.sensors.measure`), what it computes (:func:`pidga.controller.control_sample`),
+    when that arrives (:func:`pidga.sensors.delayed`) and how the drive applies it
+    (:func:`pidga.actuators.actuate`). The costs always see the true error and the applied torque.
+    """
     t = k * cfg.dt
     feedforward = cfg.controller.feedforward
     for j in range(state.shape[1]):
@@ -104,19 +115,37 @@ def _sample_row(
         jp = joints[j]
         ref = reference[k, j]
         vj = v[b, j]
-        e = tracking_error(ref.q, s.q, cfg.plant.continuous and jp.plant.continuous != 0)
-        c.error = e
+        continuous = cfg.plant.continuous and jp.plant.continuous != 0
+        e = tracking_error(ref.q, s.q, continuous)
         if evaluate:
             ff = gravity[b, j] if feedforward else 0.0
-            control_sample(c, cfg.controller, e, ref.v, vj, ff, alive, jp.plant.effort_limit, update)
+            if cfg.sensor.on:
+                qm, vm = measure(
+                    s.sensor, s.q, vj, ref.position_noise, ref.velocity_noise, jp.sensor.resolution, cfg.sensor,
+                    cfg.controller.period,
+                )  # fmt: skip
+                em = tracking_error(ref.q, qm, continuous)
+            else:
+                vm, em = vj, e
+            control_sample(c, cfg.controller, em, ref.v, vm, ff, alive, jp.plant.effort_limit, update)
+            if cfg.sensor.delay > 0:
+                s.command = delayed(history, b, j, k // cfg.period_steps, c.torque)
+            else:
+                s.command = c.torque
+        c.error = e
+        if cfg.actuator.on:
+            s.applied = actuate(s.applied, s.command, cfg.actuator)
+        else:
+            s.applied = s.command
         if cfg.record:
             r = samples[b, k, j]
             r.q = s.q
             r.v = vj
-            r.tau = c.torque
+            r.tau = s.applied
             r.e = e
-        accumulate(s.costs, cfg.costs, e, c.torque, s.q, jp.goal, t, k == 0)
-        tau[b, j] = applied_torque(c.torque, vj, jp.plant, cfg.plant)
+            r.u = c.torque
+        accumulate(s.costs, cfg.costs, e, s.applied, s.q, jp.goal, t, k == 0)
+        tau[b, j] = applied_torque(s.applied, vj, jp.plant, cfg.plant)
 
 
 @njit(cache=True, nogil=True, error_model="numpy")
@@ -127,18 +156,18 @@ def _diverge(b, individuals, state, cfg, t):  # pragma: no cover - compiled
     ind.diverged_time = t
     for j in range(state.shape[1]):
         s = state[b, j]
-        close_at_divergence(s.costs, cfg.costs, s.controller.error, s.controller.torque, t)
+        close_at_divergence(s.costs, cfg.costs, s.controller.error, s.applied, t)
 
 
 @njit(cache=True, nogil=True, error_model="numpy")
 def sample(
-    k, v, tau, gravity, state, individuals, joints, settings, reference, samples, evaluate, update
-):  # pragma: no cover
+    k, v, tau, gravity, state, history, individuals, joints, settings, reference, samples, evaluate, update
+):  # pragma: no cover - compiled
     """Sample ``k`` of every individual (see :func:`_sample_row`)."""
     cfg = constants(settings)
     for b in range(state.shape[0]):
         alive = individuals[b].alive != 0
-        _sample_row(b, k, v, tau, gravity, state, alive, joints, cfg, reference, samples, evaluate, update)
+        _sample_row(b, k, v, tau, gravity, state, history, alive, joints, cfg, reference, samples, evaluate, update)
 
 
 # --- semi-implicit Euler -----------------------------------------------------------------------
@@ -146,8 +175,9 @@ def sample(
 
 @njit(cache=True, nogil=True, error_model="numpy")
 def euler_step(
-    advance, control, clock, q_pin, v, a, tau, gravity, state, individuals, joints, settings, reference, samples
-):  # pragma: no cover - compiled
+    advance, control, clock, q_pin, v, a, tau, gravity, state, history, individuals, joints, settings, reference,
+    samples,
+):  # fmt: skip  # pragma: no cover - compiled
     """One pass over the batch. ``clock[0]`` is the last sample controlled, ``k0``: with
     ``advance``, kick the velocities by the ABA accelerations ``a``, check divergence and drift
     the positions from sample ``k0``; with ``control``, run sample ``k0 + 1`` and move the
@@ -183,13 +213,14 @@ def euler_step(
                 set_configuration(q_pin, b, joints[j].plant, s.q)
         if control:
             alive = individuals[b].alive != 0
-            _sample_row(b, k, v, tau, gravity, state, alive, joints, cfg, reference, samples, update, update)
+            _sample_row(b, k, v, tau, gravity, state, history, alive, joints, cfg, reference, samples, update, update)
 
 
 def run_euler(r: Rollout) -> None:
     """Advance ``r`` over its horizon with semi-implicit Euler."""
     clock = np.full(1, -1, dtype=np.int64)
-    arrays: tuple[Any, ...] = (clock, r.q_pin, r.v, r.a, r.tau, r.gravity, r.state, r.individuals, r.joints)
+    arrays: tuple[Any, ...] = (clock, r.q_pin, r.v, r.a, r.tau, r.gravity, r.state, r.history, r.individuals)
+    arrays += (r.joints,)
     arrays += (r.settings, r.reference, r.samples)
     entry = compiled(euler_step, True, True, *arrays)
     # Bound once: the loop below makes two C-level calls per step and builds no arguments.
@@ -256,7 +287,7 @@ def rk4_stage_law(
             c = state[b, j].controller
             jp = joints[j]
             vj = v_s[b, j]
-            torque = c.torque
+            torque = state[b, j].applied
             if on_stages:
                 if s_idx == 0:
                     ref = reference[k, j]
@@ -335,7 +366,8 @@ def run_rk4(r: Rollout) -> None:
         evaluate = on_stages or k % per == 0
         if feedforward and evaluate:
             dyn.gravity(r.q_pin, r.gravity)
-        sample(k, r.v, r.tau, r.gravity, *common, r.reference, r.samples, evaluate, not on_stages)
+        at_sample = (r.state, r.history, r.individuals, r.joints, r.settings, r.reference, r.samples)
+        sample(k, r.v, r.tau, r.gravity, *at_sample, evaluate, not on_stages)
         if k == r.steps:
             break
         for s in range(4):

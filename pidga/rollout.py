@@ -19,7 +19,7 @@ from typing import TYPE_CHECKING
 
 import numpy as np
 
-from . import accumulators, controller, dynamics
+from . import accumulators, actuators, controller, dynamics, sensors
 from .exceptions import ConfigError
 
 if TYPE_CHECKING:
@@ -29,23 +29,38 @@ if TYPE_CHECKING:
     from .task import Task
 
 #: Everything that evolves per individual and joint: position, controller, costs.
-STATE = np.dtype([("q", np.float64), ("controller", controller.STATE), ("costs", accumulators.COSTS)])
-#: Everything fixed per joint: plant parameters and the goal overshoot is measured against.
-JOINT = np.dtype([("plant", dynamics.JOINT), ("goal", accumulators.GOAL)])
+STATE = np.dtype(
+    [
+        ("q", np.float64),  # joint position [rad or m]
+        ("controller", controller.STATE),
+        ("sensor", sensors.STATE),
+        ("command", np.float64),  # torque sent to the actuator (after the delay) [N*m or N]
+        ("applied", np.float64),  # torque the actuator applies, before joint friction [N*m or N]
+        ("costs", accumulators.COSTS),
+    ]
+)
+#: Everything fixed per joint: plant, encoder, and the goal overshoot is measured against.
+JOINT = np.dtype([("plant", dynamics.JOINT), ("sensor", sensors.JOINT), ("goal", accumulators.GOAL)])
 #: Everything fixed for the run (one record).
 SETTINGS = np.dtype(
     [
         ("dt", np.float64),  # physics step [s]
         ("record", np.uint8),  # store trajectories
         ("controller", controller.SETTINGS),
+        ("sensor", sensors.SETTINGS),
+        ("actuator", actuators.SETTINGS),
         ("plant", dynamics.PLANT),
         ("costs", accumulators.SETTINGS),
     ]
 )
-#: The reference at one sample and joint: position and the velocity the D term uses.
-REFERENCE = np.dtype([("q", np.float64), ("v", np.float64)])
-#: One recorded sample of one individual and joint.
-SAMPLE = np.dtype([("q", np.float64), ("v", np.float64), ("tau", np.float64), ("e", np.float64)])
+#: What changes with time but not with the individual, at one sample and joint: the reference
+#: (position, and the velocity the D term uses) and the measurement noise every individual sees.
+REFERENCE = np.dtype(
+    [("q", np.float64), ("v", np.float64), ("position_noise", np.float64), ("velocity_noise", np.float64)]
+)
+#: One recorded sample of one individual and joint: true position, velocity and error, the
+#: torque applied (before friction) and the controller's command ``u`` (after saturation).
+SAMPLE = np.dtype([("q", np.float64), ("v", np.float64), ("tau", np.float64), ("e", np.float64), ("u", np.float64)])
 #: Per-joint scratch of the RK4 stages.
 RK4_STAGE = np.dtype(
     [
@@ -89,14 +104,19 @@ class Rollout:
         self.B, self.n = B, n
         self.t = np.arange(steps + 1) * dt
         self.integrator = config.integrator
-        #: The controller runs on the integrator's stages (RK4 at every step) rather than sampled.
-        self.continuous_law = config.integrator == "rk4" and pid.steps_per_update(dt) == 1
+        #: The controller runs on the integrator's stages (RK4 at every step) rather than sampled;
+        #: a controller behind sensor or actuator models is always sampled, as a digital one is.
+        ideal = pid.sensors.ideal and pid.actuator.ideal
+        self.continuous_law = config.integrator == "rk4" and pid.steps_per_update(dt) == 1 and ideal
 
         q_ref, v_ref = task.reference.sample(self.t)
         self.q_ref = np.ascontiguousarray(q_ref, dtype=float)
         self.v_ref = np.ascontiguousarray(v_ref, dtype=float)
         measured = pid.derivative == "measurement"
         self.reference = _reference(self.q_ref, np.zeros_like(self.v_ref) if measured else self.v_ref)
+        self.reference["position_noise"], self.reference["velocity_noise"] = sensors.noise(
+            pid.sensors, steps + 1, robot.n
+        )
         if self.continuous_law:
             q_mid, v_mid = task.reference.sample(self.t[:-1] + 0.5 * dt)
             self.midpoint = _reference(q_mid, np.zeros_like(q_mid) if measured else v_mid)
@@ -112,6 +132,7 @@ class Rollout:
         plant_joints, plant = dynamics.joint_table(robot, cv)
         self.joints = np.zeros(n, dtype=JOINT)
         self.joints["plant"] = plant_joints
+        self.joints["sensor"] = sensors.joints(pid.sensors, robot.joint_types)
         self.step_vector = self.q_ref[-1] - task.q0
         self.joints["goal"] = accumulators.goal(task.q0, self.q_ref[-1])
 
@@ -119,6 +140,8 @@ class Rollout:
         self.settings["dt"] = dt
         self.settings["record"] = config.record
         self.settings["controller"] = controller.settings(pid, dt)
+        self.settings["sensor"] = sensors.settings(pid.sensors)
+        self.settings["actuator"] = actuators.settings(pid.actuator, dt)
         if not np.isfinite(robot.effort_limit).any():
             # Nothing to saturate at: the controller output is never clipped.
             self.settings["controller"]["saturate"] = 0
@@ -140,3 +163,5 @@ class Rollout:
         self.tau = np.zeros((B, n))
         self.gravity = np.zeros((B, n))
         self.samples = np.zeros((B, steps + 1, n) if config.record else (1, 1, 1), dtype=SAMPLE)
+        #: Commands waiting out the sensor delay: a ring buffer of ``delay`` control instants.
+        self.history = np.zeros((B, n, max(1, pid.sensors.delay)))

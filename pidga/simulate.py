@@ -89,7 +89,8 @@ class SimResult:
         v_ref: Reference velocities ``(T, n)``.
         q: Joint positions ``(B, T, n)``, or ``None`` when not recorded.
         v: Joint velocities ``(B, T, n)``, or ``None``.
-        tau: Commanded torques (after saturation) ``(B, T, n)``, or ``None``.
+        tau: Torques applied to the joints (after saturation, delay and actuator; before joint
+            friction) ``(B, T, n)``, or ``None``.
         e: Tracking errors ``q_ref - q`` (wrapped to (-pi, pi] on continuous joints), or ``None``.
         diverged: ``(B,)`` True where the individual was stopped.
         diverged_time: ``(B,)`` time of the last good state [s]; the horizon where not diverged.
@@ -103,6 +104,8 @@ class SimResult:
         step: ``(n,)`` final reference minus initial position.
         joint_names: Names of the joints, in array order.
         dt: Physics step [s].
+        command: The controller's output (after saturation, before delay and actuator)
+            ``(B, T, n)``, or ``None``; equal to ``tau`` in the ideal loop.
     """
 
     t: np.ndarray
@@ -121,6 +124,7 @@ class SimResult:
     step: np.ndarray
     joint_names: tuple[str, ...]
     dt: float
+    command: np.ndarray | None = None
 
     @property
     def batch(self) -> int:
@@ -171,12 +175,12 @@ def simulate(
 
 def _result(r: Rollout) -> SimResult:
     """The :class:`SimResult` of a finished rollout."""
-    c = r.state["controller"]
-    error, torque = np.ascontiguousarray(c["error"]), np.ascontiguousarray(c["torque"])
+    error = np.ascontiguousarray(r.state["controller"]["error"])
+    torque = np.ascontiguousarray(r.state["applied"])
     integrals = accumulators.integrals(
         r.state["costs"], r.individuals, r.costs_settings, r.dt, float(r.t[-1]), error, torque
     )
-    recorded = {key: r.samples[key] for key in ("q", "v", "tau", "e")} if r.config.record else {}
+    recorded = {key: r.samples[key] for key in ("q", "v", "tau", "e", "u")} if r.config.record else {}
     costs = r.state["costs"]
     return SimResult(
         t=r.t,
@@ -186,6 +190,7 @@ def _result(r: Rollout) -> SimResult:
         v=recorded.get("v"),
         tau=recorded.get("tau"),
         e=recorded.get("e"),
+        command=recorded.get("u"),
         diverged=r.individuals["alive"] == 0,
         diverged_time=r.individuals["diverged_time"].copy(),
         integrals=integrals,

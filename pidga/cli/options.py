@@ -17,10 +17,12 @@ from typing import Any
 
 import numpy as np
 
+from ..actuators import ActuatorConfig
 from ..controller import Gains, PIDConfig
 from ..exceptions import ConfigError
 from ..presets import PAPER_URDF, Preset, paper_preset, robot_preset
 from ..robot import load_robot
+from ..sensors import SensorConfig
 from ..simulate import INTEGRATORS, SimConfig
 from ..task import Task
 
@@ -133,6 +135,14 @@ PROBLEM_DEFAULTS: dict[str, Any] = {
     "derivative": "error",
     "derivative_filter": "0",
     "control_period": None,
+    "position_noise": "0",
+    "velocity_noise": "0",
+    "noise_seed": "0",
+    "encoder_counts": "0",
+    "velocity": "measured",
+    "delay": "0",
+    "actuator_lag": "0",
+    "torque_rate": None,
 }
 
 
@@ -168,6 +178,15 @@ def add_problem_options(p: argparse.ArgumentParser) -> None:
     )
     c.add_argument("--derivative-filter", help="D-term low-pass time constant [s] (default 0: off)")
     c.add_argument("--control-period", help="controller period [s], a multiple of --dt (default: every step)")
+    h = p.add_argument_group("sensors and actuator (default: the ideal loop); per joint as comma lists")
+    h.add_argument("--position-noise", help="std of Gaussian noise on the measured position [rad or m]")
+    h.add_argument("--velocity-noise", help="std of Gaussian noise on the measured velocity [rad/s or m/s]")
+    h.add_argument("--noise-seed", help="seed of the noise sequence, the same for every individual (default 0)")
+    h.add_argument("--encoder-counts", help="encoder counts per revolution (or per metre); 0: exact (default)")
+    h.add_argument("--velocity", choices=("measured", "difference"), help="velocity the D term sees (default measured)")
+    h.add_argument("--delay", help="control periods between measurement and torque (default 0)")
+    h.add_argument("--actuator-lag", help="first-order torque lag time constant [s] (default 0: none)")
+    h.add_argument("--torque-rate", help="torque rate limit [N*m/s] (default: none)")
 
 
 def option(args: argparse.Namespace, name: str, defaults: dict[str, Any]) -> Any:
@@ -208,6 +227,33 @@ def resolve_problem(args: argparse.Namespace) -> Problem:
     task.check(robot)
     period_text = option(args, "control_period", d)
     period = parse_number(period_text, "--control-period") if period_text is not None else None
+
+    def joint_values(name: str, minimum: float = 0.0) -> float | list[float]:
+        values = parse_list(option(args, name, d), "--" + name.replace("_", "-"))
+        if len(values) not in (1, robot.n):
+            raise ConfigError(
+                "--" + name.replace("_", "-"), f"needs 1 value or {robot.n} (one per joint), got {len(values)}"
+            )
+        if min(values) < minimum:
+            raise ConfigError("--" + name.replace("_", "-"), f"must be >= {minimum:g}, got {min(values):g}")
+        return values[0] if len(values) == 1 else values
+
+    sensors = SensorConfig(
+        position_noise=joint_values("position_noise"),
+        velocity_noise=joint_values("velocity_noise"),
+        noise_seed=parse_int(option(args, "noise_seed", d), "--noise-seed"),
+        encoder_counts=joint_values("encoder_counts"),
+        velocity=str(option(args, "velocity", d)),
+        delay=parse_int(option(args, "delay", d), "--delay"),
+    )
+    rate = option(args, "torque_rate", d)
+    lag = parse_number(option(args, "actuator_lag", d), "--actuator-lag")
+    if lag < 0:
+        raise ConfigError("--actuator-lag", f"must be >= 0 [s], got {lag:g}")
+    rate_value = None if rate is None else parse_number(rate, "--torque-rate")
+    if rate_value is not None and rate_value <= 0:
+        raise ConfigError("--torque-rate", f"must be > 0 [N*m/s], got {rate_value:g}")
+    actuator = ActuatorConfig(lag=lag, torque_rate=rate_value)
     controller = PIDConfig(
         saturate=not option(args, "no_saturation", d),
         anti_windup=not option(args, "no_anti_windup", d),
@@ -215,6 +261,8 @@ def resolve_problem(args: argparse.Namespace) -> Problem:
         derivative_filter=parse_number(option(args, "derivative_filter", d), "--derivative-filter"),
         gravity_feedforward=bool(option(args, "gravity_ff", d)),
         control_period=period,
+        sensors=sensors,
+        actuator=actuator,
     )
     controller.steps_per_update(dt)
     threads_text = option(args, "threads", d)
