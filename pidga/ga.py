@@ -16,7 +16,6 @@ callables; pass an instance to :class:`GAConfig` to choose one.
 from __future__ import annotations
 
 import math
-import time
 from dataclasses import dataclass, field
 from typing import Any
 
@@ -36,7 +35,7 @@ from .operators import (
     Tournament,
     into_bounds,
 )
-from .optimizer import OptimizerResult, minimize
+from .optimizer import OptimizerResult, Searcher, fail, minimize
 
 __all__ = [
     "BlendCrossover",
@@ -76,6 +75,7 @@ class GAConfig:
         tolerance: Relative improvement that counts as progress.
         target_cost: Stop when the best cost is at or below this.
         max_time: Wall-time limit [s].
+        max_evaluations: Stop once this many costs have been evaluated.
     """
 
     population: int = 20
@@ -90,6 +90,7 @@ class GAConfig:
     tolerance: float = 1e-6
     target_cost: float | None = None
     max_time: float | None = None
+    max_evaluations: int | None = None
 
     def __post_init__(self) -> None:
         if not (isinstance(self.population, int) and self.population >= 2):
@@ -106,6 +107,12 @@ class GAConfig:
             raise ConfigError("stall_generations", f"must be an integer >= 0, got {self.stall_generations}")
         if not (math.isfinite(self.tolerance) and self.tolerance >= 0):
             raise ConfigError("tolerance", f"must be >= 0, got {self.tolerance}")
+        if self.max_evaluations is not None and not (
+            isinstance(self.max_evaluations, int)
+            and not isinstance(self.max_evaluations, bool)
+            and self.max_evaluations >= 1
+        ):
+            raise ConfigError("max_evaluations", f"must be an integer >= 1, got {self.max_evaluations!r}")
         if self.max_time is not None and not self.max_time > 0:
             raise ConfigError("max_time", f"must be > 0 [s], got {self.max_time}")
 
@@ -114,7 +121,7 @@ class GAConfig:
 GAResult = OptimizerResult
 
 
-class GeneticAlgorithm:
+class GeneticAlgorithm(Searcher):
     """Ask/tell real-coded GA over the box ``[lower, upper]`` (minimisation); an
     :class:`~pidga.optimizer.Optimizer`.
 
@@ -125,6 +132,8 @@ class GeneticAlgorithm:
         rng: Random generator; the same seed gives the same run.
     """
 
+    name = "ga"
+
     def __init__(
         self,
         lower: np.ndarray,
@@ -132,41 +141,11 @@ class GeneticAlgorithm:
         config: GAConfig | None = None,
         rng: np.random.Generator | None = None,
     ) -> None:
-        self.lower = np.asarray(lower, dtype=float).ravel()
-        self.upper = np.asarray(upper, dtype=float).ravel()
-        if self.lower.shape != self.upper.shape or self.lower.size == 0:
-            raise ConfigError(
-                "bounds", f"lower and upper need the same non-zero length, got {self.lower.size}, {self.upper.size}"
-            )
-        if not (np.all(np.isfinite(self.lower)) and np.all(np.isfinite(self.upper))):
-            raise ConfigError("bounds", "must be finite numbers")
-        bad = np.flatnonzero(self.lower > self.upper)
-        if bad.size:
-            i = int(bad[0])
-            raise ConfigError("bounds", f"gene {i}: low {self.lower[i]:g} > high {self.upper[i]:g}")
         self.config = config or GAConfig()
-        self.rng = rng if rng is not None else np.random.default_rng()
-        self.population: np.ndarray | None = None  # (N, d) evaluated individuals
+        super().__init__(lower, upper, self.config, rng)
+        self.population: np.ndarray | None = None  # (N, d) evaluated individuals, best first
         self.costs: np.ndarray | None = None
-        self.generation = 0
-        self.evaluations = 0
         self._pending: np.ndarray | None = None
-        self._history: dict[str, list[Any]] = {"best": [], "mean": [], "worst": [], "best_x": []}
-        self._last_improvement = 0
-        self._reference_cost = math.inf
-        self._start = time.monotonic()
-        self._elapsed_before = 0.0
-
-    name = "ga"
-
-    @property
-    def dimension(self) -> int:
-        return int(self.lower.size)
-
-    @property
-    def best_cost(self) -> float:
-        """Best cost so far (``inf`` before the first generation)."""
-        return math.inf if self.costs is None else float(self.costs[0])
 
     def ask(self) -> np.ndarray:
         """Candidates to evaluate this generation, ``(m, d)``, inside the bounds."""
@@ -203,7 +182,7 @@ class GeneticAlgorithm:
             raise ConfigError("tell", "x must be the array returned by the last ask()")
         if costs.shape != (x.shape[0],):
             raise ConfigError("tell", f"need {x.shape[0]} costs, got {costs.size}")
-        costs = np.where(np.isnan(costs), np.inf, costs)
+        costs = np.where(np.isnan(costs) | (costs == -np.inf), np.inf, costs)  # non-finite: the worst
         self._pending = None
         self.evaluations += x.shape[0]
         if self.population is None:
@@ -215,40 +194,7 @@ class GeneticAlgorithm:
             pc = np.concatenate([self.costs[elite], costs])
         order = np.argsort(pc, kind="stable")
         self.population, self.costs = pop[order], pc[order]
-        self.generation += 1
-        best = float(self.costs[0])
-        finite = self.costs[np.isfinite(self.costs)]
-        self._history["best"].append(best)
-        self._history["mean"].append(float(finite.mean()) if finite.size else math.inf)
-        self._history["worst"].append(float(finite.max()) if finite.size else math.inf)
-        self._history["best_x"].append(self.population[0].copy())
-        if best < self._reference_cost - self.config.tolerance * max(abs(self._reference_cost), 1e-300) or (
-            not math.isfinite(self._reference_cost) and math.isfinite(best)
-        ):
-            self._reference_cost = best
-            self._last_improvement = self.generation
-
-    def _elapsed(self) -> float:
-        return self._elapsed_before + (time.monotonic() - self._start)
-
-    def stop_reason(self) -> str | None:
-        """Why the run should stop now, or ``None`` to go on."""
-        cfg = self.config
-        if self.costs is None:
-            return None
-        if cfg.target_cost is not None and self.costs[0] <= cfg.target_cost:
-            return "target"
-        if cfg.stall_generations and self.generation - self._last_improvement >= cfg.stall_generations:
-            return "stall"
-        if self.generation >= cfg.max_generations:
-            return "max_generations"
-        if cfg.max_time is not None and self._elapsed() >= cfg.max_time:
-            return "max_time"
-        return None
-
-    def stop(self) -> bool:
-        """Whether any stopping criterion holds."""
-        return self.stop_reason() is not None
+        self._record(self.costs, float(self.costs[0]), self.population[0])
 
     @property
     def best_x(self) -> np.ndarray:
@@ -256,134 +202,53 @@ class GeneticAlgorithm:
             raise ConfigError("result", "no generation has been evaluated yet")
         return self.population[0].copy()
 
-    @property
-    def result(self) -> GAResult:
-        """The run so far, as a frozen result."""
-        if self.population is None or self.costs is None:
-            raise ConfigError("result", "no generation has been evaluated yet")
-        reason = self.stop_reason() or "running"
-        h = self._history
-        return GAResult(
-            x=self.population[0].copy(),
-            cost=float(self.costs[0]),
-            generations=self.generation,
-            evaluations=self.evaluations,
-            converged=reason in ("stall", "target"),
-            converged_generation=self._last_improvement,
-            stop_reason=reason,
-            best=np.array(h["best"]),
-            mean=np.array(h["mean"]),
-            worst=np.array(h["worst"]),
-            best_x=np.array(h["best_x"]),
-            elapsed=self._elapsed(),
-        )
-
     # --- checkpoints ---------------------------------------------------------------------------
     def state(self) -> dict[str, Any]:
         """Everything needed to continue this run exactly (plain data: lists, numbers, dicts)."""
         return {
-            "generation": self.generation,
-            "evaluations": self.evaluations,
+            **self._record_state(),
             "population": None if self.population is None else self.population.tolist(),
             "costs": None if self.costs is None else [c if math.isfinite(c) else None for c in self.costs.tolist()],
             "rng": self.rng.bit_generator.state,
-            "history": {k: [np.asarray(v).tolist() for v in vals] for k, vals in self._history.items()},
-            "last_improvement": self._last_improvement,
-            "reference_cost": self._reference_cost if math.isfinite(self._reference_cost) else None,
-            "elapsed": self._elapsed(),
         }
 
     def restore(self, state: dict[str, Any]) -> None:
         """Continue from :meth:`state` (same bounds and config); :class:`ResumeError` names what
         is malformed: a checkpoint is user input."""
-        st = _checked_state(state, self.config.population, self.config.elitism, self.lower, self.upper)
-        self.generation = st["generation"]
-        self.evaluations = st["evaluations"]
-        self.population, self.costs = st["population"], st["costs"]
+        st = self._restore_record(state)
+        for key in ("population", "costs", "rng"):
+            if key not in st:
+                raise fail(key, "is missing")
+        self.population, self.costs = _checked_population(
+            st["population"], st["costs"], self.config.population, self.config.elitism, self.lower, self.upper
+        )
+        if (self.population is None) != (self.generation == 0):
+            raise fail("population", "does not match the generation count")
         try:
-            self.rng.bit_generator.state = state["rng"]
+            self.rng.bit_generator.state = st["rng"]
         except (TypeError, ValueError, KeyError) as exc:
             raise ResumeError(f"checkpoint: 'rng' is not a random generator state ({exc})") from None
-        self._history = st["history"]
-        self._last_improvement = st["last_improvement"]
-        self._reference_cost = st["reference_cost"]
-        self._elapsed_before = st["elapsed"]
-        self._start = time.monotonic()
         self._pending = None
 
 
-def _checked_state(state: Any, population: int, elitism: int, lower: np.ndarray, upper: np.ndarray) -> dict[str, Any]:
-    """The fields of a GA state, converted and checked (types, shapes, finite, in bounds)."""
-
-    def fail(field: str, problem: str) -> ResumeError:
-        return ResumeError(f"checkpoint: '{field}' {problem}")
-
-    if not isinstance(state, dict):
-        raise fail("ga", f"must be an object, got {type(state).__name__}")
-    missing = [k for k in _STATE_KEYS if k not in state]
-    if missing:
-        raise fail(missing[0], "is missing")
-
-    def whole(field: str) -> int:
-        value = state[field]
-        if isinstance(value, bool) or not isinstance(value, int) or value < 0:
-            raise fail(field, f"must be a whole number >= 0, got {value!r}")
-        return value
-
-    def number(field: str, allow_none: bool = False) -> float:
-        value = state[field]
-        if value is None and allow_none:
-            return math.inf
-        if isinstance(value, bool) or not isinstance(value, (int, float)) or not math.isfinite(value):
-            raise fail(field, f"must be a finite number, got {value!r}")
-        return float(value)
-
-    out: dict[str, Any] = {
-        "generation": whole("generation"),
-        "evaluations": whole("evaluations"),
-        "last_improvement": whole("last_improvement"),
-        "reference_cost": number("reference_cost", allow_none=True),
-        "elapsed": number("elapsed"),
-    }
-    d = lower.size
-    pop, costs = state["population"], state["costs"]
+def _checked_population(
+    pop: Any, costs: Any, population: int, elitism: int, lower: np.ndarray, upper: np.ndarray
+) -> tuple[np.ndarray | None, np.ndarray | None]:
+    """A GA state's population and costs, converted and checked (shape, finite, in bounds)."""
     if pop is None:
-        out["population"] = out["costs"] = None
-    else:
-        try:
-            x = np.array(pop, dtype=float)
-            c = np.array([math.inf if v is None else v for v in costs], dtype=float)
-        except (TypeError, ValueError):
-            raise fail("population", "must be a table of numbers with a cost per row") from None
-        if x.ndim != 2 or x.shape[1] != d or x.shape[0] not in (population, population + elitism) or len(c) != len(x):
-            raise fail("population", f"must be {population} rows of {d} genes with a cost each, got {x.shape}")
-        if not np.all(np.isfinite(x)):
-            raise fail("population", "holds non-finite genes")
-        if np.any(x < lower - 1e-12 * np.abs(lower)) or np.any(x > upper + 1e-12 * np.abs(upper)):
-            raise fail("population", "holds genes outside the gain bounds of this run")
-        if np.any(np.isnan(c)):
-            raise fail("costs", "holds NaN")
-        out["population"], out["costs"] = x, c
-    hist = state["history"]
-    if not isinstance(hist, dict) or set(hist) != {"best", "mean", "worst", "best_x"}:
-        raise fail("history", "must hold best, mean, worst and best_x")
-    lengths = {len(v) if isinstance(v, list) else -1 for v in hist.values()}
-    if lengths != {out["generation"]}:
-        raise fail("history", f"must have one entry per generation ({out['generation']})")
-    out["history"] = {k: [np.asarray(v) if k == "best_x" else v for v in vals] for k, vals in hist.items()}
-    if out["last_improvement"] > out["generation"]:
-        raise fail("last_improvement", "is after the last generation")
-    return out
-
-
-_STATE_KEYS = (
-    "generation",
-    "evaluations",
-    "population",
-    "costs",
-    "rng",
-    "history",
-    "last_improvement",
-    "reference_cost",
-    "elapsed",
-)
+        return None, None
+    d = lower.size
+    try:
+        x = np.array(pop, dtype=float)
+        c = np.array([math.inf if v is None else v for v in costs], dtype=float)
+    except (TypeError, ValueError):
+        raise fail("population", "must be a table of numbers with a cost per row") from None
+    if x.ndim != 2 or x.shape[1] != d or x.shape[0] not in (population, population + elitism) or len(c) != len(x):
+        raise fail("population", f"must be {population} rows of {d} genes with a cost each, got {x.shape}")
+    if not np.all(np.isfinite(x)):
+        raise fail("population", "holds non-finite genes")
+    if np.any(x < lower - 1e-12 * np.abs(lower)) or np.any(x > upper + 1e-12 * np.abs(upper)):
+        raise fail("population", "holds genes outside the gain bounds of this run")
+    if np.any(np.isnan(c)):
+        raise fail("costs", "holds NaN")
+    return x, c

@@ -14,11 +14,15 @@ checkpoints and ``--resume`` rely on.
 
 from __future__ import annotations
 
+import math
+import time
 from collections.abc import Callable
 from dataclasses import dataclass
 from typing import Any, Protocol
 
 import numpy as np
+
+from .exceptions import ConfigError, ResumeError
 
 
 @dataclass(frozen=True)
@@ -98,6 +102,198 @@ class Optimizer(Protocol):
     def restore(self, state: dict[str, Any]) -> None:
         """Continue from :meth:`state`; :class:`pidga.ResumeError` for a malformed state."""
         ...
+
+
+class Searcher:
+    """The bookkeeping every optimizer shares: bounds, counts, history, progress, stopping.
+
+    A subclass calls :meth:`_record` once per generation with its population's costs and the
+    best candidate it reports, and adds its own state to :meth:`_record_state`. Stopping
+    criteria (``stopping`` has the fields of :class:`pidga.ga.GAConfig`'s stopping options):
+    the target cost, a stall of ``stall_generations`` without a relative improvement of
+    ``tolerance``, ``max_generations``, ``max_evaluations`` and ``max_time``.
+    """
+
+    name = "searcher"
+
+    def __init__(self, lower: np.ndarray, upper: np.ndarray, stopping: Any, rng: np.random.Generator | None) -> None:
+        self.lower = np.asarray(lower, dtype=float).ravel()
+        self.upper = np.asarray(upper, dtype=float).ravel()
+        if self.lower.shape != self.upper.shape or self.lower.size == 0:
+            raise ConfigError(
+                "bounds", f"lower and upper need the same non-zero length, got {self.lower.size}, {self.upper.size}"
+            )
+        if not (np.all(np.isfinite(self.lower)) and np.all(np.isfinite(self.upper))):
+            raise ConfigError("bounds", "must be finite numbers")
+        bad = np.flatnonzero(self.lower > self.upper)
+        if bad.size:
+            i = int(bad[0])
+            raise ConfigError("bounds", f"gene {i}: low {self.lower[i]:g} > high {self.upper[i]:g}")
+        self.stopping = stopping
+        self.rng = rng if rng is not None else np.random.default_rng()
+        self.generation = 0
+        self.evaluations = 0
+        self._history: dict[str, list[Any]] = {"best": [], "mean": [], "worst": [], "best_x": []}
+        self._last_improvement = 0
+        self._reference_cost = math.inf
+        self._best_cost = math.inf
+        self._best_x: np.ndarray | None = None
+        self._start = time.monotonic()
+        self._elapsed_before = 0.0
+
+    @property
+    def dimension(self) -> int:
+        return int(self.lower.size)
+
+    @property
+    def best_cost(self) -> float:
+        """Best cost reported so far (``inf`` before the first generation)."""
+        return self._best_cost
+
+    def _record(self, costs: np.ndarray, best_cost: float, best_x: np.ndarray) -> None:
+        """A generation is done: its population's ``costs`` and the best candidate to report."""
+        self.generation += 1
+        self._best_cost, self._best_x = float(best_cost), np.array(best_x, dtype=float)
+        finite = costs[np.isfinite(costs)]
+        self._history["best"].append(self._best_cost)
+        self._history["mean"].append(float(finite.mean()) if finite.size else math.inf)
+        self._history["worst"].append(float(finite.max()) if finite.size else math.inf)
+        self._history["best_x"].append(self._best_x.copy())
+        ref, tol = self._reference_cost, self.stopping.tolerance
+        if self._best_cost < ref - tol * max(abs(ref), 1e-300) or (not math.isfinite(ref) and math.isfinite(best_cost)):
+            self._reference_cost = self._best_cost
+            self._last_improvement = self.generation
+
+    def _elapsed(self) -> float:
+        return self._elapsed_before + (time.monotonic() - self._start)
+
+    def _own_stop(self) -> str | None:
+        """A method's own reason to stop (e.g. CMA-ES's termination without restarts left)."""
+        return None
+
+    def stop_reason(self) -> str | None:
+        """Why the run should stop now, or ``None`` to go on."""
+        cfg = self.stopping
+        if self.generation == 0:
+            return None
+        if cfg.target_cost is not None and self._best_cost <= cfg.target_cost:
+            return "target"
+        if cfg.stall_generations and self.generation - self._last_improvement >= cfg.stall_generations:
+            return "stall"
+        if self.generation >= cfg.max_generations:
+            return "max_generations"
+        max_evaluations = getattr(cfg, "max_evaluations", None)
+        if max_evaluations is not None and self.evaluations >= max_evaluations:
+            return "max_evaluations"
+        if cfg.max_time is not None and self._elapsed() >= cfg.max_time:
+            return "max_time"
+        return self._own_stop()
+
+    def stop(self) -> bool:
+        """Whether any stopping criterion holds."""
+        return self.stop_reason() is not None
+
+    @property
+    def result(self) -> OptimizerResult:
+        """The run so far, as a frozen result."""
+        if self._best_x is None:
+            raise ConfigError("result", "no generation has been evaluated yet")
+        reason = self.stop_reason() or "running"
+        h = self._history
+        return OptimizerResult(
+            x=self._best_x.copy(),
+            cost=self._best_cost,
+            generations=self.generation,
+            evaluations=self.evaluations,
+            converged=reason in ("stall", "target", "converged"),
+            converged_generation=self._last_improvement,
+            stop_reason=reason,
+            best=np.array(h["best"]),
+            mean=np.array(h["mean"]),
+            worst=np.array(h["worst"]),
+            best_x=np.array(h["best_x"]),
+            elapsed=self._elapsed(),
+        )
+
+    def _record_state(self) -> dict[str, Any]:
+        """The shared part of :meth:`state` (plain data)."""
+        return {
+            "generation": self.generation,
+            "evaluations": self.evaluations,
+            "history": {k: [np.asarray(v).tolist() for v in vals] for k, vals in self._history.items()},
+            "last_improvement": self._last_improvement,
+            "reference_cost": self._reference_cost if math.isfinite(self._reference_cost) else None,
+            "elapsed": self._elapsed(),
+        }
+
+    def _restore_record(self, state: Any) -> dict[str, Any]:
+        """Check and restore the shared part of a state; returns the state for the rest."""
+        st = checked_record(state, self.dimension)
+        self.generation, self.evaluations = st["generation"], st["evaluations"]
+        self._history = st["history"]
+        self._last_improvement, self._reference_cost = st["last_improvement"], st["reference_cost"]
+        self._elapsed_before, self._start = st["elapsed"], time.monotonic()
+        if self.generation:
+            self._best_cost = float(self._history["best"][-1])
+            self._best_x = np.asarray(self._history["best_x"][-1], dtype=float)
+        return dict(state)
+
+
+RECORD_KEYS = ("generation", "evaluations", "history", "last_improvement", "reference_cost", "elapsed")
+
+
+def fail(field: str, problem: str) -> ResumeError:
+    """A :class:`ResumeError` naming a malformed field of a checkpoint's optimizer state."""
+    return ResumeError(f"checkpoint: '{field}' {problem}")
+
+
+def whole(state: dict[str, Any], field: str) -> int:
+    value = state[field]
+    if isinstance(value, bool) or not isinstance(value, int) or value < 0:
+        raise fail(field, f"must be a whole number >= 0, got {value!r}")
+    return value
+
+
+def number(state: dict[str, Any], field: str, allow_none: bool = False) -> float:
+    value = state[field]
+    if value is None and allow_none:
+        return math.inf
+    if isinstance(value, bool) or not isinstance(value, (int, float)) or not math.isfinite(value):
+        raise fail(field, f"must be a finite number, got {value!r}")
+    return float(value)
+
+
+def checked_record(state: Any, dimension: int) -> dict[str, Any]:
+    """The shared fields of an optimizer state, converted and checked."""
+    if not isinstance(state, dict):
+        raise fail("optimizer state", f"must be an object, got {type(state).__name__}")
+    missing = [k for k in RECORD_KEYS if k not in state]
+    if missing:
+        raise fail(missing[0], "is missing")
+    out: dict[str, Any] = {
+        "generation": whole(state, "generation"),
+        "evaluations": whole(state, "evaluations"),
+        "last_improvement": whole(state, "last_improvement"),
+        "reference_cost": number(state, "reference_cost", allow_none=True),
+        "elapsed": number(state, "elapsed"),
+    }
+    hist = state["history"]
+    if not isinstance(hist, dict) or set(hist) != {"best", "mean", "worst", "best_x"}:
+        raise fail("history", "must hold best, mean, worst and best_x")
+    lengths = {len(v) if isinstance(v, list) else -1 for v in hist.values()}
+    if lengths != {out["generation"]}:
+        raise fail("history", f"must have one entry per generation ({out['generation']})")
+    try:
+        best_x = [np.asarray(v, dtype=float) for v in hist["best_x"]]
+        columns = {k: [math.inf if v is None else float(v) for v in hist[k]] for k in ("best", "mean", "worst")}
+    except (TypeError, ValueError):
+        raise fail("history", "must hold numbers") from None
+    if any(x.shape != (dimension,) for x in best_x):
+        raise fail("history", f"best_x must hold {dimension} genes per generation")
+    out["history"] = {**columns, "best_x": best_x}
+    if out["last_improvement"] > out["generation"]:
+        raise fail("last_improvement", "is after the last generation")
+    return out
 
 
 def minimize(

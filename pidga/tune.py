@@ -15,6 +15,7 @@ from collections.abc import Callable
 from concurrent.futures import Executor
 from dataclasses import dataclass, field, replace
 from pathlib import Path
+from typing import Any
 
 import numpy as np
 
@@ -90,6 +91,8 @@ class TuneConfig:
 
     Attributes:
         ga: GA settings (paper defaults).
+        optimizer: Another search method's settings (:class:`pidga.optimizers.CMAESConfig`,
+            ``DEConfig``, ``RandomConfig``); ``None`` uses the GA of ``ga``.
         objective: What to minimise.
         sim: Simulation settings; recording is turned off while tuning.
         controller: PID options, shared by tuned and baseline gains.
@@ -101,6 +104,7 @@ class TuneConfig:
     lower: np.ndarray
     upper: np.ndarray
     ga: GAConfig = field(default_factory=GAConfig)
+    optimizer: Any = None
     objective: Objective = field(default_factory=Objective)
     sim: SimConfig = field(default_factory=SimConfig)
     controller: PIDConfig = field(default_factory=PIDConfig)
@@ -245,7 +249,7 @@ def tune(
         )
     task.check(robot)
     run = run or Run(out)
-    opt = optimizer or new_ga(config)
+    opt = optimizer or new_optimizer(config)
     run.begin(opt, robot, config, task, resume)
     cost = make_cost(robot, task, config, executor, chunks)
     with run:
@@ -277,8 +281,15 @@ def tune(
     return replace(result, written=tuple(written)) if written else result
 
 
-def new_ga(config: TuneConfig) -> GeneticAlgorithm:
-    """A fresh GA over the configured gain box, seeded from ``config.seed``."""
-    return GeneticAlgorithm(
-        config.lower.ravel(), config.upper.ravel(), config.ga, rng=np.random.default_rng(config.seed)
-    )
+def new_ga(config: TuneConfig) -> Optimizer:
+    """A fresh optimizer over the configured gain box (the GA unless ``config.optimizer`` names
+    another method), seeded from ``config.seed``."""
+    rng = np.random.default_rng(config.seed)
+    if config.optimizer is None:
+        return GeneticAlgorithm(config.lower.ravel(), config.upper.ravel(), config.ga, rng=rng)
+    from .optimizers import make_optimizer
+
+    return make_optimizer(config.optimizer, config.lower.ravel(), config.upper.ravel(), rng)
+
+
+new_optimizer = new_ga

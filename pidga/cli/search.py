@@ -1,0 +1,242 @@
+"""Options of the search: the GA's (the paper's defaults), the other methods', the objective
+and the gain bounds, turned into a :class:`pidga.tune.TuneConfig`."""
+
+from __future__ import annotations
+
+import argparse
+from typing import Any
+
+import numpy as np
+
+from ..exceptions import ConfigError
+from ..ga import (
+    BlendCrossover,
+    Crossover,
+    GAConfig,
+    GaussianMutation,
+    Mutation,
+    PolynomialMutation,
+    Rank,
+    Roulette,
+    SBXCrossover,
+    Selection,
+    Tournament,
+)
+from ..tune import METRICS, Objective, TuneConfig
+from .options import Problem, option, parse_bounds, parse_int, parse_number
+
+OPTIMIZER_NAMES = ("ga", "cmaes", "de", "random")
+
+TUNE_DEFAULTS: dict[str, Any] = {
+    "seed": "0",
+    "population": "20",
+    "generations": "1000",
+    "crossover_prob": "0.6",
+    "mutation_prob": "0.4",
+    "elitism": "2",
+    "selection": "tournament",
+    "tournament_size": "3",
+    "crossover": "blend",
+    "blend_alpha": "0.5",
+    "sbx_eta": "15",
+    "mutation": "polynomial",
+    "mutation_eta": "20",
+    "mutation_scale": "0.1",
+    "stall_generations": "100",
+    "tolerance": "1e-6",
+    "target_cost": None,
+    "max_time": None,
+    "max_evaluations": None,
+    "optimizer": "ga",
+    "restarts": "0",
+    "sigma0": "0.3",
+    "de_strategy": "rand1bin",
+    "de_f": "0.7",
+    "de_cr": "0.9",
+    "de_bounds": "reflect",
+    "sampling": "uniform",
+    "log_scale": False,
+    "bounds": None,
+    "objective": "ise",
+    "effort_weight": "0",
+    "overshoot_weight": "0",
+    "baseline": None,
+    "out": None,
+    "json": False,
+    "quiet": False,
+    "workers": "auto",
+    "scheduler": None,
+    "view": False,
+    "html": None,
+    "time_scale": "1",
+    "geometry": "auto",
+    "port": None,
+}
+
+
+SELECTIONS = ("tournament", "rank", "roulette")
+
+
+CROSSOVERS = ("blend", "sbx")
+
+
+MUTATIONS = ("polynomial", "gaussian")
+
+
+def add_ga_options(p: argparse.ArgumentParser) -> None:
+    g = p.add_argument_group("genetic algorithm (defaults: the paper's)")
+    g.add_argument("--seed", help="random seed; the same seed gives the same result (default 0)")
+    g.add_argument("--population", help="individuals per generation (default 20)")
+    g.add_argument("--generations", help="maximum generations (default 1000)")
+    g.add_argument("--crossover-prob", help="probability a pair is crossed (default 0.6)")
+    g.add_argument("--mutation-prob", help="probability a child is mutated (default 0.4)")
+    g.add_argument("--elitism", help="best individuals kept unchanged (default 2)")
+    g.add_argument("--selection", choices=SELECTIONS, help="parent selection (default tournament)")
+    g.add_argument("--tournament-size", help="tournament size (default 3)")
+    g.add_argument("--crossover", choices=CROSSOVERS, help="crossover (default blend, BLX-alpha)")
+    g.add_argument("--blend-alpha", help="BLX alpha (default 0.5)")
+    g.add_argument("--sbx-eta", help="SBX distribution index (default 15)")
+    g.add_argument("--mutation", choices=MUTATIONS, help="mutation (default polynomial)")
+    g.add_argument("--mutation-eta", help="polynomial mutation index (default 20)")
+    g.add_argument("--mutation-scale", help="Gaussian mutation sigma as a fraction of the range (default 0.1)")
+    g.add_argument(
+        "--stall-generations", help="stop as converged after this many generations without progress (default 100)"
+    )
+    g.add_argument("--tolerance", help="relative improvement that counts as progress (default 1e-6)")
+    g.add_argument("--target-cost", help="stop when the best cost reaches this")
+    g.add_argument("--max-time", help="wall-time limit [s]")
+    g.add_argument("--max-evaluations", help="stop after this many cost evaluations")
+    m = p.add_argument_group("search method (default: the paper's GA)")
+    m.add_argument("--optimizer", choices=OPTIMIZER_NAMES, help="ga (default), cmaes, de or random")
+    m.add_argument("--restarts", help="CMA-ES: IPOP restarts, each doubling the population (default 0)")
+    m.add_argument("--sigma0", help="CMA-ES: initial step as a fraction of each gain range (default 0.3)")
+    m.add_argument("--de-strategy", choices=("rand1bin", "current-to-best1bin"), help="DE: mutation (default rand1bin)")
+    m.add_argument("--de-f", help="DE: differential weight F (default 0.7)")
+    m.add_argument("--de-cr", help="DE: crossover probability CR (default 0.9)")
+    m.add_argument("--de-bounds", choices=("reflect", "resample"), help="DE: genes outside the box (default reflect)")
+    m.add_argument("--sampling", choices=("uniform", "lhs"), help="random search: sampling (default uniform)")
+    m.add_argument("--log-scale", action="store_true", default=None, help="search gains on a log scale (not the GA)")
+    o = p.add_argument_group("objective and bounds")
+    o.add_argument("--objective", choices=METRICS, help="integral error cost (default ise, the paper's)")
+    o.add_argument("--effort-weight", help="weight of int tau^2 dt added to the cost (default 0)")
+    o.add_argument("--overshoot-weight", help="weight per percent overshoot added to the cost (default 0)")
+    o.add_argument(
+        "--bounds",
+        help="gain bounds: LOW:HIGH for all, or kp=LOW:HIGH,ki=...,kd=... "
+        "(default: paper [0,100]; else from the robot)",
+    )
+    o.add_argument("--baseline", help="baseline gains to compare against, Kp1,Ki1,Kd1,... (default: the preset's)")
+
+
+def ga_config_from(args: argparse.Namespace, defaults: dict[str, Any] = TUNE_DEFAULTS) -> GAConfig:
+    def num(name: str) -> float:
+        return parse_number(option(args, name, defaults), "--" + name.replace("_", "-"))
+
+    def whole(name: str, minimum: int = 0) -> int:
+        return parse_int(option(args, name, defaults), "--" + name.replace("_", "-"), minimum)
+
+    selection: Selection
+    name = option(args, "selection", defaults)
+    if name == "tournament":
+        selection = Tournament(size=whole("tournament_size", 1))
+    elif name == "rank":
+        selection = Rank()
+    else:
+        selection = Roulette()
+    crossover: Crossover
+    if option(args, "crossover", defaults) == "blend":
+        crossover = BlendCrossover(alpha=num("blend_alpha"))
+    else:
+        crossover = SBXCrossover(eta=num("sbx_eta"))
+    mutation: Mutation
+    if option(args, "mutation", defaults) == "polynomial":
+        mutation = PolynomialMutation(eta=num("mutation_eta"))
+    else:
+        mutation = GaussianMutation(scale=num("mutation_scale"))
+    target = option(args, "target_cost", defaults)
+    max_time = option(args, "max_time", defaults)
+    budget = option(args, "max_evaluations", defaults)
+    return GAConfig(
+        population=whole("population", 2),
+        max_generations=whole("generations", 1),
+        crossover_prob=num("crossover_prob"),
+        mutation_prob=num("mutation_prob"),
+        elitism=whole("elitism"),
+        selection=selection,
+        crossover=crossover,
+        mutation=mutation,
+        stall_generations=whole("stall_generations"),
+        tolerance=num("tolerance"),
+        target_cost=None if target is None else parse_number(target, "--target-cost"),
+        max_time=None if max_time is None else parse_number(max_time, "--max-time"),
+        max_evaluations=None if budget is None else parse_int(budget, "--max-evaluations", 1),
+    )
+
+
+def optimizer_config_from(args: argparse.Namespace, ga: GAConfig, defaults: dict[str, Any] = TUNE_DEFAULTS) -> Any:
+    """The settings of ``--optimizer`` (``None`` for the GA), sharing the GA's stopping options
+    and, where given, its ``--population``."""
+    from ..optimizers import CMAESConfig, DEConfig, RandomConfig
+
+    name = str(option(args, "optimizer", defaults))
+    if name == "ga":
+        return None
+    stopping = {
+        k: getattr(ga, k)
+        for k in ("max_generations", "max_evaluations", "stall_generations", "tolerance", "target_cost", "max_time")
+    }
+    population = getattr(args, "population", None)
+    log_scale = bool(option(args, "log_scale", defaults))
+    if name == "cmaes":
+        return CMAESConfig(
+            population=None if population is None else parse_int(population, "--population", 2),
+            sigma0=parse_number(option(args, "sigma0", defaults), "--sigma0"),
+            restarts=parse_int(option(args, "restarts", defaults), "--restarts"),
+            log_scale=log_scale,
+            **stopping,
+        )
+    if name == "de":
+        return DEConfig(
+            population=ga.population,
+            strategy=str(option(args, "de_strategy", defaults)),
+            f=parse_number(option(args, "de_f", defaults), "--de-f"),
+            cr=parse_number(option(args, "de_cr", defaults), "--de-cr"),
+            bounds=str(option(args, "de_bounds", defaults)),
+            log_scale=log_scale,
+            **stopping,
+        )
+    return RandomConfig(
+        population=ga.population, sampling=str(option(args, "sampling", defaults)), log_scale=log_scale, **stopping
+    )
+
+
+def tune_config_from(
+    args: argparse.Namespace, problem: Problem, defaults: dict[str, Any] = TUNE_DEFAULTS
+) -> TuneConfig:
+    preset = problem.preset
+    lower, upper = preset.lower.copy(), preset.upper.copy()
+    bounds = option(args, "bounds", defaults)
+    if bounds is not None:
+        lo, hi = parse_bounds(bounds, preset.robot.n)
+        given = ~np.isnan(lo)
+        lower[given], upper[given] = lo[given], hi[given]
+        bad = np.argwhere(lower > upper)
+        if bad.size:
+            j, t = bad[0]
+            raise ConfigError("--bounds", f"joint {preset.robot.joint_names[j]} {('kp', 'ki', 'kd')[t]}: low > high")
+    objective = Objective(
+        metric=str(option(args, "objective", defaults)),
+        effort_weight=parse_number(option(args, "effort_weight", defaults), "--effort-weight"),
+        overshoot_weight=parse_number(option(args, "overshoot_weight", defaults), "--overshoot-weight"),
+    )
+    ga = ga_config_from(args, defaults)
+    return TuneConfig(
+        lower=lower,
+        upper=upper,
+        ga=ga,
+        optimizer=optimizer_config_from(args, ga, defaults),
+        objective=objective,
+        sim=problem.sim,
+        controller=problem.controller,
+        seed=parse_int(option(args, "seed", defaults), "--seed"),
+    )
