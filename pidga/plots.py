@@ -22,6 +22,8 @@ from .simulate import SimResult
 if TYPE_CHECKING:
     from matplotlib.figure import Figure
 
+    from .compare import Comparison
+
 
 @dataclass(frozen=True)
 class Run:
@@ -91,9 +93,33 @@ def plot_convergence(ga: GAResult, title: str = "GA convergence") -> Figure:
     ax.semilogy(gens, ga.best, lw=1.8, label="best")
     ax.semilogy(gens, ga.mean, lw=1.0, label="mean")
     ax.semilogy(gens, ga.worst, lw=0.8, alpha=0.6, label="worst")
-    ax.axvline(ga.converged_generation, color="k", ls=":", lw=1, label=f"converged (gen {ga.converged_generation})")
+    what = "converged" if ga.converged else f"stopped: {ga.stop_reason}; last improvement"
+    ax.axvline(ga.converged_generation, color="k", ls=":", lw=1, label=f"{what} (gen {ga.converged_generation})")
     ax.set_xlabel("generation")
     ax.set_ylabel("cost")
+    ax.grid(True, which="both", alpha=0.3)
+    ax.legend(fontsize=8)
+    ax.set_title(title)
+    fig.tight_layout()
+    return fig
+
+
+def plot_comparison(comparison: Comparison, title: str = "Optimizers on one task") -> Figure:
+    """Best cost against evaluations, per method: the median over seeds and its min-max band,
+    with the reference cost dashed."""
+    plt = _pyplot()
+    fig, ax = plt.subplots(figsize=(8, 4.5))
+    grid = np.unique(np.linspace(1, comparison.budget, 200).astype(int))
+    for name in comparison.optimizers:
+        curves = np.array([[t.cost_at(int(b)) for b in grid] for t in comparison.of(name)])
+        ok = np.isfinite(curves).all(axis=0)
+        (line,) = ax.semilogy(grid[ok], np.median(curves[:, ok], axis=0), lw=1.8, label=name)
+        ax.fill_between(
+            grid[ok], curves[:, ok].min(axis=0), curves[:, ok].max(axis=0), color=line.get_color(), alpha=0.2
+        )
+    ax.axhline(comparison.reference, color="k", ls="--", lw=1, label=f"reference ({comparison.reference_source})")
+    ax.set_xlabel("evaluations")
+    ax.set_ylabel("best cost (median, min-max over seeds)")
     ax.grid(True, which="both", alpha=0.3)
     ax.legend(fontsize=8)
     ax.set_title(title)

@@ -137,3 +137,16 @@ def test_malformed_cmaes_state_is_a_resume_error():
 def test_bad_settings_name_the_field(factory, field):
     with pytest.raises(pidga.ConfigError, match=field):
         factory()
+
+
+def test_compare_command(tmp_path, capsys):
+    from pidga.cli import main
+
+    out = tmp_path / "cmp"
+    code = main(["compare", "--duration", "0.5", "--budget", "60", "--seeds", "2", "--out", str(out), "--json"])
+    data = json.loads(capsys.readouterr().out)
+    assert code == 0 and set(data["methods"]) == {"ga", "cmaes", "de", "random"}
+    assert (out / "comparison.png").stat().st_size > 10_000 and (out / "comparison.json").is_file()
+    assert data["reference"] <= min(m["final_cost_median"] for m in data["methods"].values())
+    code = main(["compare", "--optimizers", "ga,pso"])
+    assert code == 2 and "pso" in capsys.readouterr().err

@@ -14,7 +14,7 @@ from collections.abc import Sequence
 
 from .. import __version__
 from ..exceptions import PidgaError
-from . import reproduce, simulate, tune, view
+from . import compare, reproduce, simulate, tune, view
 
 __all__ = ["build_parser", "main"]
 
@@ -25,7 +25,7 @@ def build_parser() -> argparse.ArgumentParser:
     parser.add_argument("--version", action="version", version=f"pidga {__version__}")
     parser.add_argument("--debug", action="store_true", help="show tracebacks instead of one-line errors")
     sub = parser.add_subparsers(dest="command", metavar="COMMAND")
-    for command in (simulate, tune, view, reproduce):
+    for command in (simulate, tune, view, reproduce, compare):
         command.add_parser(sub)
     return parser
 

@@ -1,0 +1,98 @@
+"""``pidga compare``: several optimizers on the user's robot and task, same budget and seeds."""
+
+from __future__ import annotations
+
+import argparse
+import json
+import sys
+from dataclasses import replace
+from typing import Any
+
+from ..compare import Comparison, compare
+from ..exceptions import ConfigError
+from ..results import atomic_write_json, jsonable
+from ..run import check_out_dir
+from .options import add_problem_options, apply_config_file, option, parse_int, resolve_problem
+from .search import OPTIMIZER_NAMES, TUNE_DEFAULTS, add_ga_options, optimizer_config_from, tune_config_from
+
+DEFAULTS = {"optimizers": "ga,cmaes,de,random", "seeds": "5", "budget": "2000", "out": None, "json": False}
+
+
+def table(result: Comparison) -> str:
+    """The comparison as a terminal table."""
+    summary = result.summary((result.budget,))
+    lines = [
+        f"reference cost {result.reference:.6g} ({result.reference_source}); budget {result.budget} evaluations",
+        f"{'method':<8} {'final (median)':>15} {'evals to 1% (median/worst)':>28} {'reached':>8} {'time s':>8}",
+    ]
+    for name, row in summary.items():
+        med, worst = row["evals_to_1pct_median"], row["evals_to_1pct_worst"]
+        evals = f"{'-' if med is None else int(med)} / {'-' if worst is None else worst}"
+        lines.append(
+            f"{name:<8} {row['final_cost_median']:>15.6g} {evals:>28} "
+            f"{row['reached_1pct']:>3}/{row['seeds']:<4} {row['wall_median_s']:>8.2f}"
+        )
+    return "\n".join(lines)
+
+
+def run(args: argparse.Namespace, parser: argparse.ArgumentParser) -> int:
+    apply_config_file(args, parser)
+    names = [n.strip() for n in str(option(args, "optimizers", DEFAULTS)).split(",") if n.strip()]
+    unknown = [n for n in names if n not in OPTIMIZER_NAMES]
+    if unknown or not names:
+        raise ConfigError("--optimizers", f"unknown {unknown or 'empty list'} (valid: {', '.join(OPTIMIZER_NAMES)})")
+    seeds = parse_int(option(args, "seeds", DEFAULTS), "--seeds", 1)
+    budget = parse_int(option(args, "budget", DEFAULTS), "--budget", 1)
+    out = option(args, "out", DEFAULTS)
+    if out is not None:
+        check_out_dir(out)
+    problem = resolve_problem(args)
+    # Every method runs for the whole budget: no stall or generation limit cuts one short.
+    args.stall_generations, args.generations = "0", str(10**6)
+    config = tune_config_from(args, problem)
+    methods: dict[str, Any] = {}
+    for name in names:
+        methods[name] = optimizer_config_from(argparse.Namespace(**{**vars(args), "optimizer": name}), config.ga)
+    quiet = bool(option(args, "json", DEFAULTS))
+    result = compare(
+        problem.preset.robot,
+        problem.task,
+        replace(config, optimizer=None),
+        methods,
+        list(range(seeds)),
+        budget,
+        progress=None if quiet else lambda t: print(f"{t.optimizer} seed {t.seed}: {t.best[-1]:.6g}", file=sys.stderr),
+    )
+    summary = {"reference": result.reference, "reference_source": result.reference_source, "budget": budget}
+    summary["methods"] = result.summary((budget,))
+    if out is not None:
+        from ..plots import plot_comparison, save_figure
+
+        paths = [atomic_write_json(check_out_dir(out) / "comparison.json", summary)]
+        paths.append(
+            save_figure(plot_comparison(result, f"{problem.preset.robot.name}: optimizers"), f"{out}/comparison.png")
+        )
+    if quiet:
+        print(json.dumps(jsonable(summary), indent=2))
+    else:
+        print(table(result))
+        for path in paths if out is not None else []:
+            print(f"wrote {path}")
+    return 0
+
+
+def add_parser(sub: Any) -> None:
+    p = sub.add_parser("compare", help="run several optimizers with the same budget and seeds and compare them")
+    add_problem_options(p)
+    add_ga_options(p)
+    c = p.add_argument_group("comparison")
+    c.add_argument("--optimizers", help="comma list of ga, cmaes, de, random (default all)")
+    c.add_argument("--seeds", help="seeds per method, 0..N-1 (default 5)")
+    c.add_argument("--budget", help="evaluations per run (default 2000)")
+    c.add_argument("--out", help="folder for comparison.json and comparison.png")
+    c.add_argument("--json", action="store_true", default=None, help="print the summary as JSON")
+    c.add_argument("--config", help="TOML file setting any of these options")
+    p.set_defaults(func=lambda a: run(a, p))
+
+
+__all__ = ["DEFAULTS", "TUNE_DEFAULTS", "add_parser", "run", "table"]
