@@ -41,6 +41,7 @@ RUN_ONLY = frozenset(
         "time-scale",
         "geometry",
         "port",
+        "host",
         "threads",
     }
 )

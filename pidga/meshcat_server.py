@@ -52,8 +52,11 @@ class MeshcatServer:
     """
 
     def __init__(self, port: int | None = None, host: str = "127.0.0.1", timeout: float = 30.0) -> None:
+        if port is not None and not 1 <= port <= 65535:
+            raise ViewerError(f"--port: must be in 1-65535, got {port}")
         self._log = tempfile.NamedTemporaryFile(prefix="pidga-meshcat-", suffix=".log", delete=False)
         self.log_path = Path(self._log.name)
+        self.keep_log = False
         cmd = [sys.executable, "-u", "-m", "pidga.meshcat_server", "--host", host]
         if port is not None:
             cmd += ["--port", str(port)]
@@ -76,15 +79,18 @@ class MeshcatServer:
                 if self.zmq_url and self.web_url:
                     return
                 if self.process.poll() is not None:
+                    self.keep_log = True
                     raise ViewerError(f"the meshcat server exited at start (log: {self.log_path})")
                 time.sleep(0.05)
+            self.keep_log = True
             raise ViewerError(f"the meshcat server did not start within {timeout:g} s (log: {self.log_path})")
         except BaseException:
             self.close()
             raise
 
     def close(self) -> None:
-        """Stop the server (terminate, then kill) and close its log."""
+        """Stop the server (terminate, then kill), close its log and remove it (a log that
+        explains a failure is kept and named in the error)."""
         if self.process.poll() is None:
             self.process.terminate()
             try:
@@ -93,6 +99,8 @@ class MeshcatServer:
                 self.process.kill()
                 self.process.wait(timeout=5)
         self._log.close()
+        if self.keep_log is False:
+            self.log_path.unlink(missing_ok=True)
 
     def __enter__(self) -> MeshcatServer:
         return self
@@ -111,8 +119,18 @@ def _serve(argv: list[str] | None = None) -> int:
     args = parser.parse_args(argv)
     from meshcat.servers.zmqserver import ZMQWebSocketBridge
 
+    class Bridge(ZMQWebSocketBridge):  # type: ignore[misc]
+        """meshcat's bridge, with its web server bound to ``host`` only: meshcat itself calls
+        ``listen(port)`` without an address, which listens on every interface."""
+
+        def make_app(self) -> object:
+            app = super().make_app()
+            listen = app.listen
+            app.listen = lambda port, **kw: listen(port, address=self.host, **kw)
+            return app
+
     try:
-        bridge = ZMQWebSocketBridge(host=args.host, port=args.port)
+        bridge = Bridge(host=args.host, port=args.port)
     except OSError as exc:
         where = f"port {args.port}" if args.port is not None else "a port"
         print(f"pidga-meshcat-error: cannot listen on {where} ({exc.strerror or exc})", flush=True)

@@ -19,7 +19,7 @@ import pinocchio as pin
 
 from .exceptions import JointError, RobotError
 from .sources import joint_positions, resolve_source
-from .urdf import CONTROLLABLE_TYPES, check_urdf, joint_table, parse_urdf
+from .urdf import CONTROLLABLE_TYPES, captured_stderr, check_urdf, joint_table, parse_urdf
 
 #: Joints whose name contains one of these words are locked unless asked for: a gripper's
 #: fingers are not arm joints, and their tiny masses would force a much smaller time step.
@@ -240,9 +240,11 @@ def load_robot(
     check_urdf(urdf, label)
     table = joint_table(urdf)
     try:
-        full = pin.buildModelFromXML(xml)
+        with captured_stderr() as said:
+            full = pin.buildModelFromXML(xml)
     except Exception as exc:  # Pinocchio raises RuntimeError/ValueError with C++ text
-        raise RobotError(label, f"Pinocchio cannot build a model ({exc})") from None
+        detail = " ".join(said.getvalue().split())[:300]
+        raise RobotError(label, f"Pinocchio cannot build a model ({exc}{'; ' + detail if detail else ''})") from None
 
     movable = [name for name in full.names[1:] if full.joints[full.getJointId(name)].nv >= 1]
     controllable = [n for n in movable if table.get(n) is not None and table[n].type in CONTROLLABLE_TYPES]

@@ -21,6 +21,7 @@ import numpy as np
 
 from . import accumulators, actuators, controller, dynamics, sensors
 from .exceptions import ConfigError
+from .resources import check_memory
 
 if TYPE_CHECKING:
     from .controller import Gains, PIDConfig
@@ -98,9 +99,19 @@ class Rollout:
             raise ConfigError("dt", f"{dt} s is longer than the duration {task.duration} s")
         if abs(steps * dt - task.duration) > 1e-6 * task.duration:
             raise ConfigError("dt", f"duration {task.duration} s is not a whole number of steps of {dt} s")
+        B, n = gains.batch, robot.n
+        # Per sample and joint: the reference records (twice with RK4's half steps) and the
+        # sampled reference; per individual and joint: the state; recorded trajectories.
+        per_sample = (2 * REFERENCE.itemsize + 16) * n + 8
+        recorded = B * n * SAMPLE.itemsize if config.record else 0
+        check_memory(
+            (steps + 1) * (per_sample + recorded) + B * n * (STATE.itemsize + 64),
+            f"{task.duration:g} s at dt = {dt:g} s ({steps + 1:.3g} samples) x {B:,} individuals"
+            + (" with recorded trajectories" if config.record else ""),
+            "dt" if steps > 10**7 else "population",
+        )
         self.robot, self.task, self.pid, self.config = robot, task, pid, config
         self.dt, self.steps = dt, steps
-        B, n = gains.batch, robot.n
         self.B, self.n = B, n
         self.t = np.arange(steps + 1) * dt
         self.integrator = config.integrator

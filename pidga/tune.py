@@ -25,6 +25,7 @@ from .ga import GAConfig, GeneticAlgorithm
 from .metrics import compute_metrics
 from .optimizer import Optimizer, OptimizerResult
 from .presets import Preset
+from .resources import check_memory
 from .robot import Robot
 from .run import Run
 from .simulate import SimConfig, SimResult, simulate
@@ -248,6 +249,8 @@ def tune(
             "bounds", f"need one (Kp, Ki, Kd) row for each of {robot.n} joints, got {config.lower.shape[0]}"
         )
     task.check(robot)
+    population = getattr(config.optimizer or config.ga, "population", None) or 0
+    check_memory(64.0 * population * 3 * robot.n * 4, f"a population of {population:,}", "population")
     run = run or Run(out)
     opt = optimizer or new_optimizer(config)
     run.begin(opt, robot, config, task, resume)

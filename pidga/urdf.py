@@ -13,6 +13,7 @@ import io
 import math
 import os
 import xml.etree.ElementTree as ET
+from collections.abc import Iterator
 from dataclasses import dataclass
 from pathlib import Path
 from typing import TYPE_CHECKING, Any
@@ -101,10 +102,60 @@ def parse_urdf(xml: str, source: str = "<urdf string>") -> yourdfpy.URDF:
     if root.tag != "robot":
         raise RobotError(source, f"is XML but not a URDF (root element <{root.tag}>, expected <robot>)")
     _check_xml_numbers(root, source)
+    _check_structure(root, source)
     try:
-        return _quiet_load(io.BytesIO(xml.encode("utf-8")))
+        urdf = _quiet_load(io.BytesIO(xml.encode("utf-8")))
     except Exception as exc:  # yourdfpy raises bare KeyError/ValueError/TypeError
         raise RobotError(source, f"is not a valid URDF ({type(exc).__name__}: {exc})") from None
+    if len(urdf.robot.links) != len(root.findall("link")):
+        raise RobotError(
+            source,
+            f"has {len(root.findall('link'))} <link> elements but the URDF reader saw {len(urdf.robot.links)} "
+            "(its XML parser stops at a text or comment over 10 MB)",
+        )
+    return urdf
+
+
+#: Longest chain of links accepted (Pinocchio's URDF reader recurses once per link and
+#: crashes on chains of several thousand).
+MAX_CHAIN_DEPTH = 1000
+
+
+def _check_structure(root: ET.Element, source: str) -> None:
+    """The tree URDF requires, checked on the XML: unique names, one root link, one parent per
+    link, a ``<limit>`` on every revolute and prismatic joint, and a bounded depth."""
+    links = [link.get("name", "") for link in root.findall("link")]
+    if not links:
+        raise RobotError(source, "has no <link>")
+    for kind, names in (("link", links), ("joint", [j.get("name", "") for j in root.findall("joint")])):
+        seen: set[str] = set()
+        for name in names:
+            if name in seen:
+                raise RobotError(source, f"has two <{kind}> elements named '{name}'")
+            seen.add(name)
+    parent_of: dict[str, str] = {}
+    for joint in root.findall("joint"):
+        name, kind = joint.get("name", ""), joint.get("type", "")
+        parent, child = joint.find("parent"), joint.find("child")
+        p = parent.get("link", "") if parent is not None else ""
+        c = child.get("link", "") if child is not None else ""
+        if c in parent_of:
+            raise RobotError(source, f"link '{c}' is the child of two joints (its parents: '{parent_of[c]}', '{p}')")
+        parent_of[c] = p
+        if kind in ("revolute", "prismatic") and joint.find("limit") is None:
+            raise RobotError(source, f"joint '{name}' ({kind}) has no <limit> (URDF requires one for {kind} joints)")
+    roots = [link for link in links if link not in parent_of]
+    if len(roots) > 1:
+        shown = ", ".join(f"'{r}'" for r in roots[:5]) + (" ..." if len(roots) > 5 else "")
+        raise RobotError(source, f"has {len(roots)} root links ({shown}); a URDF is one tree with one root")
+    for link in links:
+        depth, at = 0, link
+        while at in parent_of:
+            at, depth = parent_of[at], depth + 1
+            if depth > MAX_CHAIN_DEPTH:
+                raise RobotError(
+                    source, f"has a chain deeper than {MAX_CHAIN_DEPTH} links (at link '{link}'), or a loop"
+                )
 
 
 def _check_xml_numbers(root: ET.Element, source: str) -> None:
@@ -189,6 +240,14 @@ def check_urdf(urdf: yourdfpy.URDF, source: str = "<urdf string>") -> None:
                     f"link '{link.name}' has an inertia that is not positive semi-definite "
                     f"(eigenvalues {np.round(eig, 9).tolist()})",
                 )
+            # A rigid body's principal moments obey the triangle inequality (each is at most
+            # the sum of the other two), with equality only for a flat body.
+            if eig[2] > eig[0] + eig[1] + 1e-9 * eig[2] + 1e-12:
+                raise RobotError(
+                    source,
+                    f"link '{link.name}' has a physically impossible inertia: principal moment {eig[2]:.6g} "
+                    f"exceeds the sum of the other two ({eig[0]:.6g} + {eig[1]:.6g})",
+                )
     if not any(joint.type in CONTROLLABLE_TYPES for joint in robot.joints):
         raise RobotError(source, "has no movable joint (revolute, continuous or prismatic)")
 
@@ -250,3 +309,29 @@ def scale_link_mass(xml: str, link: str, factor: float, source: str = "<urdf str
             return out.decode("utf-8") if isinstance(out, bytes) else str(out)
     names = ", ".join(item.name for item in urdf.robot.links)
     raise RobotError(source, f"no link named '{link}' (links: {names})")
+
+
+@contextlib.contextmanager
+def captured_stderr() -> Iterator[io.StringIO]:
+    """Keep C++ libraries' messages (urdfdom prints to the process's stderr) off the terminal;
+    what they wrote is in the yielded buffer afterwards."""
+    import sys
+    import tempfile
+
+    buffer = io.StringIO()
+    try:
+        fd = sys.stderr.fileno()
+    except (AttributeError, OSError, ValueError):
+        yield buffer  # no real stderr (e.g. captured by a test runner): nothing to redirect
+        return
+    sys.stderr.flush()
+    saved = os.dup(fd)
+    with tempfile.TemporaryFile(mode="w+b") as tmp:
+        os.dup2(tmp.fileno(), fd)
+        try:
+            yield buffer
+        finally:
+            os.dup2(saved, fd)
+            os.close(saved)
+            tmp.seek(0)
+            buffer.write(tmp.read().decode("utf-8", errors="replace"))

@@ -285,12 +285,14 @@ def serve(
     port: int | None = None,
     on_ready: Any = None,
     wait: bool = True,
+    host: str = "127.0.0.1",
 ) -> None:
     """Start a Meshcat server, show the rollouts, call ``on_ready(url)``, and wait for Ctrl-C.
 
-    The server is stopped on return, on Ctrl-C and on error.
+    The server is stopped on return, on Ctrl-C and on error. It listens on ``host`` only
+    (loopback by default; ``"0.0.0.0"`` shares it with the network).
     """
-    with MeshcatServer(port=port) as server:
+    with MeshcatServer(port=port, host=host) as server:
         vis = connect(server)
         build_animation(robot, vis, rollouts, target, view)
         if on_ready is not None:

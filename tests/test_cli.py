@@ -54,7 +54,7 @@ def test_simulate_q0_with_pi_expressions(capsys):
         (["--robot", "no_such_robot"], "not an example-robot-data robot"),
         (["--robot", "missing.urdf"], "missing.urdf: no such file"),
         (["--robot", "ur5", "--joints", "elbow_joint,bogus"], "joint 'bogus'"),
-        (["--control-period", "0.0015"], "control_period"),
+        (["--control-period", "0.0015"], "--control-period: 0.0015 s is not a whole multiple"),
     ],
 )
 def test_bad_input_is_one_line_and_exit_2(capsys, argv, needle):

@@ -58,7 +58,7 @@ CASES = [
     ("axis.urdf", urdf(axis="0 0 0"), "joint 'j1' has a zero or non-finite axis"),
     (
         "massless.urdf",
-        urdf(mass="0", ixx="0").replace('izz="0.01"', 'izz="0"'),
+        urdf(mass="0", ixx="0").replace('izz="0.01"', 'izz="0"').replace('iyy="0.01"', 'iyy="0"'),
         "joint 'j1': moves no mass or inertia",
     ),
 ]
@@ -103,7 +103,7 @@ def test_debug_shows_the_traceback(capsys):
         (["--duration", "-1"], "--duration: must be > 0"),
         (["--q0", "pi,pi,pi"], "--q0: needs 2 values"),
         (["--q0", "7,0"], "q0: joint 'joint1' = 7 is outside its limits"),
-        (["--derivative-filter", "-0.1"], "derivative_filter"),
+        (["--derivative-filter", "-0.1"], "--derivative-filter: must be a time constant"),
     ],
 )
 def test_bad_values(capsys, argv, needle):
@@ -119,7 +119,7 @@ def test_bad_values(capsys, argv, needle):
         (["--bounds", "0-100"], "must be LOW:HIGH"),
         (["--population", "1"], "--population: must be >= 2"),
         (["--generations", "ten"], "'ten' is not a whole number"),
-        (["--crossover-prob", "2"], "crossover_prob: must be a probability"),
+        (["--crossover-prob", "2"], "--crossover-prob: must be a probability"),
         (["--baseline", "1,2"], "--baseline: needs 6 values"),
     ],
 )

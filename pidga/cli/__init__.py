@@ -11,6 +11,7 @@ from __future__ import annotations
 import argparse
 import sys
 from collections.abc import Sequence
+from typing import NoReturn
 
 from .. import __version__
 from ..exceptions import PidgaError
@@ -19,12 +20,59 @@ from . import compare, reproduce, simulate, tune, view
 __all__ = ["build_parser", "main"]
 
 
+class _Parser(argparse.ArgumentParser):
+    """argparse, but a usage mistake is one line (``pidga: error: ...``, exit 2); the usage
+    block is for ``--help``."""
+
+    def error(self, message: str) -> NoReturn:
+        self.exit(2, f"pidga: error: {message} (see 'pidga {self._command()}--help')\n")
+
+    def _command(self) -> str:
+        words = self.prog.split()[1:]
+        return " ".join(words) + " " if words else ""
+
+
+#: Fields of the library's configurations whose command-line option is not their name with
+#: hyphens (``crossover_prob`` is ``--crossover-prob``; these are the others).
+OPTION_OF_FIELD = {
+    "max_generations": "--generations",
+    "generations": "--generations",
+    "blend.alpha": "--blend-alpha",
+    "sbx.eta": "--sbx-eta",
+    "polynomial.eta": "--mutation-eta",
+    "gaussian.scale": "--mutation-scale",
+    "tournament.size": "--tournament-size",
+    "sigma0": "--sigma0",
+    "f": "--de-f",
+    "cr": "--de-cr",
+    "lag": "--actuator-lag",
+    "objective": "--objective",
+}
+
+
+def _in_cli_words(exc: PidgaError, parser: argparse.ArgumentParser) -> str:
+    """The error as the user typed it: a configuration field named by its option."""
+    from ..exceptions import ConfigError
+
+    text = str(exc)
+    if isinstance(exc, ConfigError) and not exc.field.startswith(("-", "/")):
+        options = {opt for action in parser._actions for opt in action.option_strings}
+        for sub in parser._actions:
+            for choice in getattr(sub, "choices", None) or {}:
+                if isinstance(sub.choices, dict):
+                    options |= {o for a in sub.choices[choice]._actions for o in a.option_strings}
+        option = OPTION_OF_FIELD.get(exc.field, "--" + exc.field.replace("_", "-"))
+        if option in options:
+            text = f"{option}: {exc.problem}"
+    return text
+
+
 def build_parser() -> argparse.ArgumentParser:
     """The ``pidga`` argument parser with every command."""
-    parser = argparse.ArgumentParser(prog="pidga", description="Tune robot joint PID gains with a genetic algorithm.")
+    parser = _Parser(prog="pidga", description="Tune robot joint PID gains with a genetic algorithm.")
     parser.add_argument("--version", action="version", version=f"pidga {__version__}")
     parser.add_argument("--debug", action="store_true", help="show tracebacks instead of one-line errors")
-    sub = parser.add_subparsers(dest="command", metavar="COMMAND")
+    sub = parser.add_subparsers(dest="command", metavar="COMMAND", parser_class=_Parser)
     for command in (simulate, tune, view, reproduce, compare):
         command.add_parser(sub)
     return parser
@@ -42,7 +90,7 @@ def main(argv: Sequence[str] | None = None) -> int:
     except PidgaError as exc:
         if args.debug:
             raise
-        print(f"pidga: error: {exc}", file=sys.stderr)
+        print(f"pidga: error: {_in_cli_words(exc, parser)}", file=sys.stderr)
         return 2
     except KeyboardInterrupt:
         print("pidga: interrupted", file=sys.stderr)

@@ -29,6 +29,11 @@ from ..task import Task
 _OPS = {ast.Add: operator.add, ast.Sub: operator.sub, ast.Mult: operator.mul, ast.Div: operator.truediv}
 
 
+#: Longest text accepted as one number (``pi`` expressions): a guard against inputs that make
+#: the expression parser recurse or allocate without bound.
+MAX_NUMBER_TEXT = 200
+
+
 def parse_number(text: str, field: str) -> float:
     """A number, allowing ``pi`` and simple arithmetic (``pi/2``, ``-3*pi/4``)."""
 
@@ -44,9 +49,11 @@ def parse_number(text: str, field: str) -> float:
             return _OPS[type(node.op)](ev(node.left), ev(node.right))
         raise ValueError(text)
 
+    if len(str(text)) > MAX_NUMBER_TEXT:
+        raise ConfigError(field, f"a number of {len(str(text))} characters is too long (at most {MAX_NUMBER_TEXT})")
     try:
         value = ev(ast.parse(str(text).strip(), mode="eval").body)
-    except (SyntaxError, ValueError, ZeroDivisionError, OverflowError):
+    except (SyntaxError, ValueError, ZeroDivisionError, OverflowError, RecursionError, MemoryError):
         raise ConfigError(field, f"'{text}' is not a number (numbers, pi and + - * / are allowed)") from None
     if not math.isfinite(value):
         raise ConfigError(field, f"'{text}' is not a finite number")

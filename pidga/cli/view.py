@@ -15,6 +15,14 @@ from ..simulate import simulate
 from .options import Problem, add_problem_options, parse_gains, parse_int, parse_number, resolve_problem
 
 
+def parse_port(text: str) -> int:
+    """A TCP port, 1-65535."""
+    port = parse_int(text, "--port", 1)
+    if port > 65535:
+        raise ConfigError("--port", f"must be in 1-65535, got {port}")
+    return port
+
+
 def check_html_path(path: str, field: str = "--html") -> Path:
     """An HTML output file that can be written, checked before any work is done."""
     from ..run import check_out_dir
@@ -70,7 +78,13 @@ def show(
             print(f"meshcat: {url}  ({', '.join(label for label, _ in labelled)}; Ctrl-C to stop)", flush=True)
 
         serve(
-            robot, rollouts, target, view, port=None if port is None else parse_int(port, "--port", 1), on_ready=ready
+            robot,
+            rollouts,
+            target,
+            view,
+            port=None if port is None else parse_port(port),
+            on_ready=ready,
+            host=str(getattr(args, "host", None) or "127.0.0.1"),
         )
     return written
 
@@ -92,6 +106,7 @@ def add_view_options(p: argparse.ArgumentParser, standalone: bool) -> None:
         "--geometry", choices=("auto", "visual", "collision"), help="which URDF geometry to draw (default auto)"
     )
     v.add_argument("--port", help="web port of the Meshcat server (default: first free from 7000)")
+    v.add_argument("--host", help="interface the viewer listens on (default 127.0.0.1; 0.0.0.0 for the network)")
 
 
 def run(args: argparse.Namespace) -> int:
