@@ -25,10 +25,22 @@ import numpy as np
 from numba import njit
 
 from .actuators import ActuatorConfig
+from .checks import real
 from .exceptions import ConfigError
 from .sensors import SensorConfig
 
 DERIVATIVE_SOURCES = ("error", "measurement")
+
+
+def _numbers(value: object, name: str) -> np.ndarray:
+    """``value`` as a float array, or a :class:`ConfigError` naming ``name`` (text, ``None``,
+    complex numbers and ragged lists are refused)."""
+    if value is None:
+        raise ConfigError(name, "must be numbers, got None")
+    raw = np.asarray(value)
+    if raw.dtype.kind not in "biuf":
+        raise ConfigError(name, f"must be real numbers, got {raw.dtype.name} values")
+    return np.array(raw, dtype=float)
 
 
 @dataclass(frozen=True)
@@ -48,7 +60,7 @@ class Gains:
     def __post_init__(self) -> None:
         arrays = []
         for name in ("kp", "ki", "kd"):
-            value = np.array(getattr(self, name), dtype=float)
+            value = _numbers(getattr(self, name), name)
             if value.ndim == 1:
                 value = value[None, :]
             if value.ndim != 2:
@@ -80,9 +92,11 @@ class Gains:
             vector: ``(3n,)`` for one individual or ``(B, 3n)`` for a population.
             n: Expected number of joints; checked when given.
         """
-        arr = np.asarray(vector, dtype=float)
+        arr = _numbers(vector, "gains")
         if arr.ndim == 1:
             arr = arr[None, :]
+        if arr.ndim == 2 and arr.shape[0] == 0:
+            raise ConfigError("gains", "need at least one gain set (the batch is empty)")
         if arr.ndim != 2 or arr.shape[1] % 3 != 0 or arr.shape[1] == 0:
             raise ConfigError("gains", f"need 3 values per joint (Kp,Ki,Kd,...), got {arr.shape[-1]} values")
         if n is not None and arr.shape[1] != 3 * n:
@@ -151,10 +165,8 @@ class PIDConfig:
             raise ConfigError("actuator", f"must be an ActuatorConfig, got {type(self.actuator).__name__}")
         if self.derivative not in DERIVATIVE_SOURCES:
             raise ConfigError("derivative", f"must be one of {', '.join(DERIVATIVE_SOURCES)}, got '{self.derivative}'")
-        if not (math.isfinite(self.derivative_filter) and self.derivative_filter >= 0):
-            raise ConfigError("derivative_filter", f"must be a time constant >= 0 [s], got {self.derivative_filter}")
-        if self.control_period is not None and not (math.isfinite(self.control_period) and self.control_period > 0):
-            raise ConfigError("control_period", f"must be > 0 [s], got {self.control_period}")
+        real(self, "derivative_filter", low=0.0, unit="s, a time constant")
+        real(self, "control_period", low=0.0, open_low=True, allow_none=True, unit="s")
 
     def steps_per_update(self, dt: float) -> int:
         """Physics steps between two controller updates, for time step ``dt`` [s]."""

@@ -151,10 +151,17 @@ JOINT = np.dtype(
         ("damping", np.float64),  # viscous friction [N*m*s/rad or N*s/m]
         ("friction", np.float64),  # Coulomb friction level [N*m or N]
         ("coulomb_velocity", np.float64),  # velocity scale of the smoothed Coulomb term [rad/s or m/s]
+        ("stop_low", np.float64),  # beyond these positions an individual counts as diverged:
+        ("stop_high", np.float64),  # the limits widened by their range (+-inf: none)
         ("continuous", np.uint8),  # unbounded revolute joint: two entries (cos, sin) in Pinocchio's q
         ("q_index", np.int64),  # index of the joint's first entry in Pinocchio's q
     ]
 )
+
+#: How far past its position limits a joint may go, in multiples of its range, before its
+#: individual counts as diverged (gains of -100 drove the paper arm's joint 1 to -1441 rad
+#: against limits of +-6.28 without a flag).
+STOP_MARGIN = 1.0
 
 #: Plant-wide switches (one record): which friction terms and joint kinds are present at all.
 PLANT = np.dtype([("damping", np.uint8), ("friction", np.uint8), ("continuous", np.uint8)])
@@ -186,6 +193,11 @@ def joint_table(robot: Robot, coulomb_velocity: np.ndarray) -> tuple[np.ndarray,
     joints["coulomb_velocity"] = coulomb_velocity
     joints["continuous"] = robot.continuous
     joints["q_index"] = robot.q_index
+    lower, upper = np.asarray(robot.lower, dtype=float), np.asarray(robot.upper, dtype=float)
+    bounded = np.isfinite(lower) & np.isfinite(upper)
+    span = np.where(bounded, upper - lower, 0.0)
+    joints["stop_low"] = np.where(bounded, lower - STOP_MARGIN * span, -np.inf)
+    joints["stop_high"] = np.where(bounded, upper + STOP_MARGIN * span, np.inf)
     plant = np.zeros(1, dtype=PLANT)
     plant["damping"] = bool(np.any(joints["damping"] != 0))
     plant["friction"] = bool(np.any(joints["friction"] != 0))

@@ -21,6 +21,7 @@ from typing import Any
 
 import numpy as np
 
+from .checks import real, whole
 from .exceptions import ConfigError, ResumeError
 from .operators import (
     BlendCrossover,
@@ -93,28 +94,16 @@ class GAConfig:
     max_evaluations: int | None = None
 
     def __post_init__(self) -> None:
-        if not (isinstance(self.population, int) and self.population >= 2):
-            raise ConfigError("population", f"must be an integer >= 2, got {self.population}")
-        if not (isinstance(self.max_generations, int) and self.max_generations >= 1):
-            raise ConfigError("generations", f"must be an integer >= 1, got {self.max_generations}")
-        for name in ("crossover_prob", "mutation_prob"):
-            value = getattr(self, name)
-            if not (isinstance(value, (int, float)) and 0.0 <= value <= 1.0):
-                raise ConfigError(name, f"must be a probability in [0, 1], got {value}")
-        if not (isinstance(self.elitism, int) and 0 <= self.elitism < self.population):
-            raise ConfigError("elitism", f"must be an integer in [0, population), got {self.elitism}")
-        if not (isinstance(self.stall_generations, int) and self.stall_generations >= 0):
-            raise ConfigError("stall_generations", f"must be an integer >= 0, got {self.stall_generations}")
-        if not (math.isfinite(self.tolerance) and self.tolerance >= 0):
-            raise ConfigError("tolerance", f"must be >= 0, got {self.tolerance}")
-        if self.max_evaluations is not None and not (
-            isinstance(self.max_evaluations, int)
-            and not isinstance(self.max_evaluations, bool)
-            and self.max_evaluations >= 1
-        ):
-            raise ConfigError("max_evaluations", f"must be an integer >= 1, got {self.max_evaluations!r}")
-        if self.max_time is not None and not self.max_time > 0:
-            raise ConfigError("max_time", f"must be > 0 [s], got {self.max_time}")
+        whole(self, "population", low=2)
+        whole(self, "max_generations", low=1)
+        real(self, "crossover_prob", low=0.0, high=1.0)
+        real(self, "mutation_prob", low=0.0, high=1.0)
+        whole(self, "elitism", low=0, high=self.population - 1)
+        whole(self, "stall_generations", low=0)
+        real(self, "tolerance", low=0.0)
+        real(self, "target_cost", allow_none=True)
+        real(self, "max_time", low=0.0, open_low=True, allow_none=True, unit="s")
+        whole(self, "max_evaluations", low=1, allow_none=True)
 
 
 #: The GA's result is the common optimizer result (see :class:`pidga.optimizer.OptimizerResult`).

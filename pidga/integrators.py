@@ -199,7 +199,9 @@ def euler_step(
             for j in range(state.shape[1]):
                 vn = v[b, j] + a[b, j] * h
                 v[b, j] = vn
-                if not abs(vn) <= vmax:
+                qn = state[b, j].q + vn * dt
+                jp = joints[j].plant
+                if not (abs(vn) <= vmax and jp.stop_low <= qn <= jp.stop_high):
                     bad = True
             if bad and individuals[b].alive != 0:
                 _diverge(b, individuals, state, cfg, k0 * dt)
@@ -338,7 +340,8 @@ def rk4_combine(k, q_pin, v, slopes, stages, state, individuals, joints, setting
                 c.integral += w * (g.dz[0] + 2.0 * g.dz[1] + 2.0 * g.dz[2] + g.dz[3])
                 if cfg.controller.filter:
                     c.filtered += w * (g.df[0] + 2.0 * g.df[1] + 2.0 * g.df[2] + g.df[3])
-            if not (abs(vn) <= vmax and math.isfinite(s.q)):
+            jp = joints[j].plant
+            if not (abs(vn) <= vmax and math.isfinite(s.q) and jp.stop_low <= s.q <= jp.stop_high):
                 bad = True
         if bad and individuals[b].alive != 0:
             _diverge(b, individuals, state, cfg, k * cfg.dt)

@@ -183,7 +183,8 @@ class Metrics:
     def row(self, index: int) -> dict[str, object]:
         """JSON-friendly metrics of one individual: totals and a dict per joint.
 
-        Infinite times (never reached / never settled) become ``None``.
+        Infinite times (never reached / never settled) become ``None``; so do the totals of a
+        diverged individual, whose ISE up to its divergence is ``ise_until_divergence``.
         """
 
         def clean(x: float) -> float | None:
@@ -199,14 +200,18 @@ class Metrics:
                 value = getattr(self, key)
                 entry[key] = None if value is None else clean(value[index, j])
             per_joint[name] = entry
-        return {
-            "ise": total(self.ise),
-            "iae": total(self.iae),
-            "itae": total(self.itae),
-            "itse": total(self.itse),
-            "diverged": bool(self.diverged[index]),
-            "joints": per_joint,
-        }
+        diverged = bool(self.diverged[index])
+        totals = {name: total(getattr(self, name)) for name in ("ise", "iae", "itae", "itse")}
+        if diverged:
+            # A stopped individual's integrals end at its divergence: reported apart, so that
+            # its cost never reads as better than a controller that worked.
+            return {
+                **{name: None for name in totals},
+                "ise_until_divergence": totals["ise"],
+                "diverged": True,
+                "joints": per_joint,
+            }
+        return {**totals, "diverged": False, "joints": per_joint}
 
 
 def compute_metrics(result: SimResult) -> Metrics:

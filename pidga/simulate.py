@@ -17,12 +17,12 @@ plant (:mod:`pidga.dynamics`), the control law (:mod:`pidga.controller`) and the
 
 from __future__ import annotations
 
-import math
 from dataclasses import dataclass
 
 import numpy as np
 
 from . import accumulators
+from .checks import real, whole
 from .controller import Gains, PIDConfig
 from .exceptions import ConfigError
 from .integrators import INTEGRATORS, RUNNERS
@@ -64,16 +64,12 @@ class SimConfig:
     integrals: tuple[str, ...] = INTEGRALS
 
     def __post_init__(self) -> None:
-        if not (isinstance(self.dt, (int, float)) and math.isfinite(self.dt) and self.dt > 0):
-            raise ConfigError("dt", f"must be > 0 [s], got {self.dt}")
+        real(self, "dt", low=0.0, open_low=True, unit="s")
         if self.integrator not in INTEGRATORS:
             raise ConfigError("integrator", f"must be one of {', '.join(INTEGRATORS)}, got '{self.integrator}'")
-        if not (math.isfinite(self.max_velocity) and self.max_velocity > 0):
-            raise ConfigError("max_velocity", f"must be > 0, got {self.max_velocity}")
-        if not (math.isfinite(self.coulomb_velocity) and self.coulomb_velocity > 0):
-            raise ConfigError("coulomb_velocity", f"must be > 0, got {self.coulomb_velocity}")
-        if self.threads is not None and self.threads < 1:
-            raise ConfigError("threads", f"must be >= 1, got {self.threads}")
+        real(self, "max_velocity", low=0.0, open_low=True)
+        real(self, "coulomb_velocity", low=0.0, open_low=True)
+        whole(self, "threads", low=1, allow_none=True)
         unknown = [k for k in self.integrals if k not in INTEGRALS]
         if unknown:
             raise ConfigError("integrals", f"unknown {unknown}; valid: {', '.join(INTEGRALS)}")

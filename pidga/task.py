@@ -2,12 +2,12 @@
 
 from __future__ import annotations
 
-import math
 from collections.abc import Sequence
 from dataclasses import dataclass
 
 import numpy as np
 
+from .checks import real
 from .exceptions import ConfigError
 from .reference import Reference, Setpoint
 from .robot import Robot
@@ -44,8 +44,7 @@ class Task:
             raise ConfigError("reference", f"must have .n and .sample(t), got {type(self.reference).__name__}")
         if self.reference.n != q0.size:
             raise ConfigError("target", f"has {self.reference.n} values but q0 has {q0.size}")
-        if not (isinstance(self.duration, (int, float)) and math.isfinite(self.duration) and self.duration > 0):
-            raise ConfigError("duration", f"must be > 0 [s], got {self.duration}")
+        real(self, "duration", low=0.0, open_low=True, unit="s")
         v0 = np.zeros_like(q0) if self.v0 is None else np.atleast_1d(np.asarray(self.v0, dtype=float)).copy()
         if v0.shape != q0.shape or not np.all(np.isfinite(v0)):
             raise ConfigError("v0", f"must be {q0.size} finite numbers")

@@ -9,7 +9,6 @@ the :class:`~pidga.optimizer.Optimizer` interface (the paper's GA by default); a
 
 from __future__ import annotations
 
-import math
 import time
 from collections.abc import Callable
 from concurrent.futures import Executor
@@ -19,6 +18,7 @@ from typing import Any
 
 import numpy as np
 
+from .checks import real, whole
 from .controller import Gains, PIDConfig
 from .exceptions import ConfigError, WorkerError
 from .ga import GAConfig, GeneticAlgorithm
@@ -59,12 +59,9 @@ class Objective:
     def __post_init__(self) -> None:
         if self.metric not in METRICS:
             raise ConfigError("objective", f"must be one of {', '.join(METRICS)}, got '{self.metric}'")
-        for name in ("effort_weight", "overshoot_weight"):
-            value = getattr(self, name)
-            if not (math.isfinite(value) and value >= 0):
-                raise ConfigError(name, f"must be a number >= 0, got {value}")
-        if not (math.isfinite(self.divergence_penalty) and self.divergence_penalty > 0):
-            raise ConfigError("divergence_penalty", f"must be > 0, got {self.divergence_penalty}")
+        real(self, "effort_weight", low=0.0)
+        real(self, "overshoot_weight", low=0.0)
+        real(self, "divergence_penalty", low=0.0, open_low=True)
 
     @property
     def integrals(self) -> tuple[str, ...]:
@@ -112,8 +109,12 @@ class TuneConfig:
     seed: int | None = 0
 
     def __post_init__(self) -> None:
-        lower = np.asarray(self.lower, dtype=float)
-        upper = np.asarray(self.upper, dtype=float)
+        whole(self, "seed", low=0, allow_none=True)
+        try:
+            lower = np.asarray(self.lower, dtype=float)
+            upper = np.asarray(self.upper, dtype=float)
+        except (TypeError, ValueError):
+            raise ConfigError("bounds", "must be arrays of numbers") from None
         if lower.ndim != 2 or lower.shape[1] != 3 or lower.shape != upper.shape:
             raise ConfigError("bounds", f"need (joints, 3) arrays for Kp, Ki, Kd; got {lower.shape} and {upper.shape}")
         if not (np.all(np.isfinite(lower)) and np.all(np.isfinite(upper))):

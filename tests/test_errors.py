@@ -103,7 +103,7 @@ def test_debug_shows_the_traceback(capsys):
         (["--duration", "-1"], "--duration: must be > 0"),
         (["--q0", "pi,pi,pi"], "--q0: needs 2 values"),
         (["--q0", "7,0"], "q0: joint 'joint1' = 7 is outside its limits"),
-        (["--derivative-filter", "-0.1"], "--derivative-filter: must be a time constant"),
+        (["--derivative-filter", "-0.1"], "--derivative-filter: must be >= 0 [s, a time constant]"),
     ],
 )
 def test_bad_values(capsys, argv, needle):
@@ -119,7 +119,7 @@ def test_bad_values(capsys, argv, needle):
         (["--bounds", "0-100"], "must be LOW:HIGH"),
         (["--population", "1"], "--population: must be >= 2"),
         (["--generations", "ten"], "'ten' is not a whole number"),
-        (["--crossover-prob", "2"], "--crossover-prob: must be a probability"),
+        (["--crossover-prob", "2"], "--crossover-prob: must be in [0, 1]"),
         (["--baseline", "1,2"], "--baseline: needs 6 values"),
     ],
 )

@@ -116,7 +116,9 @@ def test_unstable_gains_diverge_with_finite_results(arm):
     for arr in (res.q, res.v, res.tau, res.e, res.ise, res.peak_tau):
         assert np.all(np.isfinite(arr))
     m = pidga.compute_metrics(res)
-    assert m.row(0)["diverged"] is True and np.isfinite(m.row(0)["ise"])
+    row = m.row(0)
+    # A diverged individual's ISE is reported apart (it stops at divergence), never as a cost.
+    assert row["diverged"] is True and row["ise"] is None and np.isfinite(row["ise_until_divergence"])
     # The healthy individual is unaffected by its diverging neighbour.
     alone = pidga.simulate(
         arm, pidga.Gains.from_vector(PAPER_PID1), pidga.paper_task(), pidga.PIDConfig(saturate=False)

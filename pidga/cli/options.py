@@ -103,12 +103,16 @@ def parse_bounds(text: str, n: int, field: str = "--bounds") -> tuple[np.ndarray
         lower[:], upper[:] = lo, hi
         return lower, upper
     terms = {"kp": 0, "ki": 1, "kd": 2}
+    seen: set[str] = set()
     for item in text.split(","):
         if "=" not in item:
             raise ConfigError(field, f"'{item}' must be TERM=LOW:HIGH (allowed: {allowed})")
         key, value = (s.strip() for s in item.split("=", 1))
         if key.lower() not in terms:
             raise ConfigError(field, f"unknown term '{key}' (valid: kp, ki, kd)")
+        if key.lower() in seen:
+            raise ConfigError(field, f"term '{key}' is given twice")
+        seen.add(key.lower())
         lo, hi = span(value)
         lower[:, terms[key.lower()]], upper[:, terms[key.lower()]] = lo, hi
     return lower, upper
@@ -206,7 +210,9 @@ def resolve_problem(args: argparse.Namespace) -> Problem:
     """Build preset, task and settings from parsed options."""
     d = PROBLEM_DEFAULTS
     joints_text = option(args, "joints", d)
-    joints = [j.strip() for j in str(joints_text).split(",") if j.strip()] if joints_text else None
+    joints = None if joints_text is None else [j.strip() for j in str(joints_text).split(",") if j.strip()]
+    if joints is not None and not joints:
+        raise ConfigError("--joints", f"'{joints_text}' names no joint (give comma-separated joint names)")
     source = str(option(args, "robot", d))
     if source == "paper" and joints is None:
         preset = paper_preset()
@@ -272,6 +278,8 @@ def resolve_problem(args: argparse.Namespace) -> Problem:
         actuator=actuator,
     )
     controller.steps_per_update(dt)
+    if period is not None and period > duration:
+        raise ConfigError("--control-period", f"{period:g} s is longer than the horizon {duration:g} s")
     threads_text = option(args, "threads", d)
     threads = None if threads_text is None else parse_int(threads_text, "--threads", 1)
     sim = SimConfig(dt=dt, integrator=str(option(args, "integrator", d)), threads=threads)

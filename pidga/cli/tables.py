@@ -37,7 +37,10 @@ def format_rows(rows: Sequence[tuple[str, dict[str, Any]]], title: str) -> str:
         for name, entry in row["joints"].items():
             prefix = f"{label:<{label_w}} " if len(rows) > 1 or label else ""
             lines.append(prefix + f"{name:<{width}} " + " ".join(f"{_fmt(entry[c]):>11}" for c in cols))
-        status = "DIVERGED" if row["diverged"] else "ok"
         prefix = f"{label:<{label_w}} " if len(rows) > 1 or label else ""
-        lines.append(prefix + f"total ISE {_fmt(row['ise'])}   IAE {_fmt(row['iae'])}   {status}")
+        if row["diverged"]:
+            until = row.get("ise_until_divergence")
+            lines.append(prefix + f"DIVERGED (stopped; ISE until then {_fmt(until)}, not a cost to compare)")
+        else:
+            lines.append(prefix + f"total ISE {_fmt(row['ise'])}   IAE {_fmt(row['iae'])}   ok")
     return "\n".join(lines)
