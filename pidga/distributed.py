@@ -12,14 +12,16 @@ same seed, same result, serial or distributed.
 from __future__ import annotations
 
 import hashlib
+import time
+from collections.abc import Callable
 from concurrent.futures import Executor
 from dataclasses import replace
-from typing import TYPE_CHECKING
+from typing import TYPE_CHECKING, Any
 
 import numpy as np
 
 from .controller import Gains, PIDConfig
-from .exceptions import WorkerError
+from .exceptions import ConfigError, WorkerError
 from .robot import Robot, RobotSpec, load_robot
 from .simulate import SimConfig, simulate
 from .task import Task
@@ -66,6 +68,9 @@ class DistributedCost:
         robot: The robot (only its :class:`RobotSpec` is sent).
         task, controller, sim, objective: As for a serial evaluation.
         executor: Where the chunks run.
+        should_stop: Polled while waiting; ``True`` abandons the generation (:class:`Abandoned`).
+        live_workers: How many workers the cluster has now (Dask); none for
+            ``worker_wait`` seconds is a :class:`~pidga.WorkerError`.
         chunks: Number of chunks per generation; default: the executor's worker count
             (``_max_workers`` of a process pool, else 2), or twice that for generations of at
             least 64 individuals per worker, so that a worker slowed by other work on its core
@@ -81,6 +86,9 @@ class DistributedCost:
         objective: Objective,
         executor: Executor,
         chunks: int | None = None,
+        should_stop: Callable[[], bool] | None = None,
+        live_workers: Callable[[], int] | None = None,
+        worker_wait: float | None = None,
     ) -> None:
         self.spec = robot.spec()
         # One thread per worker: the workers already fill the cores.
@@ -89,6 +97,9 @@ class DistributedCost:
         self.executor = executor
         self.workers = int(getattr(executor, "_max_workers", 0) or 2)
         self.chunks = chunks
+        self.should_stop = should_stop
+        self.live_workers = live_workers or getattr(executor, "pidga_live_workers", None)
+        self.worker_wait = WORKER_WAIT_S if worker_wait is None else worker_wait
 
     def __call__(self, x: np.ndarray) -> np.ndarray:
         from concurrent.futures import BrokenExecutor, CancelledError
@@ -101,12 +112,34 @@ class DistributedCost:
                 self.executor.submit(evaluate_chunk, self.spec, self.task, self.controller, self.sim, self.objective, p)
                 for p in parts
             ]
+            self._wait(futures)
             return np.concatenate([f.result() for f in futures])
-        except (BrokenExecutor, CancelledError, EOFError, ConnectionError) as exc:
+        except (BrokenExecutor, CancelledError, EOFError, ConnectionError, OSError) as exc:
             kind = type(exc).__name__
-            raise WorkerError(
-                f"a worker stopped while evaluating a generation ({kind}); the generation was lost"
-            ) from None
+            raise WorkerError(f"a worker stopped while evaluating a generation ({kind})") from None
+
+    def _wait(self, futures: list[Any]) -> None:
+        """Wait for the chunks, never forever: a stop request (Ctrl-C) abandons the generation,
+        and a cluster without a live worker for ``worker_wait`` seconds is a fault."""
+        from concurrent.futures import wait
+
+        lonely_since: float | None = None
+        while True:
+            _, pending = wait(futures, timeout=POLL_S)
+            if not pending:
+                return
+            if self.should_stop is not None and self.should_stop():
+                for f in pending:
+                    f.cancel()
+                raise Abandoned("the generation was abandoned on request")
+            if self.live_workers is None:
+                continue
+            if self.live_workers() > 0:
+                lonely_since = None
+            elif lonely_since is None:
+                lonely_since = time.monotonic()
+            elif time.monotonic() - lonely_since > self.worker_wait:
+                raise WorkerError(f"the cluster has had no live worker for {self.worker_wait:g} s")
 
 
 def _ignore_interrupts() -> None:
@@ -150,19 +183,62 @@ def auto_workers(robot: Robot, task: Task, sim: SimConfig, population: int, gene
     return min(idle, population) if idle >= 2 else 0
 
 
-def dask_executor(address: str) -> tuple[Executor, object]:
-    """An executor on the Dask scheduler at ``address``; returns (executor, client)."""
+def dask_executor(address: str, timeout: float = 15.0) -> tuple[Executor, object]:
+    """An executor on the Dask scheduler at ``address``; returns (executor, client).
+
+    The connection is bounded by ``timeout`` seconds whatever answers on the port (a web
+    server, garbage, nothing), and every failure is one :class:`~pidga.ConfigError`. The
+    executor reports the cluster's live workers, so that a generation never waits forever on
+    a cluster that lost them. Dask's own log lines are kept off the terminal.
+    """
+    import logging
+    import re
+    import threading
+
     try:
         from distributed import Client
     except ImportError:
-        from .exceptions import ConfigError
-
         raise ConfigError("--scheduler", "needs Dask: pip install 'pidga[dist]'") from None
-    try:
-        client = Client(address, timeout=10)
-    except OSError as exc:
-        from .exceptions import ConfigError
+    text = str(address).strip()
+    if not re.fullmatch(r"(tcp|tls|inproc|ws|wss|ucx)://\S+|[A-Za-z0-9_.\-]+:\d+", text):
+        raise ConfigError("--scheduler", f"'{address}' is not a scheduler address (like tcp://host:8786)")
+    for name in ("distributed", "tornado", "asyncio"):
+        logging.getLogger(name).setLevel(logging.CRITICAL)
+    box: dict[str, Any] = {}
 
-        raise ConfigError("--scheduler", f"cannot reach a Dask scheduler at {address} ({exc})") from None
-    # pure=False: every generation is new work; never reuse a cached result.
-    return client.get_executor(pure=False), client
+    def connect() -> None:
+        try:
+            box["client"] = Client(text, timeout=timeout, set_as_default=False)
+        except BaseException as exc:  # noqa: BLE001 - anything the other end provokes is reported
+            box["error"] = exc
+
+    thread = threading.Thread(target=connect, daemon=True, name="pidga-dask-connect")
+    thread.start()
+    thread.join(timeout + 5.0)
+    if thread.is_alive():
+        raise ConfigError("--scheduler", f"no Dask scheduler answered at {text} within {timeout:g} s")
+    if "error" in box:
+        exc = box["error"]
+        detail = f"{type(exc).__name__}: {str(exc)[:200]}"
+        raise ConfigError("--scheduler", f"cannot reach a Dask scheduler at {text} ({detail})") from None
+    client = box["client"]
+    executor = client.get_executor(pure=False)  # every generation is new work; never reuse a cached result
+
+    def live() -> int:
+        try:
+            return len(client.scheduler_info().get("workers", {}))
+        except Exception:  # noqa: BLE001 - a lost scheduler has no workers
+            return 0
+
+    executor.pidga_live_workers = live
+    return executor, client
+
+
+class Abandoned(WorkerError):
+    """A generation was abandoned before its costs came back (a stop request)."""
+
+
+#: Seconds between two looks at a generation's chunks and the cluster while waiting.
+POLL_S = 0.5
+#: Seconds a generation waits on a cluster without a live worker before it is a fault.
+WORKER_WAIT_S = 60.0

@@ -20,6 +20,7 @@ import numpy as np
 
 from .checks import real, whole
 from .controller import Gains, PIDConfig
+from .distributed import Abandoned
 from .exceptions import ConfigError, WorkerError
 from .ga import GAConfig, GeneticAlgorithm
 from .metrics import compute_metrics
@@ -174,7 +175,12 @@ CostFunction = Callable[[np.ndarray], np.ndarray]
 
 
 def make_cost(
-    robot: Robot, task: Task, config: TuneConfig, executor: Executor | None = None, chunks: int | None = None
+    robot: Robot,
+    task: Task,
+    config: TuneConfig,
+    executor: Executor | None = None,
+    chunks: int | None = None,
+    should_stop: Callable[[], bool] | None = None,
 ) -> CostFunction:
     """The GA's cost function: gain vectors ``(m, 3n)`` to costs ``(m,)``, one batched simulation.
 
@@ -185,7 +191,9 @@ def make_cost(
     if executor is not None:
         from .distributed import DistributedCost
 
-        return DistributedCost(robot, task, config.controller, sim, config.objective, executor, chunks)
+        return DistributedCost(
+            robot, task, config.controller, sim, config.objective, executor, chunks, should_stop=should_stop
+        )
 
     def cost(x: np.ndarray) -> np.ndarray:
         result = simulate(robot, Gains.from_vector(x, robot.n), task, config.controller, sim)
@@ -255,7 +263,7 @@ def tune(
     run = run or Run(out)
     opt = optimizer or new_optimizer(config)
     run.begin(opt, robot, config, task, resume)
-    cost = make_cost(robot, task, config, executor, chunks)
+    cost = make_cost(robot, task, config, executor, chunks, should_stop=lambda: run.interrupts.requested)
     with run:
         try:
             while not opt.stop():
@@ -263,6 +271,11 @@ def tune(
                 opt.tell(x, cost(x))
                 if run.after_generation(opt) or (callback is not None and callback(opt) is True):
                     break
+        except Abandoned:
+            # Stopped while a generation was out: the last finished one stands (and is the
+            # checkpoint), exactly as if the signal had come between two generations.
+            if opt.generation == 0:
+                raise KeyboardInterrupt from None
         except WorkerError as exc:
             raise WorkerError(f"{exc}; {run.fault(opt)}") from None
     interrupted = run.interrupts.requested
