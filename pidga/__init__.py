@@ -6,9 +6,13 @@ the URDF, and a real-coded GA with an ask/tell interface searches the gains. The
 ``pidga.viewer`` (meshcat, imported on use).
 """
 
+from . import startup
+
+startup.guard()  # before the heavy imports below: a Ctrl-C now is seen, not lost
+
 from .actuators import ActuatorConfig
 from .controller import Gains, PIDConfig
-from .exceptions import ConfigError, JointError, PidgaError, ResumeError, RobotError, WorkerError
+from .exceptions import ConfigError, JointError, PidgaError, PidgaWarning, ResumeError, RobotError, WorkerError
 from .ga import GAConfig, GAResult, GeneticAlgorithm, minimize
 from .metrics import Metrics, compute_metrics
 from .optimizer import Optimizer, OptimizerResult
@@ -38,6 +42,7 @@ __all__ = [
     "OptimizerResult",
     "PIDConfig",
     "PidgaError",
+    "PidgaWarning",
     "Preset",
     "QuinticMove",
     "ResumeError",

@@ -67,3 +67,8 @@ class WorkerError(PidgaError):
 
     The run's last checkpoint is still valid: resume from it.
     """
+
+
+class PidgaWarning(UserWarning):
+    """Something pidga did differently from what the input describes (the CLI prints each one
+    as ``pidga: warning: ...``)."""

@@ -10,6 +10,7 @@ from __future__ import annotations
 
 import math
 import os
+import warnings
 from collections.abc import Mapping, Sequence
 from dataclasses import dataclass, field
 from typing import Any
@@ -17,8 +18,8 @@ from typing import Any
 import numpy as np
 import pinocchio as pin
 
-from .exceptions import JointError, RobotError
-from .sources import joint_positions, resolve_source
+from .exceptions import JointError, PidgaWarning, RobotError
+from .sources import joint_positions, modelling_notes, resolve_source
 from .urdf import CONTROLLABLE_TYPES, captured_stderr, check_urdf, joint_table, parse_urdf
 
 #: Joints whose name contains one of these words are locked unless asked for: a gripper's
@@ -69,6 +70,8 @@ class Robot:
             otherwise zero clipped into the limits.
         locked: Positions of the locked joints [rad or m].
         package_dirs: Folders where ``package://`` mesh paths resolve.
+        warnings: What pidga does differently from the robot's own description (a floating
+            base held fixed, mimic joints controlled on their own), one sentence each.
     """
 
     name: str
@@ -87,6 +90,7 @@ class Robot:
     home: np.ndarray
     locked: Mapping[str, float]
     package_dirs: tuple[str, ...] = ()
+    warnings: tuple[str, ...] = ()
     _q_simple: tuple[np.ndarray, np.ndarray] = field(default=(np.zeros(0, int), np.zeros(0, int)), repr=False)
     _q_cont: tuple[np.ndarray, np.ndarray] = field(default=(np.zeros(0, int), np.zeros(0, int)), repr=False)
 
@@ -320,6 +324,9 @@ def load_robot(
     order = [model.joints[j].idx_v for j in range(1, model.njoints)]
     if order != list(range(len(names))):
         raise RobotError(label, "unexpected joint ordering in the reduced model")
+    notes = modelling_notes(xml, label, names, source if isinstance(source, str) else "")
+    for note in notes:
+        warnings.warn(note, PidgaWarning, stacklevel=2)
     return Robot(
         name=urdf.robot.name,
         source=label,
@@ -337,6 +344,7 @@ def load_robot(
         home=home_arr,
         locked=locked_out,
         package_dirs=package_dirs,
+        warnings=notes,
         _q_simple=_pairs(simple),
         _q_cont=_pairs(cont),
     )

@@ -52,6 +52,13 @@ def check_out_dir(path: str | Path, field: str = "--out") -> Path:
 
     if not os.access(parent, os.W_OK | os.X_OK):
         raise ConfigError(field, f"{p}: {parent} is not writable")
+    try:
+        p.mkdir(parents=True, exist_ok=True)
+    except OSError as exc:
+        raise ConfigError(field, f"{p}: cannot create the folder ({exc.strerror or exc})") from None
+    # Temporary files of an earlier run killed mid-write (atomic writes rename them into place).
+    for stale in p.glob(".*.tmp"):
+        stale.unlink(missing_ok=True)
     return p
 
 

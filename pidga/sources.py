@@ -10,6 +10,7 @@ from __future__ import annotations
 import difflib
 import math
 import os
+from collections.abc import Sequence
 from pathlib import Path
 
 import numpy as np
@@ -27,6 +28,16 @@ def example_robot_names() -> list[str]:
     import example_robot_data as erd
 
     return sorted(name for name, loader in erd.ROBOTS.items() if getattr(loader, "urdf_filename", ""))
+
+
+def is_floating_base(name: str) -> bool:
+    """Whether ``name`` is an example-robot-data robot that it loads with a free-flyer base."""
+    try:
+        import example_robot_data as erd
+    except ImportError:
+        return False
+    loader = erd.ROBOTS.get(name)
+    return bool(getattr(loader, "free_flyer", False))
 
 
 def example_robot(name: str) -> tuple[str, str, tuple[str, ...], dict[str, float]]:
@@ -89,3 +100,30 @@ def resolve_source(source: str | os.PathLike[str]) -> tuple[str, str, tuple[str,
         return str(path), read_urdf_file(path), (str(path.parent.resolve()),), {}
     label, xml, dirs, posture = example_robot(text)
     return text, xml, dirs, posture
+
+
+def modelling_notes(xml: str, label: str, controlled: Sequence[str], name: str) -> tuple[str, ...]:
+    """Where pidga's model departs from the robot's description, one sentence each: a floating
+    base (example-robot-data's free flyer, or a URDF ``floating`` joint) held fixed, and mimic
+    joints controlled as independent joints."""
+    import xml.etree.ElementTree as ET
+
+    notes = []
+    root = ET.fromstring(xml)
+    children = {child.get("link") for j in root.findall("joint") if (child := j.find("child")) is not None}
+    base = next((link.get("name") for link in root.findall("link") if link.get("name") not in children), "?")
+    if is_floating_base(name):
+        notes.append(
+            f"{label}: has a floating base; pidga welds its root link '{base}' to the world "
+            "(the results are those of the robot held in place)"
+        )
+    for joint in root.findall("joint"):
+        if joint.get("type") == "floating":
+            notes.append(f"{label}: joint '{joint.get('name')}' is floating; pidga holds it fixed")
+        mimic = joint.find("mimic")
+        if mimic is not None and joint.get("name") in controlled:
+            notes.append(
+                f"{label}: joint '{joint.get('name')}' mimics '{mimic.get('joint')}' in the URDF; pidga controls "
+                "it as an independent joint (leave it out of --joints to lock it)"
+            )
+    return tuple(notes)

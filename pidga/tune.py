@@ -280,6 +280,7 @@ def tune(
             raise WorkerError(f"{exc}; {run.fault(opt)}") from None
     interrupted = run.interrupts.requested
     history = opt.result
+    finishing = time.monotonic()
     best_gains = Gains.from_vector(history.x, robot.n)
     baselines = {preset.baseline_label: preset.baseline} if baselines is None else baselines
     labels = ["tuned", *baselines]
@@ -290,7 +291,8 @@ def tune(
         ga=history,
         robot=robot.source,
         joint_names=robot.joint_names,
-        elapsed=time.monotonic() - start,
+        # The run's whole wall time: the search's (across resumes) and this call's evaluation.
+        elapsed=history.elapsed + (time.monotonic() - finishing) if opt.generation else time.monotonic() - start,
         interrupted=interrupted,
         optimizer=opt.name,
     )

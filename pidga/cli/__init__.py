@@ -80,8 +80,23 @@ def build_parser() -> argparse.ArgumentParser:
 
 def main(argv: Sequence[str] | None = None) -> int:
     """Run the CLI; returns the exit code (0 ok, 2 user error)."""
+    import warnings
+
+    from .. import startup
+    from ..exceptions import PidgaWarning
+
+    early = startup.pending()
+    if early is not None:
+        startup.release_quietly()
+        print("pidga: interrupted while starting; nothing was run", file=sys.stderr)
+        return 128 + early
+
+    warnings.simplefilter("ignore", PidgaWarning)  # printed as one 'pidga: warning:' line each
     parser = build_parser()
-    args = parser.parse_args(argv)
+    try:
+        args = parser.parse_args(argv)
+    except SystemExit as exc:  # --help, --version, or a usage mistake (already one line on stderr)
+        return int(exc.code or 0) if not isinstance(exc.code, str) else 2
     if not getattr(args, "command", None):
         parser.print_help()
         return 2
@@ -93,8 +108,10 @@ def main(argv: Sequence[str] | None = None) -> int:
         print(f"pidga: error: {_in_cli_words(exc, parser)}", file=sys.stderr)
         return 2
     except KeyboardInterrupt:
-        print("pidga: interrupted", file=sys.stderr)
-        return 130
+        early = startup.pending()
+        startup.release_quietly()
+        print("pidga: interrupted" + (" while starting; nothing was run" if early else ""), file=sys.stderr)
+        return 128 + (early or 2)
     except BrokenPipeError:
         # The reader of our output went away (e.g. `| head`): not an error of ours.
         import os

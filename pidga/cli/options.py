@@ -10,6 +10,7 @@ import argparse
 import ast
 import math
 import operator
+import sys
 import tomllib
 from dataclasses import dataclass
 from pathlib import Path
@@ -220,6 +221,8 @@ def resolve_problem(args: argparse.Namespace) -> Problem:
         robot = load_robot(str(PAPER_URDF) if source == "paper" else source, joints=joints)
         preset = robot_preset(robot)
     robot = preset.robot
+    for note in robot.warnings:
+        print(f"pidga: warning: {note}", file=sys.stderr)
     base = preset.task
     q0 = np.array(parse_list(args.q0, "--q0")) if args.q0 is not None else base.q0
     target = np.array(parse_list(args.target, "--target")) if args.target is not None else base.reference.target  # type: ignore[attr-defined]
@@ -283,6 +286,9 @@ def resolve_problem(args: argparse.Namespace) -> Problem:
     threads_text = option(args, "threads", d)
     threads = None if threads_text is None else parse_int(threads_text, "--threads", 1)
     sim = SimConfig(dt=dt, integrator=str(option(args, "integrator", d)), threads=threads)
+    from .. import startup
+
+    startup.release()  # the robot is loaded: a Ctrl-C from now on is handled as usual
     return Problem(preset=preset, task=task, sim=sim, controller=controller)
 
 
