@@ -22,7 +22,7 @@ from typing import Any
 import numpy as np
 
 from .checks import real, whole
-from .exceptions import ConfigError, ResumeError
+from .exceptions import ConfigError
 from .operators import (
     BlendCrossover,
     Crossover,
@@ -213,10 +213,7 @@ class GeneticAlgorithm(Searcher):
         )
         if (self.population is None) != (self.generation == 0):
             raise fail("population", "does not match the generation count")
-        try:
-            self.rng.bit_generator.state = st["rng"]
-        except (TypeError, ValueError, KeyError) as exc:
-            raise ResumeError(f"checkpoint: 'rng' is not a random generator state ({exc})") from None
+        self._restore_rng(st)
         self._pending = None
 
 

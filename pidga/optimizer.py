@@ -104,6 +104,39 @@ class Optimizer(Protocol):
         ...
 
 
+@dataclass(frozen=True)
+class Stopping:
+    """The stopping options every method shares (the GA's are the same fields of
+    :class:`pidga.GAConfig`); a method's configuration extends this.
+
+    Attributes:
+        max_generations: Generation limit.
+        max_evaluations: Stop once this many costs have been evaluated (``None``: no limit).
+        stall_generations: Stop as converged after this many generations without a relative
+            improvement of ``tolerance``; 0 disables it.
+        tolerance: Relative improvement that counts as progress.
+        target_cost: Stop when the best cost is at or below this.
+        max_time: Wall-time limit [s].
+    """
+
+    max_generations: int = 1000
+    max_evaluations: int | None = None
+    stall_generations: int = 100
+    tolerance: float = 1e-6
+    target_cost: float | None = None
+    max_time: float | None = None
+
+    def __post_init__(self) -> None:
+        from .checks import real, whole
+
+        whole(self, "max_generations", low=1)
+        whole(self, "max_evaluations", low=1, allow_none=True)
+        whole(self, "stall_generations", low=0)
+        real(self, "tolerance", low=0.0)
+        real(self, "target_cost", allow_none=True)
+        real(self, "max_time", low=0.0, open_low=True, allow_none=True, unit="s")
+
+
 class Searcher:
     """The bookkeeping every optimizer shares: bounds, counts, history, progress, stopping.
 
@@ -225,6 +258,15 @@ class Searcher:
             "reference_cost": self._reference_cost if math.isfinite(self._reference_cost) else None,
             "elapsed": self._elapsed(),
         }
+
+    def _restore_rng(self, state: dict[str, Any]) -> None:
+        """Set the random generator from a state's ``rng`` (a :class:`ResumeError` if malformed)."""
+        if "rng" not in state:
+            raise fail("rng", "is missing")
+        try:
+            self.rng.bit_generator.state = state["rng"]
+        except (TypeError, ValueError, KeyError) as exc:
+            raise ResumeError(f"checkpoint: 'rng' is not a random generator state ({exc})") from None
 
     def _restore_record(self, state: Any) -> dict[str, Any]:
         """Check and restore the shared part of a state; returns the state for the rest."""

@@ -19,13 +19,13 @@ from typing import Any
 
 import numpy as np
 
-from ..exceptions import ConfigError, ResumeError
-from ..optimizer import Searcher, fail
+from ..exceptions import ConfigError
+from ..optimizer import Searcher, Stopping, fail
 from .space import UnitSpace, finite_costs
 
 
 @dataclass(frozen=True)
-class CMAESConfig:
+class CMAESConfig(Stopping):
     """Settings of CMA-ES; stopping options as in :class:`pidga.GAConfig`.
 
     Attributes:
@@ -34,21 +34,16 @@ class CMAESConfig:
         restarts: IPOP restarts after pycma's own termination, each doubling the population.
         log_scale: Search the gains on a log scale (see :mod:`pidga.optimizers.space`).
         max_generations, max_evaluations, stall_generations, tolerance, target_cost, max_time:
-            Stopping, as for the GA.
+            Stopping (:class:`pidga.optimizer.Stopping`), as for the GA.
     """
 
     population: int | None = None
     sigma0: float = 0.3
     restarts: int = 0
     log_scale: bool = False
-    max_generations: int = 1000
-    max_evaluations: int | None = None
-    stall_generations: int = 100
-    tolerance: float = 1e-6
-    target_cost: float | None = None
-    max_time: float | None = None
 
     def __post_init__(self) -> None:
+        super().__post_init__()
         if self.population is not None and not (isinstance(self.population, int) and self.population >= 2):
             raise ConfigError("population", f"must be an integer >= 2 or None, got {self.population}")
         if not (math.isfinite(self.sigma0) and 0 < self.sigma0 <= 1):
@@ -155,8 +150,5 @@ class CMAES(Searcher):
         if told != self.evaluations:
             raise fail("runs", f"hold {told} costs but the run made {self.evaluations} evaluations")
         self.runs, self._es = runs, es
-        try:
-            self.rng.bit_generator.state = st["rng"]
-        except (TypeError, ValueError, KeyError) as exc:
-            raise ResumeError(f"checkpoint: 'rng' is not a random generator state ({exc})") from None
+        self._restore_rng(st)
         self._pending = None

@@ -14,8 +14,8 @@ from typing import Any
 
 import numpy as np
 
-from ..exceptions import ConfigError, ResumeError
-from ..optimizer import Searcher, fail
+from ..exceptions import ConfigError
+from ..optimizer import Searcher, Stopping, fail
 from .space import UnitSpace, finite_costs
 
 STRATEGIES = ("rand1bin", "current-to-best1bin")
@@ -23,7 +23,7 @@ BOUND_HANDLING = ("reflect", "resample")
 
 
 @dataclass(frozen=True)
-class DEConfig:
+class DEConfig(Stopping):
     """Settings of differential evolution; stopping options as in :class:`pidga.GAConfig`.
 
     Attributes:
@@ -34,7 +34,7 @@ class DEConfig:
         bounds: ``"reflect"`` or ``"resample"`` genes that leave the box.
         log_scale: Search the gains on a log scale (see :mod:`pidga.optimizers.space`).
         max_generations, max_evaluations, stall_generations, tolerance, target_cost, max_time:
-            Stopping, as for the GA.
+            Stopping (:class:`pidga.optimizer.Stopping`), as for the GA.
     """
 
     population: int = 20
@@ -43,14 +43,9 @@ class DEConfig:
     cr: float = 0.9
     bounds: str = "reflect"
     log_scale: bool = False
-    max_generations: int = 1000
-    max_evaluations: int | None = None
-    stall_generations: int = 100
-    tolerance: float = 1e-6
-    target_cost: float | None = None
-    max_time: float | None = None
 
     def __post_init__(self) -> None:
+        super().__post_init__()
         if not (isinstance(self.population, int) and self.population >= 4):
             raise ConfigError("population", f"differential evolution needs >= 4 members, got {self.population}")
         if self.strategy not in STRATEGIES:
@@ -151,8 +146,5 @@ class DifferentialEvolution(Searcher):
             if not (np.all((members >= 0) & (members <= 1)) and np.all(np.isfinite(costs))):
                 raise fail("members", "must lie in the unit cube with finite costs")
             self.members, self.costs = members, costs
-        try:
-            self.rng.bit_generator.state = st["rng"]
-        except (TypeError, ValueError, KeyError) as exc:
-            raise ResumeError(f"checkpoint: 'rng' is not a random generator state ({exc})") from None
+        self._restore_rng(st)
         self._pending = None

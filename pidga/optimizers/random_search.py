@@ -8,15 +8,15 @@ from typing import Any
 
 import numpy as np
 
-from ..exceptions import ConfigError, ResumeError
-from ..optimizer import Searcher, fail
+from ..exceptions import ConfigError
+from ..optimizer import Searcher, Stopping, fail
 from .space import UnitSpace, finite_costs
 
 SAMPLINGS = ("uniform", "lhs")
 
 
 @dataclass(frozen=True)
-class RandomConfig:
+class RandomConfig(Stopping):
     """Settings of random search; stopping options as in :class:`pidga.GAConfig`.
 
     Attributes:
@@ -24,20 +24,15 @@ class RandomConfig:
         sampling: ``"uniform"`` or ``"lhs"`` (a Latin hypercube per generation).
         log_scale: Sample the gains on a log scale (see :mod:`pidga.optimizers.space`).
         max_generations, max_evaluations, stall_generations, tolerance, target_cost, max_time:
-            Stopping, as for the GA.
+            Stopping (:class:`pidga.optimizer.Stopping`), as for the GA.
     """
 
     population: int = 20
     sampling: str = "uniform"
     log_scale: bool = False
-    max_generations: int = 1000
-    max_evaluations: int | None = None
-    stall_generations: int = 100
-    tolerance: float = 1e-6
-    target_cost: float | None = None
-    max_time: float | None = None
 
     def __post_init__(self) -> None:
+        super().__post_init__()
         if not (isinstance(self.population, int) and self.population >= 1):
             raise ConfigError("population", f"must be an integer >= 1, got {self.population}")
         if self.sampling not in SAMPLINGS:
@@ -90,10 +85,7 @@ class RandomSearch(Searcher):
         st = self._restore_record(state)
         if "rng" not in st:
             raise fail("rng", "is missing")
-        try:
-            self.rng.bit_generator.state = st["rng"]
-        except (TypeError, ValueError, KeyError) as exc:
-            raise ResumeError(f"checkpoint: 'rng' is not a random generator state ({exc})") from None
+        self._restore_rng(st)
         if not math.isfinite(self.best_cost) and self.generation:
             raise fail("history", "has no finite best cost")
         self._pending = None
