@@ -60,8 +60,9 @@ class UrdfJoint:
 def _quiet_load(stream: io.BytesIO) -> yourdfpy.URDF:
     import yourdfpy
 
-    # yourdfpy prints parser fallbacks to stdout; keep a library's stdout clean.
-    with contextlib.redirect_stdout(io.StringIO()):
+    # yourdfpy prints parser fallbacks ("Comment too big found ...") to stdout and stderr; keep
+    # a library's output clean.
+    with contextlib.redirect_stdout(io.StringIO()), contextlib.redirect_stderr(io.StringIO()):
         return yourdfpy.URDF.load(
             stream,
             load_meshes=False,

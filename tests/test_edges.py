@@ -191,3 +191,11 @@ def test_resume_accepts_the_same_numbers_spelt_otherwise(tmp_path, capsys):
     run(capsys, "tune", "--generations", "2", "--workers", "0", "--quiet", "--q0", "pi,pi/2", "--out", str(out))
     code, _, err = run(capsys, "tune", "--resume", str(out), "--q0", "3.141592653589793,1.5707963267948966")
     assert code == 0, err
+
+
+def test_a_huge_comment_is_read_whole_and_quietly(capfd):
+    xml = chain(2).replace('<robot name="r">', '<robot name="r"><!--' + "x" * 11_000_000 + "-->")
+    robot = pidga.load_robot(xml)
+    assert robot.n == 2
+    captured = capfd.readouterr()
+    assert "Comment too big" not in captured.out + captured.err
