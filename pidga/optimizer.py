@@ -197,6 +197,15 @@ class Searcher:
             self._reference_cost = self._best_cost
             self._last_improvement = self.generation
 
+    def _record_best_so_far(self, costs: np.ndarray, candidates: np.ndarray) -> None:
+        """:meth:`_record` a generation that reports the best candidate of the whole run so far
+        (for methods that keep no elite in their population)."""
+        i = int(np.argmin(costs))
+        if costs[i] < self._best_cost or self._best_x is None:
+            self._record(costs, float(costs[i]), candidates[i])
+        else:
+            self._record(costs, self._best_cost, self._best_x)
+
     def _elapsed(self) -> float:
         return self._elapsed_before + (time.monotonic() - self._start)
 

@@ -115,12 +115,7 @@ class CMAES(Searcher):
         self._es.tell(list(samples), costs.tolist())
         self.runs[-1]["costs"].append(costs.tolist())
         self.evaluations += len(samples)
-        i = int(np.argmin(costs))
-        if costs[i] < self.best_cost or self._best_x is None:
-            best, best_x = float(costs[i]), self.space.to_box(samples[i])
-        else:
-            best, best_x = self.best_cost, self._best_x
-        self._record(costs, best, best_x)
+        self._record_best_so_far(costs, self.space.to_box(samples))
         if self._es.stop() and len(self.runs) <= self.config.restarts:
             self._es = self._new_run()
 

@@ -71,12 +71,7 @@ class RandomSearch(Searcher):
             raise ConfigError("tell", f"need {self._pending.shape[0]} costs, got {costs.size}")
         samples, self._pending = self._pending, None
         self.evaluations += len(samples)
-        i = int(np.argmin(costs))
-        if costs[i] < self.best_cost or self._best_x is None:
-            best, best_x = float(costs[i]), self.space.to_box(samples[i])
-        else:
-            best, best_x = self.best_cost, self._best_x
-        self._record(costs, best, best_x)
+        self._record_best_so_far(costs, self.space.to_box(samples))
 
     def state(self) -> dict[str, Any]:
         return {**self._record_state(), "rng": self.rng.bit_generator.state}
