@@ -23,20 +23,11 @@ import time
 
 import numpy as np
 import pinocchio as pin
+from contention import median_time  # noqa: E402  (one timer for both benchmarks: warm-up, then the median)
 
 import pidga
 from pidga.dynamics import BatchDynamics, default_threads
 from pidga.presets import PAPER_PID1
-
-
-def median_time(fn, repeats: int) -> float:
-    fn()  # warm up (numba compile, caches)
-    times = []
-    for _ in range(repeats):
-        t0 = time.perf_counter()
-        fn()
-        times.append(time.perf_counter() - t0)
-    return statistics.median(times)
 
 
 def floor_fn(robot: pidga.Robot, B: int, steps: int, threads: int | None = None):

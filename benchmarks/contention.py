@@ -52,6 +52,7 @@ def hogs(count: int, seconds: float = 300.0) -> Iterator[None]:
 
 
 def median_time(fn: Callable[[], object], repeats: int) -> float:
+    """Median wall time of ``repeats`` calls of ``fn`` after one warm-up call (numba, caches)."""
     fn()
     times = []
     for _ in range(repeats):
