@@ -18,7 +18,6 @@ from __future__ import annotations
 
 import math
 from collections import namedtuple
-from collections.abc import Sequence
 from dataclasses import dataclass, field
 
 import numpy as np
@@ -27,103 +26,11 @@ from numba import njit
 from .actuators import ActuatorConfig
 from .checks import real
 from .exceptions import ConfigError
+from .gains import Gains
+from .laws import DEFAULT_DISTRO, DISTROS, LAWS, ROS2, law_code, ros2_law
 from .sensors import SensorConfig
 
 DERIVATIVE_SOURCES = ("error", "measurement")
-
-
-def _numbers(value: object, name: str) -> np.ndarray:
-    """``value`` as a float array, or a :class:`ConfigError` naming ``name`` (text, ``None``,
-    complex numbers and ragged lists are refused)."""
-    if value is None:
-        raise ConfigError(name, "must be numbers, got None")
-    raw = np.asarray(value)
-    if raw.dtype.kind not in "biuf":
-        raise ConfigError(name, f"must be real numbers, got {raw.dtype.name} values")
-    return np.array(raw, dtype=float)
-
-
-@dataclass(frozen=True)
-class Gains:
-    """PID gains for B individuals and n joints.
-
-    Attributes:
-        kp: Proportional gains ``(B, n)`` [N*m/rad or N/m].
-        ki: Integral gains ``(B, n)`` [N*m/(rad*s) or N/(m*s)].
-        kd: Derivative gains ``(B, n)`` [N*m*s/rad or N*s/m].
-    """
-
-    kp: np.ndarray
-    ki: np.ndarray
-    kd: np.ndarray
-
-    def __post_init__(self) -> None:
-        arrays = []
-        for name in ("kp", "ki", "kd"):
-            value = _numbers(getattr(self, name), name)
-            if value.ndim == 1:
-                value = value[None, :]
-            if value.ndim != 2:
-                raise ConfigError(name, f"must have shape (population, joints), got {value.shape}")
-            if not np.all(np.isfinite(value)):
-                raise ConfigError(name, "gains must be finite numbers (found nan or inf)")
-            value.setflags(write=False)
-            arrays.append(value)
-        if not (arrays[0].shape == arrays[1].shape == arrays[2].shape):
-            raise ConfigError("gains", f"kp, ki, kd shapes differ: {[a.shape for a in arrays]}")
-        for name, value in zip(("kp", "ki", "kd"), arrays, strict=True):
-            object.__setattr__(self, name, value)
-
-    @property
-    def batch(self) -> int:
-        """Number of individuals B."""
-        return int(self.kp.shape[0])
-
-    @property
-    def n(self) -> int:
-        """Number of joints."""
-        return int(self.kp.shape[1])
-
-    @classmethod
-    def from_vector(cls, vector: Sequence[float] | np.ndarray, n: int | None = None) -> Gains:
-        """Build gains from the paper's order ``Kp1, Ki1, Kd1, Kp2, Ki2, Kd2, ...``.
-
-        Args:
-            vector: ``(3n,)`` for one individual or ``(B, 3n)`` for a population.
-            n: Expected number of joints; checked when given.
-        """
-        arr = _numbers(vector, "gains")
-        if arr.ndim == 1:
-            arr = arr[None, :]
-        if arr.ndim == 2 and arr.shape[0] == 0:
-            raise ConfigError("gains", "need at least one gain set (the batch is empty)")
-        if arr.ndim != 2 or arr.shape[1] % 3 != 0 or arr.shape[1] == 0:
-            raise ConfigError("gains", f"need 3 values per joint (Kp,Ki,Kd,...), got {arr.shape[-1]} values")
-        if n is not None and arr.shape[1] != 3 * n:
-            raise ConfigError("gains", f"need {3 * n} values (Kp,Ki,Kd for each of {n} joints), got {arr.shape[1]}")
-        per = arr.reshape(arr.shape[0], -1, 3)
-        return cls(kp=per[:, :, 0], ki=per[:, :, 1], kd=per[:, :, 2])
-
-    def to_vector(self) -> np.ndarray:
-        """Gains in the paper's order, ``(B, 3n)``."""
-        return np.stack([self.kp, self.ki, self.kd], axis=2).reshape(self.batch, -1)
-
-    def row(self, index: int) -> Gains:
-        """The gains of one individual, as a batch of one."""
-        return Gains(self.kp[index : index + 1], self.ki[index : index + 1], self.kd[index : index + 1])
-
-    @classmethod
-    def stack(cls, items: Sequence[Gains]) -> Gains:
-        """Concatenate several gain batches along the population axis."""
-        return cls(
-            kp=np.concatenate([g.kp for g in items]),
-            ki=np.concatenate([g.ki for g in items]),
-            kd=np.concatenate([g.kd for g in items]),
-        )
-
-    def as_dict(self) -> dict[str, list[list[float]]]:
-        """JSON-friendly ``{"kp": [[...]], "ki": ..., "kd": ...}``."""
-        return {"kp": self.kp.tolist(), "ki": self.ki.tolist(), "kd": self.kd.tolist()}
 
 
 @dataclass(frozen=True)
@@ -147,6 +54,13 @@ class PIDConfig:
             estimate, delay); default the exact state (:class:`pidga.sensors.SensorConfig`).
         actuator: The drive between command and joint (torque lag, rate limit); default ideal
             (:class:`pidga.actuators.ActuatorConfig`).
+        law: The control law simulated (:data:`pidga.laws.LAWS`): ``"paper"`` (the default),
+            ``"ros2-jtc"`` (ros2_control's joint_trajectory_controller / pid_controller) or
+            ``"mjcf-position"`` (a MuJoCo position actuator); see :mod:`pidga.laws`.
+        distro: ROS 2 distribution whose PID ``"ros2-jtc"`` runs (humble, jazzy, kilted).
+        ff_velocity_scale: ``"ros2-jtc"``'s velocity feed-forward ``k_ff`` [N*m*s/rad].
+        i_clamp: ``"ros2-jtc"``'s integral clamp, as a fraction of each joint's effort limit
+            (joints without one are not clamped).
     """
 
     saturate: bool = True
@@ -157,6 +71,10 @@ class PIDConfig:
     control_period: float | None = None
     sensors: SensorConfig = field(default_factory=SensorConfig)
     actuator: ActuatorConfig = field(default_factory=ActuatorConfig)
+    law: str = "paper"
+    distro: str = DEFAULT_DISTRO
+    ff_velocity_scale: float = 0.0
+    i_clamp: float = 1.0
 
     def __post_init__(self) -> None:
         if not isinstance(self.sensors, SensorConfig):
@@ -167,6 +85,34 @@ class PIDConfig:
             raise ConfigError("derivative", f"must be one of {', '.join(DERIVATIVE_SOURCES)}, got '{self.derivative}'")
         real(self, "derivative_filter", low=0.0, unit="s, a time constant")
         real(self, "control_period", low=0.0, open_low=True, allow_none=True, unit="s")
+        if self.law not in LAWS:
+            raise ConfigError("law", f"must be one of {', '.join(LAWS)}, got '{self.law}'")
+        if self.distro not in DISTROS:
+            raise ConfigError("distro", f"must be one of {', '.join(DISTROS)}, got '{self.distro}'")
+        real(self, "ff_velocity_scale")
+        real(self, "i_clamp", low=0.0)
+        self._check_law()
+
+    def _check_law(self) -> None:
+        """Refuse options the chosen law's controller does not have."""
+        if self.law == "paper":
+            return
+        if self.derivative != "error":
+            raise ConfigError("derivative", f"law '{self.law}' fixes what its D term acts on; use derivative='error'")
+        unsupported = {"derivative_filter": self.derivative_filter > 0, "gravity_feedforward": self.gravity_feedforward}
+        if self.law == "mjcf-position":
+            unsupported["control_period"] = self.control_period is not None
+            unsupported["sensors"] = not self.sensors.ideal
+            unsupported["actuator"] = not self.actuator.ideal
+        what = {"ros2-jtc": "ros2_control's joint_trajectory_controller", "mjcf-position": "a MuJoCo position actuator"}
+        for name, present in unsupported.items():
+            if present:
+                raise ConfigError(name, f"{what[self.law]} has no such option (law '{self.law}')")
+
+    @property
+    def sampled_law(self) -> bool:
+        """The law is a digital controller's, evaluated once per period (ros2_control's)."""
+        return self.law == "ros2-jtc"
 
     def steps_per_update(self, dt: float) -> int:
         """Physics steps between two controller updates, for time step ``dt`` [s]."""
@@ -194,6 +140,10 @@ SETTINGS = np.dtype(
         ("saturate", np.uint8),
         ("anti_windup", np.uint8),
         ("gravity_feedforward", np.uint8),
+        ("law", np.uint8),  # :data:`pidga.laws.LAWS` index
+        ("legacy", np.uint8),  # ros2-jtc: Humble's integral
+        ("conditional", np.uint8),  # ros2-jtc: conditional-integration anti-windup
+        ("ff_velocity_scale", np.float64),  # ros2-jtc: k_ff [N*m*s/rad]
     ]
 )
 
@@ -204,7 +154,8 @@ STATE = np.dtype(
         ("ki", np.float64),
         ("kd", np.float64),
         ("error", np.float64),  # e = q_ref - q at the last sample [rad or m]
-        ("integral", np.float64),  # integral of e [rad*s or m*s]
+        ("integral", np.float64),  # integral of e [rad*s or m*s]; ros2-jtc: its i-term [N*m or N]
+        ("i_clamp", np.float64),  # ros2-jtc integral clamp [N*m or N]
         ("filtered", np.float64),  # low-passed derivative term [rad/s or m/s]
         ("torque", np.float64),  # commanded torque after saturation, held between updates [N*m or N]
     ]
@@ -214,7 +165,11 @@ _TWO_PI = 2.0 * math.pi
 
 #: :data:`SETTINGS` read into registers once per compiled call (records in memory are reloaded
 #: at every use, since the compiler cannot prove the state arrays do not alias them).
-Options = namedtuple("Options", "period filter filter_alpha filter_time_constant saturate anti_windup feedforward")
+Options = namedtuple(
+    "Options",
+    "period filter filter_alpha filter_time_constant saturate anti_windup feedforward"
+    " ros2 legacy conditional ff_velocity",
+)
 
 
 def settings(config: PIDConfig, dt: float) -> np.ndarray:
@@ -230,13 +185,25 @@ def settings(config: PIDConfig, dt: float) -> np.ndarray:
     rec["saturate"] = config.saturate
     rec["anti_windup"] = config.saturate and config.anti_windup
     rec["gravity_feedforward"] = config.gravity_feedforward
+    rec["law"] = law_code(config.law)
+    rec["legacy"] = config.distro == "humble"
+    rec["conditional"] = config.anti_windup and config.saturate
+    rec["ff_velocity_scale"] = config.ff_velocity_scale
     return rec
 
 
-def initial_state(gains: Gains) -> np.ndarray:
-    """Controller state ``(B, n)`` at rest with these gains."""
+def initial_state(gains: Gains, config: PIDConfig | None = None, effort_limit: np.ndarray | None = None) -> np.ndarray:
+    """Controller state ``(B, n)`` at rest with these gains, under ``config``'s law (the
+    integral gain is dropped by ``"mjcf-position"``; ``"ros2-jtc"`` clamps its i-term at
+    ``config.i_clamp`` times ``effort_limit``)."""
+    config = config or PIDConfig()
     state = np.zeros((gains.batch, gains.n), dtype=STATE)
     state["kp"], state["ki"], state["kd"] = gains.kp, gains.ki, gains.kd
+    if config.law == "mjcf-position":
+        state["ki"] = 0.0
+    limit = np.full(gains.n, np.inf) if effort_limit is None else np.asarray(effort_limit, dtype=float)
+    with np.errstate(invalid="ignore"):
+        state["i_clamp"] = np.where(np.isfinite(limit), config.i_clamp * limit, np.inf)
     return state
 
 
@@ -251,6 +218,10 @@ def options(cfg) -> Options:  # pragma: no cover - compiled
         cfg.saturate != 0,
         cfg.anti_windup != 0,
         cfg.gravity_feedforward != 0,
+        cfg.law == ROS2,
+        cfg.legacy != 0,
+        cfg.conditional != 0,
+        cfg.ff_velocity_scale,
     )
 
 
@@ -326,7 +297,29 @@ def control_sample(
         if update:
             c.filtered = c.filtered + (de - c.filtered) * opt.filter_alpha
         de = c.filtered
+    if opt.ros2:
+        torque, i_term = ros2_law(
+            c.kp, c.ki, c.kd, e, c.integral, de, opt.ff_velocity * v_ref, feedforward, alive, opt.legacy,
+            opt.conditional, opt.saturate, limit, c.i_clamp, opt.period,
+        )  # fmt: skip
+        c.torque = torque
+        c.integral = i_term
+        return
     torque, dz = pid_law(c.kp, c.ki, c.kd, e, c.integral, de, feedforward, alive, opt.saturate, limit, opt.anti_windup)
     c.torque = torque
     if update:
         c.integral += dz * opt.period
+
+
+@njit(cache=True, nogil=True, error_model="numpy")
+def control_step(state, settings_record, e, v_ref, v, feedforward, limit, torque):  # pragma: no cover - compiled
+    """One control instant of the whole batch, for a loop pidga does not run (another engine,
+    a real robot): ``state`` from :func:`initial_state`, ``settings_record`` from
+    :func:`settings`; errors ``e`` and velocities ``v`` ``(B, n)``, reference velocities
+    ``v_ref`` and effort limits ``limit`` ``(n,)``; the torques are written to ``torque``."""
+    opt = options(settings_record[0])
+    for b in range(state.shape[0]):
+        for j in range(state.shape[1]):
+            c = state[b, j]
+            control_sample(c, opt, e[b, j], v_ref[j], v[b, j], feedforward[b, j], True, limit[j], True)
+            torque[b, j] = c.torque

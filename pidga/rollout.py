@@ -118,12 +118,15 @@ class Rollout:
         #: The controller runs on the integrator's stages (RK4 at every step) rather than sampled;
         #: a controller behind sensor or actuator models is always sampled, as a digital one is.
         ideal = pid.sensors.ideal and pid.actuator.ideal
-        self.continuous_law = config.integrator == "rk4" and pid.steps_per_update(dt) == 1 and ideal
+        self.continuous_law = (
+            config.integrator == "rk4" and pid.steps_per_update(dt) == 1 and ideal and not pid.sampled_law
+        )
 
         q_ref, v_ref = task.reference.sample(self.t)
         self.q_ref = np.ascontiguousarray(q_ref, dtype=float)
         self.v_ref = np.ascontiguousarray(v_ref, dtype=float)
-        measured = pid.derivative == "measurement"
+        # A position actuator damps the joint's own velocity: its D term sees no reference.
+        measured = pid.derivative == "measurement" or pid.law == "mjcf-position"
         self.reference = _reference(self.q_ref, np.zeros_like(self.v_ref) if measured else self.v_ref)
         self.reference["position_noise"], self.reference["velocity_noise"] = sensors.noise(
             pid.sensors, steps + 1, robot.n
@@ -157,13 +160,14 @@ class Rollout:
             # Nothing to saturate at: the controller output is never clipped.
             self.settings["controller"]["saturate"] = 0
             self.settings["controller"]["anti_windup"] = 0
+            self.settings["controller"]["conditional"] = 0
         self.settings["plant"] = plant
         self.settings["costs"] = accumulators.settings(config.integrals, config.max_velocity)
         self.costs_settings = self.settings["costs"]
 
         self.state = np.zeros((B, n), dtype=STATE)
         self.state["q"] = task.q0
-        self.state["controller"] = controller.initial_state(gains)
+        self.state["controller"] = controller.initial_state(gains, pid, robot.effort_limit)
         costs, self.individuals = accumulators.initial(B, n, float(self.t[-1]))
         self.state["costs"] = costs
 
