@@ -43,6 +43,7 @@ RUN_ONLY = frozenset(
         "port",
         "host",
         "threads",
+        "export",
     }
 )
 

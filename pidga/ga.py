@@ -119,6 +119,8 @@ class GeneticAlgorithm(Searcher):
         upper: Upper bounds ``(d,)``; ``lower <= upper`` (equal fixes a gene).
         config: Settings.
         rng: Random generator; the same seed gives the same run.
+        initial: Individuals ``(k, d)`` placed in the first generation (a warm start from
+            known gains, e.g. the user's own); the rest of it is drawn at random as usual.
     """
 
     name = "ga"
@@ -129,9 +131,13 @@ class GeneticAlgorithm(Searcher):
         upper: np.ndarray,
         config: GAConfig | None = None,
         rng: np.random.Generator | None = None,
+        initial: np.ndarray | None = None,
     ) -> None:
         self.config = config or GAConfig()
         super().__init__(lower, upper, self.config, rng)
+        self.initial = (
+            None if initial is None else _checked_initial(initial, self.config.population, self.lower, self.upper)
+        )
         self.population: np.ndarray | None = None  # (N, d) evaluated individuals, best first
         self.costs: np.ndarray | None = None
         self._pending: np.ndarray | None = None
@@ -143,6 +149,8 @@ class GeneticAlgorithm(Searcher):
         cfg, rng = self.config, self.rng
         if self.population is None:
             x = rng.uniform(self.lower, self.upper, size=(cfg.population, self.dimension))
+            if self.initial is not None:
+                x[: len(self.initial)] = self.initial
         else:
             assert self.costs is not None
             m = cfg.population - cfg.elitism
@@ -215,6 +223,29 @@ class GeneticAlgorithm(Searcher):
             raise fail("population", "does not match the generation count")
         self._restore_rng(st)
         self._pending = None
+
+
+def _checked_initial(initial: Any, population: int, lower: np.ndarray, upper: np.ndarray) -> np.ndarray:
+    """Seed individuals ``(k, d)``: finite, inside the bounds, no more than the population."""
+    try:
+        x = np.atleast_2d(np.array(initial, dtype=float))
+    except (TypeError, ValueError):
+        raise ConfigError("seed_population", "must be rows of numbers") from None
+    if x.ndim != 2 or x.shape[1] != lower.size:
+        raise ConfigError("seed_population", f"needs rows of {lower.size} genes, got shape {x.shape}")
+    if len(x) > population:
+        raise ConfigError("seed_population", f"{len(x)} individuals do not fit a population of {population}")
+    if not np.all(np.isfinite(x)):
+        raise ConfigError("seed_population", "holds non-finite genes")
+    outside = np.argwhere((x < lower) | (x > upper))
+    if outside.size:
+        i, k = outside[0]
+        raise ConfigError(
+            "seed_population",
+            f"gene {k} of individual {i} is {x[i, k]:g}, outside the bounds [{lower[k]:g}, {upper[k]:g}];"
+            " widen --bounds",
+        )
+    return x
 
 
 def _checked_population(

@@ -135,6 +135,7 @@ class Run:
         self.interrupts = Interrupts(enabled)
         self.identity: Any = None
         self.urdf_sha256 = ""
+        self.limits: dict[str, Any] = {}
         self.written: list[Path] = []
         self._last: dict[str, Any] | None = None
         self._finished = 0
@@ -151,6 +152,7 @@ class Run:
         """Record what the run computes; with ``resume``, restore ``optimizer`` from the checkpoint."""
         self.identity = describe({"config": config, "task": task})
         self.urdf_sha256 = urdf_hash(robot.urdf_xml)
+        self.limits = {"effort": robot.effort_limit, "velocity": robot.velocity_limit}
         if not resume:
             return
         if self.out is None:
@@ -213,6 +215,10 @@ class Run:
         payload = tune_result_dict(result)
         payload["task"] = task_dict(task, config.sim)
         payload["config"] = self.options if self.options is not None else self.identity["config"]
+        # What `pidga export` and `pidga verify` need: the controller the gains were tuned for
+        # and the URDF limits of the controlled joints (null: none).
+        payload["controller"] = self.identity["config"]["controller"]
+        payload["limits"] = self.limits
         payload["urdf_sha256"] = self.urdf_sha256
         payload["versions"] = package_versions()
         return payload

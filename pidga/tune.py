@@ -96,8 +96,11 @@ class TuneConfig:
         sim: Simulation settings; recording is turned off while tuning.
         controller: PID options, shared by tuned and baseline gains.
         lower: Lower gain bounds ``(n, 3)`` for (Kp, Ki, Kd) per joint.
-        upper: Upper gain bounds ``(n, 3)``.
+        upper: Upper gain bounds ``(n, 3)``. Under the ``"mjcf-position"`` law the Ki bounds
+            are set to 0 (a position actuator has no integral term).
         seed: Seed of the random generator (``None``: fresh entropy).
+        seed_population: Gain vectors ``(k, 3n)`` put into the GA's first generation (a warm
+            start from known gains, reported as such); ``None``: a random first generation.
     """
 
     lower: np.ndarray
@@ -108,9 +111,12 @@ class TuneConfig:
     sim: SimConfig = field(default_factory=SimConfig)
     controller: PIDConfig = field(default_factory=PIDConfig)
     seed: int | None = 0
+    seed_population: np.ndarray | None = None
 
     def __post_init__(self) -> None:
         whole(self, "seed", low=0, allow_none=True)
+        if self.seed_population is not None and self.optimizer is not None:
+            raise ConfigError("seed_population", "only the GA takes a seed population (optimizer is not None)")
         try:
             lower = np.asarray(self.lower, dtype=float)
             upper = np.asarray(self.upper, dtype=float)
@@ -126,6 +132,10 @@ class TuneConfig:
             raise ConfigError(
                 "bounds", f"joint {j} {('kp', 'ki', 'kd')[t]}: low {lower[j, t]:g} > high {upper[j, t]:g}"
             )
+        if self.controller.law == "mjcf-position":
+            # A MuJoCo position actuator has no integral term: Ki is not searched, and is 0.
+            lower, upper = lower.copy(), upper.copy()
+            lower[:, 1] = upper[:, 1] = 0.0
         object.__setattr__(self, "lower", lower)
         object.__setattr__(self, "upper", upper)
 
@@ -305,7 +315,9 @@ def new_ga(config: TuneConfig) -> Optimizer:
     another method), seeded from ``config.seed``."""
     rng = np.random.default_rng(config.seed)
     if config.optimizer is None:
-        return GeneticAlgorithm(config.lower.ravel(), config.upper.ravel(), config.ga, rng=rng)
+        return GeneticAlgorithm(
+            config.lower.ravel(), config.upper.ravel(), config.ga, rng=rng, initial=config.seed_population
+        )
     from .optimizers import make_optimizer
 
     return make_optimizer(config.optimizer, config.lower.ravel(), config.upper.ravel(), rng)

@@ -84,10 +84,7 @@ class Verification:
             "tolerance": self.tolerance,
             "ok": self.ok,
             "joints": {
-                name: {
-                    key: {"pidga": self.pidga[key][j], "engine": self.other[key][j]}
-                    for key in COMPARED
-                }
+                name: {key: {"pidga": self.pidga[key][j], "engine": self.other[key][j]} for key in COMPARED}
                 for j, name in enumerate(self.joint_names)
             },
             "model_check": self.model_check,
@@ -170,7 +167,9 @@ def _run_mujoco(
         notes.append("control by MuJoCo's own <position> actuators, parsed from pidga's MJCF export")
     model = spec.compile()
     model.opt.timestep = sim.dt
-    model.opt.integrator = mujoco.mjtIntegrator.mjINT_RK4 if sim.integrator == "rk4" else mujoco.mjtIntegrator.mjINT_EULER
+    model.opt.integrator = (
+        mujoco.mjtIntegrator.mjINT_RK4 if sim.integrator == "rk4" else mujoco.mjtIntegrator.mjINT_EULER
+    )
     model.opt.gravity[:] = robot.model.gravity.linear
     bits = mujoco.mjtDisableBit
     model.opt.disableflags |= int(bits.mjDSBL_LIMIT) | int(bits.mjDSBL_CONTACT) | int(bits.mjDSBL_EULERDAMP)
@@ -236,9 +235,7 @@ def _run_mujoco(
         integrals={"ise": ise(t[sl], rec["e"][:, sl])},
         peak_tau=np.abs(rec["tau"][:, sl]).max(axis=1),
         final_error=rec["e"][:, end],
-        peak_excursion=np.maximum(
-            ((rec["q"][:, sl] - q_ref[-1]) * np.sign(q_ref[-1] - task.q0)).max(axis=1), 0.0
-        ),
+        peak_excursion=np.maximum(((rec["q"][:, sl] - q_ref[-1]) * np.sign(q_ref[-1] - task.q0)).max(axis=1), 0.0),
         step=q_ref[-1] - task.q0,
         joint_names=robot.joint_names,
         dt=sim.dt,
@@ -246,7 +243,9 @@ def _run_mujoco(
     return result, check, notes
 
 
-def _model_check(mujoco: Any, model: Any, data: Any, robot: Robot, q0: np.ndarray, dadr: np.ndarray) -> dict[str, float]:
+def _model_check(
+    mujoco: Any, model: Any, data: Any, robot: Robot, q0: np.ndarray, dadr: np.ndarray
+) -> dict[str, float]:
     """Largest relative differences of M(q0) and G(q0) between MuJoCo and Pinocchio."""
     full = np.zeros((model.nv, model.nv))
     try:

@@ -15,7 +15,7 @@ from typing import NoReturn
 
 from .. import __version__
 from ..exceptions import PidgaError
-from . import compare, reproduce, simulate, tune, view
+from . import compare, export, reproduce, simulate, tune, verify, view
 
 __all__ = ["build_parser", "main"]
 
@@ -73,7 +73,7 @@ def build_parser() -> argparse.ArgumentParser:
     parser.add_argument("--version", action="version", version=f"pidga {__version__}")
     parser.add_argument("--debug", action="store_true", help="show tracebacks instead of one-line errors")
     sub = parser.add_subparsers(dest="command", metavar="COMMAND", parser_class=_Parser)
-    for command in (simulate, tune, view, reproduce, compare):
+    for command in (simulate, tune, view, reproduce, compare, export, verify):
         command.add_parser(sub)
     return parser
 

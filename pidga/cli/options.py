@@ -21,6 +21,7 @@ import numpy as np
 from ..actuators import ActuatorConfig
 from ..controller import Gains, PIDConfig
 from ..exceptions import ConfigError
+from ..laws import DISTROS, LAWS
 from ..presets import PAPER_URDF, Preset, paper_preset, robot_preset
 from ..robot import load_robot
 from ..sensors import SensorConfig
@@ -155,6 +156,10 @@ PROBLEM_DEFAULTS: dict[str, Any] = {
     "delay": "0",
     "actuator_lag": "0",
     "torque_rate": None,
+    "law": "paper",
+    "distro": "jazzy",
+    "ff_velocity_scale": "0",
+    "i_clamp": "1",
 }
 
 
@@ -190,6 +195,14 @@ def add_problem_options(p: argparse.ArgumentParser) -> None:
     )
     c.add_argument("--derivative-filter", help="D-term low-pass time constant [s] (default 0: off)")
     c.add_argument("--control-period", help="controller period [s], a multiple of --dt (default: every step)")
+    c.add_argument(
+        "--law",
+        choices=LAWS,
+        help="control law simulated: paper (default), ros2-jtc (ros2_control's PID), mjcf-position (MuJoCo's)",
+    )
+    c.add_argument("--distro", choices=DISTROS, help="ROS 2 distribution whose PID ros2-jtc runs (default jazzy)")
+    c.add_argument("--ff-velocity-scale", help="ros2-jtc velocity feed-forward k_ff [N*m*s/rad] (default 0)")
+    c.add_argument("--i-clamp", help="ros2-jtc integral clamp, as a fraction of the effort limit (default 1)")
     h = p.add_argument_group("sensors and actuator (default: the ideal loop); per joint as comma lists")
     h.add_argument("--position-noise", help="std of Gaussian noise on the measured position [rad or m]")
     h.add_argument("--velocity-noise", help="std of Gaussian noise on the measured velocity [rad/s or m/s]")
@@ -279,6 +292,10 @@ def resolve_problem(args: argparse.Namespace) -> Problem:
         control_period=period,
         sensors=sensors,
         actuator=actuator,
+        law=str(option(args, "law", d)),
+        distro=str(option(args, "distro", d)),
+        ff_velocity_scale=parse_number(option(args, "ff_velocity_scale", d), "--ff-velocity-scale"),
+        i_clamp=parse_number(option(args, "i_clamp", d), "--i-clamp"),
     )
     controller.steps_per_update(dt)
     if period is not None and period > duration:

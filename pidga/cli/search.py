@@ -61,6 +61,9 @@ TUNE_DEFAULTS: dict[str, Any] = {
     "effort_weight": "0",
     "overshoot_weight": "0",
     "baseline": None,
+    "baseline_from": None,
+    "seed_population": False,
+    "export": None,
     "out": None,
     "json": False,
     "quiet": False,
@@ -126,6 +129,15 @@ def add_ga_options(p: argparse.ArgumentParser) -> None:
         "(default: paper [0,100]; else from the robot)",
     )
     o.add_argument("--baseline", help="baseline gains to compare against, Kp1,Ki1,Kd1,... (default: the preset's)")
+    o.add_argument(
+        "--baseline-from", help="baseline gains from your ros2_control YAML or MJCF file, matched by joint name"
+    )
+    o.add_argument(
+        "--seed-population",
+        action="store_true",
+        default=None,
+        help="put the baseline into the GA's first generation (a warm start from your gains)",
+    )
 
 
 def ga_config_from(args: argparse.Namespace, defaults: dict[str, Any] = TUNE_DEFAULTS) -> GAConfig:

@@ -10,8 +10,11 @@ import argparse
 import json
 import math
 import sys
+from dataclasses import replace
 from pathlib import Path
 from typing import Any
+
+import numpy as np
 
 from ..checkpoint import RUN_ONLY, load_checkpoint
 from ..exceptions import ConfigError
@@ -37,6 +40,9 @@ def add_output_options(p: argparse.ArgumentParser) -> None:
     out.add_argument("--json", action="store_true", default=None, help="print the result as one JSON object")
     out.add_argument("--quiet", action="store_true", default=None, help="no progress line")
     out.add_argument("--config", help="TOML file setting any of these options (command-line options win)")
+    out.add_argument(
+        "--export", help="also write the tuned gains as FORMAT[,FORMAT] into --out: ros2-jtc, ros2-pid, mjcf, drake"
+    )
     d = p.add_argument_group("distributed evaluation")
     d.add_argument(
         "--workers",
@@ -114,8 +120,32 @@ def run(args: argparse.Namespace, parser: argparse.ArgumentParser) -> int:
     problem = resolve_problem(args)
     config = tune_config_from(args, problem)
     baseline_text = option(args, "baseline", TUNE_DEFAULTS)
-    baseline = parse_gains(baseline_text, problem, "--baseline")
-    label = problem.preset.baseline_label if baseline_text is None else "baseline"
+    baseline_file = option(args, "baseline_from", TUNE_DEFAULTS)
+    if baseline_file is not None:
+        if baseline_text is not None:
+            raise ConfigError("--baseline-from", "give either --baseline or --baseline-from, not both")
+        from ..importer import read_gains
+
+        baseline = read_gains(baseline_file, problem.preset.robot.joint_names)
+        label = f"from {Path(baseline_file).name}"
+    else:
+        baseline = parse_gains(baseline_text, problem, "--baseline")
+        label = problem.preset.baseline_label if baseline_text is None else "baseline"
+    if option(args, "seed_population", TUNE_DEFAULTS):
+        if config.optimizer is not None:
+            raise ConfigError("--seed-population", "only the GA takes a seed population (drop --optimizer)")
+        _check_in_bounds(baseline, config, problem.preset.robot.joint_names)
+        config = replace(config, seed_population=baseline.to_vector())
+        print(f"pidga: note: warm start: the GA's first generation holds the baseline '{label}'", file=sys.stderr)
+    exports = option(args, "export", TUNE_DEFAULTS)
+    formats = []
+    if exports is not None:
+        from .export import parse_formats
+
+        formats = parse_formats(exports)
+        if option(args, "out", TUNE_DEFAULTS) is None:
+            raise ConfigError("--export", "needs --out, the folder the files are written to")
+        _check_exports(formats, problem, baseline)
     options = effective_options(args, PROBLEM_DEFAULTS, TUNE_DEFAULTS)
     out = option(args, "out", TUNE_DEFAULTS)
     html = getattr(args, "html", None)
@@ -153,6 +183,8 @@ def run(args: argparse.Namespace, parser: argparse.ArgumentParser) -> int:
         if client is not None:
             client.close()  # type: ignore[attr-defined]
     written = list(result.written)
+    if formats and not result.interrupted:
+        written += _write_exports(formats, result, problem, Path(str(out)))
     if option(args, "json", TUNE_DEFAULTS):
         print(json.dumps(tuning.payload(result, config, problem.task), indent=2))
     else:
@@ -171,6 +203,37 @@ def run(args: argparse.Namespace, parser: argparse.ArgumentParser) -> int:
         )
         return tuning.interrupts.exit_code
     return 0
+
+
+def _check_in_bounds(gains: Any, config: Any, joint_names: Any) -> None:
+    """The seed gains must lie in the search box: name the first joint and term that does not."""
+    x = gains.to_vector()[0].reshape(-1, 3)
+    for j, t in zip(*np.nonzero((x < config.lower) | (x > config.upper)), strict=True):
+        term = ("kp", "ki", "kd")[t]
+        raise ConfigError(
+            "--seed-population",
+            f"joint {joint_names[j]} {term} = {x[j, t]:g} is outside the bounds "
+            f"[{config.lower[j, t]:g}, {config.upper[j, t]:g}]; widen them with --bounds",
+        )
+
+
+def _check_exports(formats: list[str], problem: Problem, baseline: Any) -> None:
+    """Refuse a law mismatch before the run, not after it."""
+    from ..export import export_gains, gain_set
+
+    for fmt in formats:
+        try:
+            export_gains(fmt, gain_set(problem.preset.robot, baseline, problem.controller), dt=problem.sim.dt)
+        except ConfigError as exc:
+            raise ConfigError("--export", exc.problem) from None
+
+
+def _write_exports(formats: list[str], result: Any, problem: Problem, out: Path) -> list[Path]:
+    from ..export import FILENAME, gain_set
+    from .export import write_export
+
+    source = gain_set(problem.preset.robot, result.best.gains, problem.controller)
+    return [write_export(f, source, out / FILENAME[f], None, False, problem.sim.dt) for f in formats]
 
 
 def print_tune_report(result: Any, problem: Problem, written: list[Path]) -> None:

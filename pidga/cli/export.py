@@ -1,0 +1,98 @@
+"""``pidga export``: tuned gains in the format of the controller that runs them.
+
+``pidga export --results DIR --format ros2-jtc`` reads a run's ``results.json`` (its gains,
+the law they were tuned for, the URDF effort limits); ``--gains`` with the robot and
+controller options exports gains given on the command line. The writing itself is the
+library's :mod:`pidga.export`.
+"""
+
+from __future__ import annotations
+
+import argparse
+import sys
+from pathlib import Path
+from typing import Any
+
+from ..exceptions import ConfigError
+from ..export import FILENAME, FORMATS, GainSet, export_gains, gain_set, gain_set_from_results
+from ..results import atomic_write_text
+from .options import PROBLEM_DEFAULTS, add_problem_options, parse_gains, resolve_problem
+
+
+def write_export(fmt: str, source: GainSet, out: Path, distro: str | None, force: bool, dt: float | None) -> Path:
+    """Write one export file (atomically), printing its warnings; returns the path."""
+    text, notes = export_gains(fmt, source, distro=distro, force=force, dt=dt)
+    for note in notes:
+        print(f"pidga: warning: {fmt}: {note}", file=sys.stderr)
+    return atomic_write_text(out, text)
+
+
+def parse_formats(text: str, field: str = "--export") -> list[str]:
+    """Comma-separated export formats, each one of :data:`pidga.export.FORMATS`."""
+    names = [t.strip() for t in str(text).split(",") if t.strip()]
+    bad = [n for n in names if n not in FORMATS]
+    if bad or not names:
+        raise ConfigError(field, f"unknown format '{bad[0] if bad else text}' (valid: {', '.join(FORMATS)})")
+    return names
+
+
+def run(args: argparse.Namespace) -> int:
+    fmt = parse_formats(args.format, "--format")
+    if len(fmt) != 1:
+        raise ConfigError("--format", "give one format (pidga tune --export takes several)")
+    dt = None
+    if args.results is not None:
+        # --distro names the keys written; every other robot, task or controller option is the run's.
+        given = [k for k in PROBLEM_DEFAULTS if k != "distro" and getattr(args, k, None) is not None]
+        if given or args.gains is not None:
+            shown = ["--" + k.replace("_", "-") for k in given] + (["--gains"] if args.gains is not None else [])
+            raise ConfigError(
+                "--results", f"takes the robot, task and controller from the run; drop {', '.join(shown)}"
+            )
+        source = gain_set_from_results(args.results, args.label)
+        dt = _results_dt(args.results)
+    else:
+        if args.gains is None:
+            raise ConfigError("--results", "give a run's results (--results DIR) or gains (--gains ...) to export")
+        problem = resolve_problem(args)
+        source = gain_set(problem.preset.robot, parse_gains(args.gains, problem), problem.controller, "given")
+        dt = problem.sim.dt
+    text, notes = export_gains(fmt[0], source, distro=args.distro, force=bool(args.force), name=args.name, dt=dt)
+    for note in notes:
+        print(f"pidga: warning: {note}", file=sys.stderr)
+    if args.out is None:
+        sys.stdout.write(text)
+    else:
+        out = Path(args.out)
+        if out.is_dir():
+            out = out / FILENAME[fmt[0]]
+        print(f"wrote {atomic_write_text(out, text)}")
+    return 0
+
+
+def _results_dt(path: str) -> float | None:
+    import json
+
+    p = Path(path)
+    p = p / "results.json" if p.is_dir() else p
+    try:
+        return float(json.loads(p.read_text(encoding="utf-8"))["task"]["dt"])
+    except (KeyError, TypeError, ValueError, OSError):
+        return None
+
+
+def add_parser(sub: Any) -> None:
+    p = sub.add_parser("export", help="write gains as a ros2_control YAML, MuJoCo actuators or a Drake snippet")
+    e = p.add_argument_group("export")
+    e.add_argument("--format", required=True, help=f"one of {', '.join(FORMATS)}")
+    e.add_argument("--results", help="results.json (or its folder) of a tuning run; its law and limits are used")
+    e.add_argument("--label", default="tuned", help="which gains of the results: tuned (default) or a baseline's label")
+    e.add_argument("--gains", help="or gains Kp1,Ki1,Kd1,... with the robot and controller options below")
+    e.add_argument("--name", help="controller name in a ROS 2 file (default: its type's name)")
+    e.add_argument("--force", action="store_true", help="write even if the format runs another law than the gains'")
+    e.add_argument("--out", help="file to write (or a folder: the format's file name); default: standard output")
+    add_problem_options(p)
+    for action in p._actions:
+        if action.dest == "distro":
+            action.help = "ROS 2 distribution of the keys written (default: the one the gains were tuned for)"
+    p.set_defaults(func=run)

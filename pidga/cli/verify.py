@@ -1,0 +1,121 @@
+"""``pidga verify``: run the same task with the same gains and law in MuJoCo, and compare.
+
+Exit code 0 when the two engines agree on ISE within ``--tolerance``, 1 when they do not, 2 for
+a user mistake. With ``--results DIR`` the robot, task and controller options of that run are
+used (any given on the command line win) and its tuned gains are checked.
+"""
+
+from __future__ import annotations
+
+import argparse
+import json
+import math
+from pathlib import Path
+from typing import Any
+
+from ..exceptions import ConfigError
+from ..results import jsonable
+from .options import PROBLEM_DEFAULTS, Problem, add_problem_options, parse_gains, parse_number, resolve_problem
+
+
+def options_from_results(args: argparse.Namespace, path: str) -> dict[str, Any]:
+    """Fill the robot, task and controller options not given from the run in ``path``;
+    returns that ``results.json``."""
+    p = Path(path)
+    p = p / "results.json" if p.is_dir() else p
+    if not p.is_file():
+        raise ConfigError("--results", f"{p}: no such file (give a results.json or the folder of a run)")
+    try:
+        data = json.loads(p.read_text(encoding="utf-8"))
+    except (json.JSONDecodeError, UnicodeDecodeError) as exc:
+        raise ConfigError("--results", f"{p} is not valid JSON ({exc})") from None
+    stored = data.get("config") if isinstance(data, dict) else None
+    if not isinstance(stored, dict) or "best" not in data:
+        raise ConfigError("--results", f"{p} is not a pidga tuning result")
+    if "type" in stored:
+        raise ConfigError(
+            "--results", f"{p} was written by the library, not the CLI: give the robot and task options too"
+        )
+    for key in PROBLEM_DEFAULTS:
+        value = stored.get(key.replace("_", "-"))
+        if getattr(args, key, None) is None and value is not None and value != PROBLEM_DEFAULTS[key]:
+            setattr(args, key, value if isinstance(value, bool) else str(value))
+    return data
+
+
+def _gains(args: argparse.Namespace, problem: Problem, data: dict[str, Any] | None) -> tuple[str, Any]:
+    robot = problem.preset.robot
+    if args.gains_from is not None:
+        from ..importer import read_gains
+
+        return Path(args.gains_from).name, read_gains(args.gains_from, robot.joint_names)
+    if args.gains is not None or data is None:
+        label = "given gains" if args.gains is not None else problem.preset.baseline_label
+        return label, parse_gains(args.gains, problem)
+    from ..controller import Gains
+
+    vector = data["best"].get("vector") or []
+    if len(vector) != 3 * robot.n:
+        raise ConfigError("--results", f"has gains for {len(vector) // 3} joints, the robot has {robot.n}")
+    return "tuned", Gains.from_vector(vector, robot.n)
+
+
+def _fmt(x: float | None) -> str:
+    return "-" if x is None or not math.isfinite(x) else f"{x:.6g}"
+
+
+def report(v: Any, label: str, robot: str) -> str:
+    """The side-by-side table of a :class:`pidga.verify.Verification`."""
+    rows = [f"{robot}: {label}, law {v.law}; pidga against {v.engine}"]
+    rows.append(f"{'joint':<22} {'metric':<14} {'pidga':>12} {v.engine:>12} {'rel diff':>10}")
+    units = {"ise": "rad^2*s", "overshoot": "%", "settling_time": "s", "peak_torque": "N*m"}
+    for j, name in enumerate(v.joint_names):
+        for key, unit in units.items():
+            a, b = v.pidga[key][j], v.other[key][j]
+            rel = abs(b - a) / abs(a) if a not in (None, 0) and b is not None else None
+            rows.append(f"{name:<22} {key + ' [' + unit + ']':<14} {_fmt(a):>12} {_fmt(b):>12} {_fmt(rel):>10}")
+    rows.append(f"{'total':<22} {'ISE':<14} {_fmt(v.pidga['ise_total']):>12} {_fmt(v.other['ise_total']):>12}")
+    check = ", ".join(f"{k} {x:.1e}" for k, x in v.model_check.items())
+    rows.append(f"models at the start pose (largest relative difference): {check}")
+    rows += [f"note: {n}" for n in v.notes]
+    verdict = "PASS" if v.ok else "FAIL"
+    rows.append(f"{verdict}: ISE differs by {100 * v.rel_diff:.3f} % (tolerance {100 * v.tolerance:g} %)")
+    return "\n".join(rows)
+
+
+def run(args: argparse.Namespace) -> int:
+    from ..verify import DEFAULT_TOLERANCE, verify
+
+    data = options_from_results(args, args.results) if args.results is not None else None
+    tolerance = DEFAULT_TOLERANCE if args.tolerance is None else parse_number(args.tolerance, "--tolerance")
+    if tolerance < 0:
+        raise ConfigError("--tolerance", f"must be >= 0 (a fraction: 0.02 is 2 %), got {tolerance:g}")
+    problem = resolve_problem(args)
+    label, gains = _gains(args, problem, data)
+    result = verify(
+        problem.preset.robot,
+        gains,
+        problem.task,
+        problem.controller,
+        problem.sim,
+        engine=args.engine,
+        tolerance=tolerance,
+    )
+    if args.json:
+        print(json.dumps(jsonable({"gains": label, **result.as_dict()}), indent=2))
+    else:
+        print(report(result, label, problem.preset.robot.name))
+    return 0 if result.ok else 1
+
+
+def add_parser(sub: Any) -> None:
+    p = sub.add_parser("verify", help="check gains in a second physics engine (MuJoCo, pidga[verify])")
+    g = p.add_argument_group("verification")
+    g.add_argument("--engine", default="mujoco", choices=("mujoco",), help="the second engine (default mujoco)")
+    g.add_argument("--results", help="results.json (or its folder) of a run: its robot, task, law and tuned gains")
+    g.add_argument("--gains", help="gains Kp1,Ki1,Kd1,... (default: the run's tuned gains, else the baseline)")
+    g.add_argument("--gains-from", help="gains from a ros2_control YAML or MJCF file, matched by joint name")
+    g.add_argument("--tolerance", help="pass when the ISEs differ by at most this fraction (default 0.02)")
+    g.add_argument("--json", action="store_true", help="print one JSON object")
+    add_problem_options(p)
+    p.set_defaults(func=run)

@@ -1,0 +1,386 @@
+"""Tuned gains in the format of the controller that will run them.
+
+====================  ==============================================  =================
+format                what is written                                 law it runs
+====================  ==============================================  =================
+``ros2-jtc``          ``joint_trajectory_controller`` parameters YAML ``"ros2-jtc"``
+``ros2-pid``          ``pid_controller`` parameters YAML              ``"ros2-jtc"``
+``mjcf``              MuJoCo ``<position>`` actuators (includable)    ``"mjcf-position"``
+``drake``             a Python snippet building ``PidController``     ``"paper"``
+====================  ==============================================  =================
+
+Gains tuned for one law and exported to a controller running another would behave otherwise
+on the robot, so :func:`export_gains` refuses that (``force=True`` writes it anyway, with a
+warning saying what differs). The ROS 2 files use the parameter names of the chosen
+distribution (:data:`pidga.laws.DISTROS`): Humble's ``i_clamp``; Jazzy's and Kilted's
+``i_clamp_max``/``i_clamp_min``, ``u_clamp_max``/``u_clamp_min`` and ``antiwindup_strategy``.
+Clamps come from the URDF effort limits and the tuned controller's options; a joint with no
+effort limit gets :data:`NO_LIMIT` (a finite stand-in for "none", said in a comment). The
+upstream parameter definitions are linked in :data:`pidga.laws.UPSTREAM`.
+"""
+
+from __future__ import annotations
+
+import json
+import math
+from collections.abc import Sequence
+from dataclasses import dataclass
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+
+from .controller import Gains
+from .exceptions import ConfigError
+from .laws import DEFAULT_DISTRO, DISTROS, LAWS, UPSTREAM
+from .mjcf import actuator_xml
+
+FORMATS = ("ros2-jtc", "ros2-pid", "mjcf", "drake")
+#: The control law each format's controller runs.
+LAW_OF_FORMAT = {"ros2-jtc": "ros2-jtc", "ros2-pid": "ros2-jtc", "mjcf": "mjcf-position", "drake": "paper"}
+#: File name ``pidga tune --export`` writes each format to.
+FILENAME = {
+    "ros2-jtc": "joint_trajectory_controller.yaml",
+    "ros2-pid": "pid_controller.yaml",
+    "mjcf": "pidga_actuators.xml",
+    "drake": "drake_pid.py",
+}
+#: Clamp written for a joint whose URDF gives no effort limit (ROS 2 parameters must be finite).
+NO_LIMIT = 1.0e9
+
+
+@dataclass(frozen=True)
+class GainSet:
+    """What an export needs: the gains, the joints, and the controller they were tuned for.
+
+    Attributes:
+        joint_names: Joints in gain order (the URDF's names).
+        gains: One gain set.
+        law: Law the gains were tuned for (:data:`pidga.laws.LAWS`).
+        distro: ROS 2 distribution of ``"ros2-jtc"``.
+        effort_limit: Effort limit per joint [N*m or N], ``inf`` for none.
+        saturate, anti_windup: The tuned controller's clip and anti-windup.
+        ff_velocity_scale: ``k_ff`` [N*m*s/rad]; ``i_clamp``: fraction of the effort limit.
+        control_period: Controller period [s] the gains were tuned at.
+        robot: Name of the robot (for comments).
+        label: Which gains these are (``"tuned"``, a baseline's label).
+    """
+
+    joint_names: tuple[str, ...]
+    gains: Gains
+    law: str = "paper"
+    distro: str = DEFAULT_DISTRO
+    effort_limit: np.ndarray | None = None
+    saturate: bool = True
+    anti_windup: bool = True
+    ff_velocity_scale: float = 0.0
+    i_clamp: float = 1.0
+    control_period: float | None = None
+    robot: str = ""
+    label: str = "tuned"
+
+    def __post_init__(self) -> None:
+        if self.gains.batch != 1:
+            raise ConfigError("gains", f"export writes one gain set, got {self.gains.batch}")
+        if self.gains.n != len(self.joint_names):
+            raise ConfigError("gains", f"{self.gains.n} joints of gains for {len(self.joint_names)} joint names")
+        if self.law not in LAWS:
+            raise ConfigError("law", f"must be one of {', '.join(LAWS)}, got '{self.law}'")
+        if self.distro not in DISTROS:
+            raise ConfigError("distro", f"must be one of {', '.join(DISTROS)}, got '{self.distro}'")
+        limit = np.full(len(self.joint_names), np.inf) if self.effort_limit is None else self.effort_limit
+        object.__setattr__(self, "effort_limit", np.asarray(limit, dtype=float))
+
+    @property
+    def limits(self) -> np.ndarray:
+        """The effort clamp of each joint as the controller applies it (``inf``: none)."""
+        assert self.effort_limit is not None
+        return self.effort_limit if self.saturate else np.full(len(self.joint_names), np.inf)
+
+
+def gain_set(robot: Any, gains: Gains, controller: Any = None, label: str = "tuned") -> GainSet:
+    """The :class:`GainSet` of ``gains`` on a loaded :class:`~pidga.robot.Robot` under a
+    :class:`~pidga.controller.PIDConfig` (default: the paper's law)."""
+    from .controller import PIDConfig
+
+    c = controller or PIDConfig()
+    return GainSet(
+        tuple(robot.joint_names),
+        gains,
+        law=c.law,
+        distro=c.distro,
+        effort_limit=robot.effort_limit,
+        saturate=c.saturate,
+        anti_windup=c.anti_windup,
+        ff_velocity_scale=c.ff_velocity_scale,
+        i_clamp=c.i_clamp,
+        control_period=c.control_period,
+        robot=robot.name,
+        label=label,
+    )
+
+
+def gain_set_from_results(path: str | Path, label: str = "tuned") -> GainSet:
+    """The gains ``label`` (``"tuned"`` or a baseline's label) of a ``results.json`` (or its folder).
+
+    Raises:
+        ConfigError: No such file, not a pidga result, or no gains of that label.
+    """
+    p = Path(path)
+    if p.is_dir():
+        p = p / "results.json"
+    if not p.is_file():
+        raise ConfigError("--results", f"{p}: no such file (give a results.json or the folder of a run)")
+    try:
+        data = json.loads(p.read_text(encoding="utf-8"))
+    except (json.JSONDecodeError, UnicodeDecodeError) as exc:
+        raise ConfigError("--results", f"{p} is not valid JSON ({exc})") from None
+    if not isinstance(data, dict) or "best" not in data or "joint_names" not in data:
+        raise ConfigError("--results", f"{p} is not a pidga tuning result (no 'best' and 'joint_names')")
+    entries = {"tuned": data["best"], **{b.get("label", ""): b for b in data.get("baselines", [])}}
+    if label not in entries:
+        raise ConfigError("--label", f"{p} has no gains '{label}' (has: {', '.join(entries)})")
+    names = tuple(data["joint_names"])
+    try:
+        g = entries[label]["gains"]
+        gains = Gains(np.array([g["kp"]], float), np.array([g["ki"]], float), np.array([g["kd"]], float))
+    except (KeyError, TypeError, ValueError):
+        raise ConfigError("--results", f"{p}: the gains '{label}' are not Kp, Ki, Kd lists") from None
+    # Results written before pidga had control laws carry no "controller": they are the paper's law.
+    c = data.get("controller") or {}
+    effort = (data.get("limits") or {}).get("effort")
+    limit = None if effort is None else np.array([np.inf if x is None else x for x in effort], dtype=float)
+    return GainSet(
+        names,
+        gains,
+        law=c.get("law", "paper"),
+        distro=c.get("distro", DEFAULT_DISTRO),
+        effort_limit=limit,
+        saturate=c.get("saturate", True),
+        anti_windup=c.get("anti_windup", True),
+        ff_velocity_scale=float(c.get("ff_velocity_scale", 0.0)),
+        i_clamp=float(c.get("i_clamp", 1.0)),
+        control_period=c.get("control_period"),
+        robot=str(data.get("robot", "")),
+        label=label,
+    )
+
+
+def export_gains(
+    fmt: str,
+    source: GainSet,
+    *,
+    distro: str | None = None,
+    force: bool = False,
+    name: str | None = None,
+    dt: float | None = None,
+) -> tuple[str, list[str]]:
+    """The text of ``source`` in format ``fmt``, and warnings about what it cannot carry.
+
+    Args:
+        fmt: One of :data:`FORMATS`.
+        source: The gains and the controller they were tuned for.
+        distro: ROS 2 distribution of the keys (default: the one the gains were tuned for).
+        force: Write even when the format's law is not the one the gains were tuned for.
+        name: Controller name in a ROS 2 file (default: the controller's type name).
+        dt: The simulation step, the controller period when none was set (ROS 2 update rate).
+
+    Raises:
+        ConfigError: Unknown format or distribution, or a law mismatch without ``force``.
+    """
+    if fmt not in FORMATS:
+        raise ConfigError("format", f"must be one of {', '.join(FORMATS)}, got '{fmt}'")
+    distro = distro or source.distro
+    if distro not in DISTROS:
+        raise ConfigError("distro", f"must be one of {', '.join(DISTROS)}, got '{distro}'")
+    warnings: list[str] = []
+    target = LAW_OF_FORMAT[fmt]
+    mismatch = source.law != target or (target == "ros2-jtc" and distro != source.distro)
+    if mismatch:
+        tuned = source.law + (f" ({source.distro})" if source.law == "ros2-jtc" else "")
+        runs = target + (f" ({distro})" if target == "ros2-jtc" else "")
+        problem = f"the gains were tuned for law '{tuned}', but {fmt} runs '{runs}'"
+        if not force:
+            hint = f"--law {target}" + (f" --distro {distro}" if target == "ros2-jtc" else "")
+            raise ConfigError("format", f"{problem}; tune with {hint}, or pass --force to write them anyway")
+        warnings.append(problem + ": the controller will not behave as simulated")
+    writer = {"ros2-jtc": _ros2_jtc, "ros2-pid": _ros2_pid, "mjcf": _mjcf, "drake": _drake}[fmt]
+    return writer(source, distro, name, dt, warnings), warnings
+
+
+def _header(source: GainSet, fmt: str, prefix: str) -> list[str]:
+    from . import __version__
+
+    law = source.law + (f" ({source.distro})" if source.law == "ros2-jtc" else "")
+    lines = [
+        f"Written by pidga {__version__}: {source.label} gains of {source.robot or 'the robot'},"
+        f" tuned for law '{law}'.",
+        f"Format: {fmt}; parameters defined at {UPSTREAM[fmt]}",
+    ]
+    return [f"{prefix}{line}" for line in lines]
+
+
+def _yaml_number(x: float) -> str:
+    return repr(float(x))
+
+
+def _clamp(value: float) -> float:
+    return value if math.isfinite(value) else NO_LIMIT
+
+
+def _update_rate(source: GainSet, dt: float | None, warnings: list[str]) -> int | None:
+    period = source.control_period or dt
+    if period is None:
+        return None
+    rate = 1.0 / period
+    if abs(rate - round(rate)) > 1e-6 * rate:
+        warnings.append(f"controller period {period:g} s is not a whole number of Hz: update_rate {round(rate)}")
+    return max(1, round(rate))
+
+
+def _pid_terms(source: GainSet, j: int, distro: str) -> list[tuple[str, float | str | bool]]:
+    """The control_toolbox PID parameters of joint ``j`` in ``distro``'s names."""
+    g = source.gains
+    limit = float(source.limits[j])
+    assert source.effort_limit is not None
+    effort = float(source.effort_limit[j])  # the i-clamp scales with the URDF limit, clipped or not
+    i_clamp = source.i_clamp * effort if math.isfinite(effort) else math.inf
+    terms: list[tuple[str, float | str | bool]] = [("p", g.kp[0, j]), ("i", g.ki[0, j]), ("d", g.kd[0, j])]
+    if distro == "humble":
+        return terms + [("i_clamp", _clamp(i_clamp))]
+    conditional = source.anti_windup and source.saturate and math.isfinite(limit)
+    return terms + [
+        ("i_clamp_max", _clamp(i_clamp)),
+        ("i_clamp_min", -_clamp(i_clamp)),
+        ("u_clamp_max", _clamp(limit)),
+        ("u_clamp_min", -_clamp(limit)),
+        ("antiwindup_strategy", "conditional_integration" if conditional else "none"),
+    ]
+
+
+def _yaml_value(value: float | str | bool) -> str:
+    if isinstance(value, bool):
+        return "true" if value else "false"
+    if isinstance(value, str):
+        return f'"{value}"'
+    return _yaml_number(value)
+
+
+def _ros2_file(
+    source: GainSet, fmt: str, distro: str, name: str, kind: str, body: list[str], dt: float | None, warnings: list[str]
+) -> str:
+    lines = _header(source, fmt, "# ")
+    lines.append(f"# ROS 2 {distro}: the keys its control_toolbox PID reads.")
+    unlimited = [n for n, x in zip(source.joint_names, source.limits, strict=True) if not math.isfinite(x)]
+    if unlimited:
+        lines.append(f"# No effort clamp for {', '.join(unlimited)}: {NO_LIMIT:g} stands for none.")
+    rate = _update_rate(source, dt, warnings)
+    lines += ["controller_manager:", "  ros__parameters:"]
+    if rate is not None:
+        lines.append(f"    update_rate: {rate}  # Hz: the controller period the gains were tuned at")
+    lines += [f"    {name}:", f"      type: {kind}", "", f"{name}:", "  ros__parameters:", f"    type: {kind}"]
+    return "\n".join(lines + body) + "\n"
+
+
+def _gains_block(source: GainSet, distro: str, extra: Sequence[tuple[str, float | str | bool]]) -> list[str]:
+    lines = ["    gains:"]
+    for j, joint in enumerate(source.joint_names):
+        terms = _pid_terms(source, j, distro) + list(extra)
+        lines.append(f"      {joint}:")
+        lines += [f"        {key}: {_yaml_value(value)}" for key, value in terms]
+    return lines
+
+
+def _ros2_jtc(source: GainSet, distro: str, name: str | None, dt: float | None, warnings: list[str]) -> str:
+    name = name or "joint_trajectory_controller"
+    body = ["    joints:"] + [f"      - {j}" for j in source.joint_names]
+    body += [
+        "    command_interfaces:",
+        "      - effort",
+        "    state_interfaces:",
+        "      - position",
+        "      - velocity",
+    ]
+    body += _gains_block(source, distro, [("ff_velocity_scale", float(source.ff_velocity_scale))])
+    kind = "joint_trajectory_controller/JointTrajectoryController"
+    return _ros2_file(source, "ros2-jtc", distro, name, kind, body, dt, warnings)
+
+
+def _ros2_pid(source: GainSet, distro: str, name: str | None, dt: float | None, warnings: list[str]) -> str:
+    name = name or "pid_controller"
+    if source.ff_velocity_scale != 0.0:
+        warnings.append(
+            f"pid_controller has no velocity feed-forward: ff_velocity_scale {source.ff_velocity_scale:g} is dropped"
+        )
+    body = ["    dof_names:"] + [f"      - {j}" for j in source.joint_names]
+    body += [
+        "    command_interface: effort",
+        "    reference_and_state_interfaces:",
+        "      - position",
+        "      - velocity",
+    ]
+    extra: list[tuple[str, float | str | bool]] = [("feedforward_gain", 0.0)]
+    if distro == "humble":
+        # Humble's pid_controller: antiwindup false keeps the i-term unbounded and clamps its
+        # contribution, as Humble's joint_trajectory_controller does (the law simulated).
+        extra.append(("antiwindup", False))
+    body += _gains_block(source, distro, extra)
+    return _ros2_file(source, "ros2-pid", distro, name, "pid_controller/PidController", body, dt, warnings)
+
+
+def _mjcf(source: GainSet, distro: str, name: str | None, dt: float | None, warnings: list[str]) -> str:
+    g = source.gains
+    dropped = [f"{n} Ki={g.ki[0, j]:g}" for j, n in enumerate(source.joint_names) if g.ki[0, j] != 0.0]
+    if dropped:
+        warnings.append("MJCF position actuators have no integral term: dropped " + ", ".join(dropped))
+    comment = "\n".join(_header(source, "mjcf", ""))
+    comment += "\nkp = Kp [N*m/rad], kv = Kd [N*m*s/rad], forcerange = the URDF effort limit."
+    comment += "\nPosition actuators have no integral term: Ki is dropped."
+    comment += '\nInclude in a model made from the same URDF: <include file="pidga_actuators.xml"/>'
+    limits = source.limits
+    return actuator_xml(source.joint_names, g.kp[0], g.kd[0], limits, model=name or "pidga", comment=comment)
+
+
+def _drake(source: GainSet, distro: str, name: str | None, dt: float | None, warnings: list[str]) -> str:
+    g = source.gains
+
+    def vector(values: np.ndarray) -> str:
+        return "np.array([" + ", ".join(repr(float(v)) for v in values) + "])"
+
+    limits = ", ".join("math.inf" if not math.isfinite(x) else repr(float(x)) for x in source.limits)
+    lines = ['"""' + _header(source, "drake", "")[0], "", _header(source, "drake", "")[1]]
+    lines += [
+        "u = kp (q_d - q) + kd (v_d - v) + ki int(q_d - q) dt, per joint; clip u at EFFORT_LIMIT",
+        '(a Saturation system) to run the law the gains were tuned with."""',
+        "",
+        "import math",
+        "",
+        "import numpy as np",
+        "",
+        f"JOINTS = {list(source.joint_names)!r}",
+        f"KP = {vector(g.kp[0])}",
+        f"KI = {vector(g.ki[0])}",
+        f"KD = {vector(g.kd[0])}",
+        f"EFFORT_LIMIT = np.array([{limits}])",
+        "",
+        "",
+        "def gains_in_actuator_order(plant):",
+        '    """(kp, ki, kd) ordered as `plant`\'s joint actuators, matched by joint name."""',
+        "    index = {name: k for k, name in enumerate(JOINTS)}",
+        "    names = [plant.get_joint_actuator(i).joint().name() for i in plant.GetJointActuatorIndices()]",
+        "    missing = [n for n in names if n not in index]",
+        "    if missing:",
+        '        raise ValueError(f"no pidga gains for actuated joints {missing}")',
+        "    order = [index[n] for n in names]",
+        "    return KP[order], KI[order], KD[order]",
+        "",
+        "",
+        "def make_pid_controller(plant=None):",
+        '    """A pydrake PidController with these gains (in `plant`\'s actuator order when given)."""',
+        "    from pydrake.systems.controllers import PidController",
+        "",
+        "    kp, ki, kd = (KP, KI, KD) if plant is None else gains_in_actuator_order(plant)",
+        "    return PidController(kp=kp, ki=ki, kd=kd)",
+        "",
+    ]
+    return "\n".join(lines)
