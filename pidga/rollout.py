@@ -115,11 +115,12 @@ class Rollout:
         self.B, self.n = B, n
         self.t = np.arange(steps + 1) * dt
         self.integrator = config.integrator
-        #: The controller runs on the integrator's stages (RK4 at every step) rather than sampled;
-        #: a controller behind sensor or actuator models is always sampled, as a digital one is.
+        #: The controller runs on the integrator's stages (RK4 with no control period) rather than
+        #: sampled; one with a period (even of one step), behind sensor or actuator models, or of
+        #: a digital controller's law is sampled and holds its torque over the period.
         ideal = pid.sensors.ideal and pid.actuator.ideal
         self.continuous_law = (
-            config.integrator == "rk4" and pid.steps_per_update(dt) == 1 and ideal and not pid.sampled_law
+            config.integrator == "rk4" and pid.control_period is None and ideal and not pid.sampled_law
         )
 
         q_ref, v_ref = task.reference.sample(self.t)

@@ -23,7 +23,7 @@ from typing import TYPE_CHECKING, Any
 
 from .checkpoint import FILENAME, check_identity, check_urdf, describe, load_checkpoint, save_checkpoint
 from .exceptions import ConfigError, ResumeError
-from .results import atomic_write_json, package_versions, task_dict, tune_result_dict, urdf_hash
+from .results import atomic_write_json, jsonable, package_versions, task_dict, tune_result_dict, urdf_hash
 
 if TYPE_CHECKING:
     from .controller import Gains, PIDConfig
@@ -152,7 +152,7 @@ class Run:
         """Record what the run computes; with ``resume``, restore ``optimizer`` from the checkpoint."""
         self.identity = describe({"config": config, "task": task})
         self.urdf_sha256 = urdf_hash(robot.urdf_xml)
-        self.limits = {"effort": robot.effort_limit, "velocity": robot.velocity_limit}
+        self.limits = jsonable({"effort": robot.effort_limit, "velocity": robot.velocity_limit})
         if not resume:
             return
         if self.out is None:
