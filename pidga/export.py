@@ -11,7 +11,14 @@ format                what is written                                 law it run
 
 Gains tuned for one law and exported to a controller running another would behave otherwise
 on the robot, so :func:`export_gains` refuses that (``force=True`` writes it anyway, with a
-warning saying what differs). The ROS 2 files use the parameter names of the chosen
+warning saying what differs). One pair is the same law: pidga's ``"paper"`` PID as simulated
+with semi-implicit Euler or a control period (error derivative, no filter, no gravity
+feed-forward) is, step for step, Jazzy's and Kilted's control_toolbox PID with no integral
+clamp (the command uses the integral of the previous periods, clamping anti-windup is
+``conditional_integration``; equal to round-off in ``tests/test_export.py``), so such gains
+export to ``ros2-jtc`` and ``ros2-pid`` for those distributions with ``i_clamp`` left open.
+
+The ROS 2 files use the parameter names of the chosen
 distribution (:data:`pidga.laws.DISTROS`): Humble's ``i_clamp``; Jazzy's and Kilted's
 ``i_clamp_max``/``i_clamp_min``, ``u_clamp_max``/``u_clamp_min`` and ``antiwindup_strategy``.
 Clamps come from the URDF effort limits and the tuned controller's options; a joint with no
@@ -64,6 +71,8 @@ class GainSet:
         control_period: Controller period [s] the gains were tuned at.
         robot: Name of the robot (for comments).
         label: Which gains these are (``"tuned"``, a baseline's label).
+        integrator: The simulation's integrator (``"euler"``, ``"rk4"``).
+        plain: The D term acts on the error, unfiltered, with no gravity feed-forward.
     """
 
     joint_names: tuple[str, ...]
@@ -78,6 +87,8 @@ class GainSet:
     control_period: float | None = None
     robot: str = ""
     label: str = "tuned"
+    integrator: str = "euler"
+    plain: bool = True
 
     def __post_init__(self) -> None:
         if self.gains.batch != 1:
@@ -98,9 +109,20 @@ class GainSet:
         return self.effort_limit if self.saturate else np.full(len(self.joint_names), np.inf)
 
 
-def gain_set(robot: Any, gains: Gains, controller: Any = None, label: str = "tuned") -> GainSet:
+def _plain(c: Any) -> bool:
+    get = c.get if isinstance(c, dict) else lambda k, d=None: getattr(c, k, d)
+    return (
+        get("derivative", "error") == "error"
+        and not get("derivative_filter", 0.0)
+        and not get("gravity_feedforward", False)
+    )
+
+
+def gain_set(
+    robot: Any, gains: Gains, controller: Any = None, label: str = "tuned", integrator: str = "euler"
+) -> GainSet:
     """The :class:`GainSet` of ``gains`` on a loaded :class:`~pidga.robot.Robot` under a
-    :class:`~pidga.controller.PIDConfig` (default: the paper's law)."""
+    :class:`~pidga.controller.PIDConfig` (default: the paper's law) and ``integrator``."""
     from .controller import PIDConfig
 
     c = controller or PIDConfig()
@@ -117,6 +139,8 @@ def gain_set(robot: Any, gains: Gains, controller: Any = None, label: str = "tun
         control_period=c.control_period,
         robot=robot.name,
         label=label,
+        integrator=integrator,
+        plain=_plain(c),
     )
 
 
@@ -163,6 +187,8 @@ def gain_set_from_results(path: str | Path, label: str = "tuned") -> GainSet:
         control_period=c.get("control_period"),
         robot=str(data.get("robot", "")),
         label=label,
+        integrator=str((data.get("task") or {}).get("integrator", "euler")),
+        plain=_plain(c),
     )
 
 
@@ -195,8 +221,7 @@ def export_gains(
         raise ConfigError("distro", f"must be one of {', '.join(DISTROS)}, got '{distro}'")
     warnings: list[str] = []
     target = LAW_OF_FORMAT[fmt]
-    mismatch = source.law != target or (target == "ros2-jtc" and distro != source.distro)
-    if mismatch:
+    if not same_law(source, target, distro):
         tuned = source.law + (f" ({source.distro})" if source.law == "ros2-jtc" else "")
         runs = target + (f" ({distro})" if target == "ros2-jtc" else "")
         problem = f"the gains were tuned for law '{tuned}', but {fmt} runs '{runs}'"
@@ -206,6 +231,15 @@ def export_gains(
         warnings.append(problem + ": the controller will not behave as simulated")
     writer = {"ros2-jtc": _ros2_jtc, "ros2-pid": _ros2_pid, "mjcf": _mjcf, "drake": _drake}[fmt]
     return writer(source, distro, name, dt, warnings), warnings
+
+
+def same_law(source: GainSet, target: str, distro: str) -> bool:
+    """The controller running ``target`` (in ``distro``) computes what pidga simulated."""
+    if source.law == target:
+        return target != "ros2-jtc" or distro == source.distro
+    # The paper's discrete PID is Jazzy's/Kilted's with no integral clamp (see the module docstring).
+    sampled = source.integrator == "euler" or source.control_period is not None
+    return source.law == "paper" and target == "ros2-jtc" and distro != "humble" and source.plain and sampled
 
 
 def _header(source: GainSet, fmt: str, prefix: str) -> list[str]:
@@ -244,7 +278,7 @@ def _pid_terms(source: GainSet, j: int, distro: str) -> list[tuple[str, float | 
     limit = float(source.limits[j])
     assert source.effort_limit is not None
     effort = float(source.effort_limit[j])  # the i-clamp scales with the URDF limit, clipped or not
-    i_clamp = source.i_clamp * effort if math.isfinite(effort) else math.inf
+    i_clamp = source.i_clamp * effort if math.isfinite(effort) and source.law == "ros2-jtc" else math.inf
     terms: list[tuple[str, float | str | bool]] = [("p", g.kp[0, j]), ("i", g.ki[0, j]), ("d", g.kd[0, j])]
     if distro == "humble":
         return terms + [("i_clamp", _clamp(i_clamp))]
@@ -274,6 +308,8 @@ def _ros2_file(
     unlimited = [n for n, x in zip(source.joint_names, source.limits, strict=True) if not math.isfinite(x)]
     if unlimited:
         lines.append(f"# No effort clamp for {', '.join(unlimited)}: {NO_LIMIT:g} stands for none.")
+    if source.law == "paper":
+        lines.append(f"# pidga's paper law is this PID with no integral clamp: i_clamp {NO_LIMIT:g} stands for none.")
     rate = _update_rate(source, dt, warnings)
     lines += ["controller_manager:", "  ros__parameters:"]
     if rate is not None:

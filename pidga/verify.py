@@ -25,7 +25,7 @@ import numpy as np
 
 from . import controller as control
 from .controller import Gains, PIDConfig
-from .exceptions import ConfigError
+from .exceptions import ConfigError, PidgaError
 from .metrics import Metrics, compute_metrics, ise
 from .mjcf import actuator_xml, dynamics_urdf, import_mujoco
 from .robot import Robot
@@ -165,7 +165,14 @@ def _run_mujoco(
                 setattr(added, name, getattr(parsed, name))
             added.forcerange, added.forcelimited = parsed.forcerange, parsed.forcelimited
         notes.append("control by MuJoCo's own <position> actuators, parsed from pidga's MJCF export")
-    model = spec.compile()
+    try:
+        model = spec.compile()
+    except ValueError as exc:  # MuJoCo's compiler refuses the model (e.g. a massless moving body)
+        raise PidgaError(f"MuJoCo cannot compile {robot.name}'s URDF: {str(exc).strip().splitlines()[0]}") from None
+    notes.append(
+        "MuJoCo keeps the URDF's inertias as given (balanceinertia and fusestatic off, no inertia "
+        "from geometry) and adds no armature, as pidga"
+    )
     model.opt.timestep = sim.dt
     model.opt.integrator = (
         mujoco.mjtIntegrator.mjINT_RK4 if sim.integrator == "rk4" else mujoco.mjtIntegrator.mjINT_EULER
@@ -178,7 +185,11 @@ def _run_mujoco(
         notes.append("MuJoCo's implicit Euler damping off: pidga integrates joint damping explicitly")
         notes.append("Euler: pidga's first velocity update is a half step (staggered grid), MuJoCo's a full step")
     if np.any(np.asarray(robot.friction) != 0):
-        notes.append("Coulomb friction differs: pidga's is smoothed (tanh), MuJoCo's a frictionloss constraint")
+        rough = ", ".join(n for n, f in zip(robot.joint_names, robot.friction, strict=True) if f != 0)
+        notes.append(
+            f"Coulomb friction on {rough} is NOT made equal: pidga's is smoothed, friction*tanh(v/vs), "
+            "MuJoCo's an exact frictionloss constraint; expect a difference where a joint sticks or reverses"
+        )
     data = mujoco.MjData(model)
     qadr = np.array([model.joint(name).qposadr[0] for name in robot.joint_names])
     dadr = np.array([model.joint(name).dofadr[0] for name in robot.joint_names])

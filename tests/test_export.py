@@ -75,8 +75,12 @@ def test_pid_controller_yaml(arm):
 
 def test_a_format_running_another_law_is_refused_unless_forced(arm):
     source = gain_set(arm, GAINS, PIDConfig())  # the paper's law
-    with pytest.raises(pidga.ConfigError, match="tuned for law 'paper'.*--force"):
-        export_gains("ros2-jtc", source)
+    with pytest.raises(pidga.ConfigError, match="tuned for law 'paper'.*humble.*--force"):
+        export_gains("ros2-jtc", source, distro="humble")
+    with pytest.raises(pidga.ConfigError, match="tuned for law 'paper'"):
+        export_gains("ros2-jtc", gain_set(arm, GAINS, PIDConfig(), integrator="rk4"))  # continuous, not sampled
+    with pytest.raises(pidga.ConfigError, match="tuned for law 'paper'"):
+        export_gains("ros2-pid", gain_set(arm, GAINS, PIDConfig(derivative="measurement")))
     jazzy = gain_set(arm, GAINS, PIDConfig(law="ros2-jtc"))
     with pytest.raises(pidga.ConfigError, match="humble"):
         export_gains("ros2-jtc", jazzy, distro="humble")
@@ -157,6 +161,22 @@ def test_drake_snippet_builds_a_pid_controller_in_actuator_order(arm, monkeypatc
     namespace["make_pid_controller"](Plant())
     np.testing.assert_array_equal(made["ki"], GAINS.ki[0][::-1])
     assert math.isfinite(namespace["EFFORT_LIMIT"][0])
+
+
+@pytest.mark.parametrize("robot", ["arm", "ur5"])
+def test_the_paper_law_is_jazzys_pid_without_an_integral_clamp(robot, request):
+    """Why paper-law gains export to Jazzy/Kilted unchanged (the UR5's default task saturates,
+    so the anti-windup strategies are compared too)."""
+    r = request.getfixturevalue(robot)
+    preset = pidga.paper_preset() if robot == "arm" else pidga.robot_preset(r)
+    task, gains = preset.task, preset.baseline
+    for sim, period in ((pidga.SimConfig(), None), (pidga.SimConfig(integrator="rk4"), 0.002)):
+        paper = pidga.simulate(r, gains, task, PIDConfig(control_period=period), sim)
+        jazzy = pidga.simulate(r, gains, task, PIDConfig(law="ros2-jtc", i_clamp=1e9, control_period=period), sim)
+        np.testing.assert_allclose(jazzy.ise, paper.ise, rtol=1e-12)
+    data = yaml.safe_load(export_gains("ros2-jtc", gain_set(r, gains, PIDConfig()), dt=0.001)[0])
+    g = data["joint_trajectory_controller"]["ros__parameters"]["gains"][r.joint_names[0]]
+    assert g["i_clamp_max"] == NO_LIMIT and g["antiwindup_strategy"] == "conditional_integration"
 
 
 JTC = """

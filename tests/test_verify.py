@@ -114,6 +114,19 @@ def test_tune_for_ros2_export_and_verify_the_run(tmp_path, capsys):
     assert code == 1 and "FAIL" in text
 
 
+def test_default_run_exports_to_jazzy_and_verifies(tmp_path, capsys):
+    out = tmp_path / "d"
+    assert run(capsys, "tune", "--out", out, "--generations", "2", "--quiet")[0] == 0
+    code, text, err = run(capsys, "export", "--results", out, "--format", "ros2-jtc", "--distro", "jazzy")
+    assert code == 0, err
+    params = yaml.safe_load(text)["joint_trajectory_controller"]["ros__parameters"]
+    assert sorted(params["gains"]) == ["joint1", "joint2"] == params["joints"]
+    code, text, _ = run(capsys, "verify", "--engine", "mujoco", "--json")
+    report = json.loads(text)
+    assert code == 0 and report["ok"] and report["rel_diff"] < 0.005
+    assert {"pidga_ise", "engine_ise", "rel_diff", "ok"} <= set(report)
+
+
 def test_baseline_from_a_file_is_the_baseline_and_the_warm_start(tmp_path, capsys):
     path = tmp_path / "mine.yaml"
     path.write_text(

@@ -55,7 +55,9 @@ def run(args: argparse.Namespace) -> int:
         if args.gains is None:
             raise ConfigError("--results", "give a run's results (--results DIR) or gains (--gains ...) to export")
         problem = resolve_problem(args)
-        source = gain_set(problem.preset.robot, parse_gains(args.gains, problem), problem.controller, "given")
+        source = gain_set(
+            problem.preset.robot, parse_gains(args.gains, problem), problem.controller, "given", problem.sim.integrator
+        )
         dt = problem.sim.dt
     text, notes = export_gains(fmt[0], source, distro=args.distro, force=bool(args.force), name=args.name, dt=dt)
     for note in notes:

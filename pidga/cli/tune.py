@@ -223,7 +223,11 @@ def _check_exports(formats: list[str], problem: Problem, baseline: Any) -> None:
 
     for fmt in formats:
         try:
-            export_gains(fmt, gain_set(problem.preset.robot, baseline, problem.controller), dt=problem.sim.dt)
+            export_gains(
+                fmt,
+                gain_set(problem.preset.robot, baseline, problem.controller, integrator=problem.sim.integrator),
+                dt=problem.sim.dt,
+            )
         except ConfigError as exc:
             raise ConfigError("--export", exc.problem) from None
 
@@ -232,7 +236,7 @@ def _write_exports(formats: list[str], result: Any, problem: Problem, out: Path)
     from ..export import FILENAME, gain_set
     from .export import write_export
 
-    source = gain_set(problem.preset.robot, result.best.gains, problem.controller)
+    source = gain_set(problem.preset.robot, result.best.gains, problem.controller, integrator=problem.sim.integrator)
     return [write_export(f, source, out / FILENAME[f], None, False, problem.sim.dt) for f in formats]
 
 
