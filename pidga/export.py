@@ -28,19 +28,27 @@ upstream parameter definitions are linked in :data:`pidga.laws.UPSTREAM`.
 
 from __future__ import annotations
 
-import json
 import math
 from collections.abc import Sequence
-from dataclasses import dataclass
-from pathlib import Path
-from typing import Any
 
 import numpy as np
 
-from .controller import Gains
 from .exceptions import ConfigError
-from .laws import DEFAULT_DISTRO, DISTROS, LAWS, UPSTREAM
+from .gainset import GainSet, gain_set, gain_set_from_results, header
+from .laws import DISTROS
 from .mjcf import actuator_xml
+
+__all__ = [
+    "FILENAME",
+    "FORMATS",
+    "LAW_OF_FORMAT",
+    "NO_LIMIT",
+    "GainSet",
+    "export_gains",
+    "gain_set",
+    "gain_set_from_results",
+    "same_law",
+]
 
 FORMATS = ("ros2-jtc", "ros2-pid", "mjcf", "drake")
 #: The control law each format's controller runs.
@@ -54,142 +62,6 @@ FILENAME = {
 }
 #: Clamp written for a joint whose URDF gives no effort limit (ROS 2 parameters must be finite).
 NO_LIMIT = 1.0e9
-
-
-@dataclass(frozen=True)
-class GainSet:
-    """What an export needs: the gains, the joints, and the controller they were tuned for.
-
-    Attributes:
-        joint_names: Joints in gain order (the URDF's names).
-        gains: One gain set.
-        law: Law the gains were tuned for (:data:`pidga.laws.LAWS`).
-        distro: ROS 2 distribution of ``"ros2-jtc"``.
-        effort_limit: Effort limit per joint [N*m or N], ``inf`` for none.
-        saturate, anti_windup: The tuned controller's clip and anti-windup.
-        ff_velocity_scale: ``k_ff`` [N*m*s/rad]; ``i_clamp``: fraction of the effort limit.
-        control_period: Controller period [s] the gains were tuned at.
-        robot: Name of the robot (for comments).
-        label: Which gains these are (``"tuned"``, a baseline's label).
-        integrator: The simulation's integrator (``"euler"``, ``"rk4"``).
-        plain: The D term acts on the error, unfiltered, with no gravity feed-forward.
-    """
-
-    joint_names: tuple[str, ...]
-    gains: Gains
-    law: str = "paper"
-    distro: str = DEFAULT_DISTRO
-    effort_limit: np.ndarray | None = None
-    saturate: bool = True
-    anti_windup: bool = True
-    ff_velocity_scale: float = 0.0
-    i_clamp: float = 1.0
-    control_period: float | None = None
-    robot: str = ""
-    label: str = "tuned"
-    integrator: str = "euler"
-    plain: bool = True
-
-    def __post_init__(self) -> None:
-        if self.gains.batch != 1:
-            raise ConfigError("gains", f"export writes one gain set, got {self.gains.batch}")
-        if self.gains.n != len(self.joint_names):
-            raise ConfigError("gains", f"{self.gains.n} joints of gains for {len(self.joint_names)} joint names")
-        if self.law not in LAWS:
-            raise ConfigError("law", f"must be one of {', '.join(LAWS)}, got '{self.law}'")
-        if self.distro not in DISTROS:
-            raise ConfigError("distro", f"must be one of {', '.join(DISTROS)}, got '{self.distro}'")
-        limit = np.full(len(self.joint_names), np.inf) if self.effort_limit is None else self.effort_limit
-        object.__setattr__(self, "effort_limit", np.asarray(limit, dtype=float))
-
-    @property
-    def limits(self) -> np.ndarray:
-        """The effort clamp of each joint as the controller applies it (``inf``: none)."""
-        assert self.effort_limit is not None
-        return self.effort_limit if self.saturate else np.full(len(self.joint_names), np.inf)
-
-
-def _plain(c: Any) -> bool:
-    get = c.get if isinstance(c, dict) else lambda k, d=None: getattr(c, k, d)
-    return (
-        get("derivative", "error") == "error"
-        and not get("derivative_filter", 0.0)
-        and not get("gravity_feedforward", False)
-    )
-
-
-def gain_set(
-    robot: Any, gains: Gains, controller: Any = None, label: str = "tuned", integrator: str = "euler"
-) -> GainSet:
-    """The :class:`GainSet` of ``gains`` on a loaded :class:`~pidga.robot.Robot` under a
-    :class:`~pidga.controller.PIDConfig` (default: the paper's law) and ``integrator``."""
-    from .controller import PIDConfig
-
-    c = controller or PIDConfig()
-    return GainSet(
-        tuple(robot.joint_names),
-        gains,
-        law=c.law,
-        distro=c.distro,
-        effort_limit=robot.effort_limit,
-        saturate=c.saturate,
-        anti_windup=c.anti_windup,
-        ff_velocity_scale=c.ff_velocity_scale,
-        i_clamp=c.i_clamp,
-        control_period=c.control_period,
-        robot=robot.name,
-        label=label,
-        integrator=integrator,
-        plain=_plain(c),
-    )
-
-
-def gain_set_from_results(path: str | Path, label: str = "tuned") -> GainSet:
-    """The gains ``label`` (``"tuned"`` or a baseline's label) of a ``results.json`` (or its folder).
-
-    Raises:
-        ConfigError: No such file, not a pidga result, or no gains of that label.
-    """
-    p = Path(path)
-    if p.is_dir():
-        p = p / "results.json"
-    if not p.is_file():
-        raise ConfigError("--results", f"{p}: no such file (give a results.json or the folder of a run)")
-    try:
-        data = json.loads(p.read_text(encoding="utf-8"))
-    except (json.JSONDecodeError, UnicodeDecodeError) as exc:
-        raise ConfigError("--results", f"{p} is not valid JSON ({exc})") from None
-    if not isinstance(data, dict) or "best" not in data or "joint_names" not in data:
-        raise ConfigError("--results", f"{p} is not a pidga tuning result (no 'best' and 'joint_names')")
-    entries = {"tuned": data["best"], **{b.get("label", ""): b for b in data.get("baselines", [])}}
-    if label not in entries:
-        raise ConfigError("--label", f"{p} has no gains '{label}' (has: {', '.join(entries)})")
-    names = tuple(data["joint_names"])
-    try:
-        g = entries[label]["gains"]
-        gains = Gains(np.array([g["kp"]], float), np.array([g["ki"]], float), np.array([g["kd"]], float))
-    except (KeyError, TypeError, ValueError):
-        raise ConfigError("--results", f"{p}: the gains '{label}' are not Kp, Ki, Kd lists") from None
-    # Results written before pidga had control laws carry no "controller": they are the paper's law.
-    c = data.get("controller") or {}
-    effort = (data.get("limits") or {}).get("effort")
-    limit = None if effort is None else np.array([np.inf if x is None else x for x in effort], dtype=float)
-    return GainSet(
-        names,
-        gains,
-        law=c.get("law", "paper"),
-        distro=c.get("distro", DEFAULT_DISTRO),
-        effort_limit=limit,
-        saturate=c.get("saturate", True),
-        anti_windup=c.get("anti_windup", True),
-        ff_velocity_scale=float(c.get("ff_velocity_scale", 0.0)),
-        i_clamp=float(c.get("i_clamp", 1.0)),
-        control_period=c.get("control_period"),
-        robot=str(data.get("robot", "")),
-        label=label,
-        integrator=str((data.get("task") or {}).get("integrator", "euler")),
-        plain=_plain(c),
-    )
 
 
 def export_gains(
@@ -242,18 +114,6 @@ def same_law(source: GainSet, target: str, distro: str) -> bool:
     return source.law == "paper" and target == "ros2-jtc" and distro != "humble" and source.plain and sampled
 
 
-def _header(source: GainSet, fmt: str, prefix: str) -> list[str]:
-    from . import __version__
-
-    law = source.law + (f" ({source.distro})" if source.law == "ros2-jtc" else "")
-    lines = [
-        f"Written by pidga {__version__}: {source.label} gains of {source.robot or 'the robot'},"
-        f" tuned for law '{law}'.",
-        f"Format: {fmt}; parameters defined at {UPSTREAM[fmt]}",
-    ]
-    return [f"{prefix}{line}" for line in lines]
-
-
 def _yaml_number(x: float) -> str:
     return repr(float(x))
 
@@ -303,7 +163,7 @@ def _yaml_value(value: float | str | bool) -> str:
 def _ros2_file(
     source: GainSet, fmt: str, distro: str, name: str, kind: str, body: list[str], dt: float | None, warnings: list[str]
 ) -> str:
-    lines = _header(source, fmt, "# ")
+    lines = header(source, fmt, "# ")
     lines.append(f"# ROS 2 {distro}: the keys its control_toolbox PID reads.")
     unlimited = [n for n, x in zip(source.joint_names, source.limits, strict=True) if not math.isfinite(x)]
     if unlimited:
@@ -369,7 +229,7 @@ def _mjcf(source: GainSet, distro: str, name: str | None, dt: float | None, warn
     dropped = [f"{n} Ki={g.ki[0, j]:g}" for j, n in enumerate(source.joint_names) if g.ki[0, j] != 0.0]
     if dropped:
         warnings.append("MJCF position actuators have no integral term: dropped " + ", ".join(dropped))
-    comment = "\n".join(_header(source, "mjcf", ""))
+    comment = "\n".join(header(source, "mjcf", ""))
     comment += "\nkp = Kp [N*m/rad], kv = Kd [N*m*s/rad], forcerange = the URDF effort limit."
     comment += "\nPosition actuators have no integral term: Ki is dropped."
     comment += '\nInclude in a model made from the same URDF: <include file="pidga_actuators.xml"/>'
@@ -384,7 +244,7 @@ def _drake(source: GainSet, distro: str, name: str | None, dt: float | None, war
         return "np.array([" + ", ".join(repr(float(v)) for v in values) + "])"
 
     limits = ", ".join("math.inf" if not math.isfinite(x) else repr(float(x)) for x in source.limits)
-    lines = ['"""' + _header(source, "drake", "")[0], "", _header(source, "drake", "")[1]]
+    lines = ['"""' + header(source, "drake", "")[0], "", header(source, "drake", "")[1]]
     lines += [
         "u = kp (q_d - q) + kd (v_d - v) + ki int(q_d - q) dt, per joint; clip u at EFFORT_LIMIT",
         '(a Saturation system) to run the law the gains were tuned with."""',
