@@ -22,16 +22,25 @@ from .exceptions import ConfigError
 FIELD = "baseline_from"
 
 
-def read_gains(path: str | Path, joint_names: Sequence[str]) -> Gains:
+def read_gains(path: str | Path, joint_names: Sequence[str], field: str = FIELD) -> Gains:
     """Gains ``(1, n)`` for ``joint_names`` from a ros2_control YAML or an MJCF file.
 
     MJCF position actuators have no integral term: their ``Ki`` is 0; ``kv`` is ``Kd``.
+    ``field`` names the option in errors (``baseline_from``).
 
     Raises:
         ConfigError: The file is missing or unreadable, holds no gains, names a joint the
             robot does not control, or lacks one it does.
     """
-    p = Path(path)
+    try:
+        return _read(Path(path), joint_names)
+    except ConfigError as exc:
+        if field == FIELD:
+            raise
+        raise ConfigError(field, exc.problem) from None
+
+
+def _read(p: Path, joint_names: Sequence[str]) -> Gains:
     if not p.is_file():
         raise ConfigError(FIELD, f"{p}: no such file")
     try:

@@ -48,7 +48,7 @@ def _gains(args: argparse.Namespace, problem: Problem, data: dict[str, Any] | No
     if args.gains_from is not None:
         from ..importer import read_gains
 
-        return Path(args.gains_from).name, read_gains(args.gains_from, robot.joint_names)
+        return Path(args.gains_from).name, read_gains(args.gains_from, robot.joint_names, "gains_from")
     if args.gains is not None or data is None:
         label = "given gains" if args.gains is not None else problem.preset.baseline_label
         return label, parse_gains(args.gains, problem)
