@@ -19,6 +19,7 @@ import numpy as np
 import pinocchio as pin
 
 from .exceptions import JointError, PidgaWarning, RobotError
+from .pinmodel import check_inertia, distinct_frame_names
 from .sources import joint_positions, modelling_notes, resolve_source
 from .urdf import CONTROLLABLE_TYPES, captured_stderr, check_urdf, joint_table, parse_urdf
 
@@ -290,7 +291,7 @@ def load_robot(
         else:
             q_full[joint.idx_q] = value
     lock_ids = [full.getJointId(n) for n in movable if n not in chosen_set]
-    model = pin.buildReducedModel(full, lock_ids, q_full) if lock_ids else full.copy()
+    model = pin.buildReducedModel(distinct_frame_names(full), lock_ids, q_full) if lock_ids else full.copy()
     locked_out = {full.names[j]: joint_positions(full, q_full).get(full.names[j], 0.0) for j in lock_ids}
 
     names = tuple(model.names[1:])
@@ -318,7 +319,7 @@ def load_robot(
         arr = np.array(pairs, dtype=int).reshape(-1, 2)
         return arr[:, 0].copy(), arr[:, 1].copy()
 
-    _check_inertia(model, names, home_arr if home_arr.size else np.zeros(len(names)), simple, cont, label)
+    check_inertia(model, names, home_arr if home_arr.size else np.zeros(len(names)), simple, cont, label)
 
     # Model order is v-order; joint coordinates follow it.
     order = [model.joints[j].idx_v for j in range(1, model.njoints)]
@@ -348,34 +349,6 @@ def load_robot(
         _q_simple=_pairs(simple),
         _q_cont=_pairs(cont),
     )
-
-
-def _check_inertia(
-    model: pin.Model,
-    names: tuple[str, ...],
-    q: np.ndarray,
-    simple: list[tuple[int, int]],
-    cont: list[tuple[int, int]],
-    label: str,
-) -> None:
-    """Refuse a model whose mass matrix is singular: some joint would move nothing."""
-    q_pin = pin.neutral(model)
-    for iq, iv in simple:
-        q_pin[iq] = q[iv]
-    for iq, iv in cont:
-        q_pin[iq], q_pin[iq + 1] = math.cos(q[iv]), math.sin(q[iv])
-    m = pin.crba(model, model.createData(), q_pin)
-    m = np.triu(m) + np.triu(m, 1).T + np.diag(np.asarray(model.armature))
-    diag = np.diag(m)
-    scale = max(float(np.abs(diag).max()), 1e-300)
-    for j, name in enumerate(names):
-        if not diag[j] > 1e-12 * scale or not math.isfinite(diag[j]):
-            raise JointError(
-                name, f"moves no mass or inertia in {label} (M(q) is singular): check the links it carries"
-            )
-    eig = np.linalg.eigvalsh(m)
-    if not eig.min() > 1e-12 * eig.max():
-        raise RobotError(label, f"the joint-space inertia matrix is singular (eigenvalues {eig.round(12).tolist()})")
 
 
 def _into_limits(value: float, joint: Any) -> float:

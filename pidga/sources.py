@@ -54,6 +54,7 @@ def example_robot(name: str) -> tuple[str, str, tuple[str, ...], dict[str, float
     model_path = erd.getModelPath(sub)
     path = os.path.normpath(os.path.join(model_path, sub))
     xml = read_urdf_file(path)
+    path, xml = _named_robot(name, path, xml, set(erd.ROBOTS))
     posture: dict[str, float] = {}
     if getattr(loader, "srdf_filename", ""):
         srdf = os.path.join(model_path, loader.path, loader.srdf_subpath, loader.srdf_filename)
@@ -102,13 +103,42 @@ def resolve_source(source: str | os.PathLike[str]) -> tuple[str, str, tuple[str,
     return text, xml, dirs, posture
 
 
+#: example-robot-data names whose loader gave another robot, and what pidga loaded instead.
+SUBSTITUTED: dict[str, str] = {}
+
+
+def _named_robot(name: str, path: str, xml: str, known: set[str]) -> tuple[str, str]:
+    """The URDF of the robot ``name`` asks for. example-robot-data 5.0.0's ``ur3`` loader
+    reads ``ur5_robot.urdf``: when the file's ``<robot name>`` is another known robot that
+    ``name`` is no variant of, a sibling ``<name>_robot.urdf`` or ``<name>.urdf`` holding the
+    named robot is loaded instead (said as a warning); with none, the load is refused."""
+    import re
+
+    found = re.search(r"<robot\b[^>]*\bname\s*=\s*[\"']([^\"']+)", xml)
+    inside = found.group(1) if found else ""
+    if not inside or inside == name or inside not in known or name.startswith(inside):
+        return path, xml
+    for candidate in (f"{name}_robot.urdf", f"{name}.urdf"):
+        sibling = os.path.join(os.path.dirname(path), candidate)
+        if os.path.isfile(sibling):
+            text = read_urdf_file(sibling)
+            again = re.search(r"<robot\b[^>]*\bname\s*=\s*[\"']([^\"']+)", text)
+            if again and again.group(1) == name:
+                SUBSTITUTED[name] = (
+                    f"{name}: example-robot-data's loader reads {os.path.basename(path)}, a '{inside}'; "
+                    f"pidga loads {candidate}, the '{name}' itself"
+                )
+                return sibling, text
+    raise RobotError(name, f"example-robot-data's loader gives a '{inside}' ({os.path.basename(path)}), not a '{name}'")
+
+
 def modelling_notes(xml: str, label: str, controlled: Sequence[str], name: str) -> tuple[str, ...]:
     """Where pidga's model departs from the robot's description, one sentence each: a floating
     base (example-robot-data's free flyer, or a URDF ``floating`` joint) held fixed, and mimic
     joints controlled as independent joints."""
     import xml.etree.ElementTree as ET
 
-    notes = []
+    notes = [SUBSTITUTED[name]] if name in SUBSTITUTED else []
     root = ET.fromstring(xml)
     children = {child.get("link") for j in root.findall("joint") if (child := j.find("child")) is not None}
     base = next((link.get("name") for link in root.findall("link") if link.get("name") not in children), "?")

@@ -188,6 +188,14 @@ def _check_xml_numbers(root: ET.Element, source: str) -> None:
                 raise RobotError(source, f'<{kind} {attr}="{text}"> must be three finite numbers')
 
 
+def _largest_moment(link: Any) -> float:
+    inertia = None if link.inertial is None else link.inertial.inertia
+    if inertia is None:
+        return 0.0
+    values = np.abs(np.asarray(inertia, dtype=float))
+    return float(values.max()) if np.all(np.isfinite(values)) else 0.0
+
+
 def check_urdf(urdf: yourdfpy.URDF, source: str = "<urdf string>") -> None:
     """Check a parsed URDF for what would make a wrong or singular model.
 
@@ -220,6 +228,10 @@ def check_urdf(urdf: yourdfpy.URDF, source: str = "<urdf string>") -> None:
             lo, hi = joint.limit.lower, joint.limit.upper
             if joint.type in ("revolute", "prismatic") and lo is not None and hi is not None and lo > hi:
                 raise RobotError(source, f"joint '{joint.name}' has limit lower={lo} > upper={hi}")
+    # Numerical noise is judged against the robot's inertia scale (its largest principal moment),
+    # not the link's own: a -3.5e-8 kg*m^2 eigenvalue on a sensor link of a mobile manipulator is
+    # the URDF's rounding, a real violation on a link that matters is not.
+    noise = 1e-7 * max([_largest_moment(link) for link in robot.links] + [0.0])
     for link in robot.links:
         inertial = link.inertial
         if inertial is None:
@@ -235,7 +247,7 @@ def check_urdf(urdf: yourdfpy.URDF, source: str = "<urdf string>") -> None:
             if not np.all(np.isfinite(inertia)):
                 raise RobotError(source, f"link '{link.name}' has a non-finite inertia")
             eig = np.linalg.eigvalsh(0.5 * (inertia + inertia.T))
-            if eig.min() < -1e-12 * max(1.0, abs(eig).max()):
+            if eig.min() < -1e-12 * max(1.0, abs(eig).max()) - noise:
                 raise RobotError(
                     source,
                     f"link '{link.name}' has an inertia that is not positive semi-definite "
@@ -243,7 +255,7 @@ def check_urdf(urdf: yourdfpy.URDF, source: str = "<urdf string>") -> None:
                 )
             # A rigid body's principal moments obey the triangle inequality (each is at most
             # the sum of the other two), with equality only for a flat body.
-            if eig[2] > eig[0] + eig[1] + 1e-9 * eig[2] + 1e-12:
+            if eig[2] > eig[0] + eig[1] + 1e-9 * eig[2] + 1e-12 + 3 * noise:
                 raise RobotError(
                     source,
                     f"link '{link.name}' has a physically impossible inertia: principal moment {eig[2]:.6g} "

@@ -85,3 +85,27 @@ def test_scale_link_mass_changes_dynamics(arm):
     heavier = pidga.load_robot(pidga.scale_link_mass(arm.urdf_xml, "link2", 2.0))
     q = np.array([0.4, 0.3])
     np.testing.assert_allclose(heavier.mass_matrix(q)[1, 1], 2 * arm.mass_matrix(q)[1, 1], rtol=1e-5)
+
+
+@pytest.mark.filterwarnings("ignore::pidga.PidgaWarning")
+def test_a_link_named_like_a_joint_loads_and_keeps_its_geometry_frames():
+    """example-robot-data's SO-100 has a link and a joint both called 'gripper'."""
+    robot = pidga.load_robot("so100")
+    assert "gripper" not in robot.joint_names and "gripper" in robot.locked
+    assert "gripper" in [f.name for f in robot.full_model.frames if f.type == pin.FrameType.BODY]
+    preset = pidga.robot_preset(robot)
+    assert not pidga.simulate(robot, preset.baseline, preset.task).diverged.any()
+
+
+def test_inertia_round_off_is_tolerated_against_the_robots_scale():
+    """Tiago's antenna link has eigenvalues [-3.5e-8, 3.5e-8, 9.1e-8] kg*m^2: URDF rounding."""
+    robot = pidga.load_robot("tiago_no_hand")
+    assert robot.n > 0
+
+
+def test_example_robot_data_loader_giving_another_robot_is_caught():
+    with pytest.warns(pidga.PidgaWarning, match="a 'ur5'; pidga loads ur3_robot.urdf"):
+        ur3 = pidga.load_robot("ur3")
+    ur5 = pidga.load_robot("ur5")
+    assert ur3.name == "ur3" and ur3.source == "ur3"
+    assert not np.allclose(ur3.mass_matrix(ur3.home), ur5.mass_matrix(ur5.home))
