@@ -27,6 +27,7 @@ COSTS = np.dtype(
         ("first", np.float64, (_K,)),  # integrand at sample 0 (the trapezoid's half weight)
         ("frozen", np.float64, (_K,)),  # sum closed at divergence
         ("peak_torque", np.float64),  # largest |tau| [N*m or N]
+        ("peak_velocity", np.float64),  # largest |v| [rad/s or m/s]
         ("excursion", np.float64),  # largest (q - q_final) * sign(step) [rad or m]
     ]
 )
@@ -77,9 +78,11 @@ def mask(cfg) -> int:  # pragma: no cover - compiled
 
 
 @njit(cache=True, nogil=True, error_model="numpy", inline="always")
-def accumulate(c, on: int, e: float, tau: float, q: float, g, t: float, first: bool) -> None:  # pragma: no cover
-    """Add the sample at time ``t`` (error ``e``, torque ``tau``, position ``q``) to ``c``;
-    ``on`` is :func:`mask`."""
+def accumulate(
+    c, on: int, e: float, tau: float, q: float, v: float, g, t: float, first: bool
+) -> None:  # pragma: no cover
+    """Add the sample at time ``t`` (error ``e``, torque ``tau``, position ``q``, velocity
+    ``v``) to ``c``; ``on`` is :func:`mask`."""
     for i in range(_K):
         if on & (1 << i):
             f = integrand(i, e, tau, t)
@@ -89,6 +92,9 @@ def accumulate(c, on: int, e: float, tau: float, q: float, g, t: float, first: b
     a = abs(tau)
     if a > c.peak_torque:
         c.peak_torque = a
+    w = abs(v)
+    if w > c.peak_velocity:
+        c.peak_velocity = w
     x = (q - g.final_reference) * g.step_sign
     if x > c.excursion:
         c.excursion = x

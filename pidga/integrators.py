@@ -144,7 +144,7 @@ def _sample_row(
             r.tau = s.applied
             r.e = e
             r.u = c.torque
-        accumulate(s.costs, cfg.costs, e, s.applied, s.q, jp.goal, t, k == 0)
+        accumulate(s.costs, cfg.costs, e, s.applied, s.q, vj, jp.goal, t, k == 0)
         tau[b, j] = applied_torque(s.applied, vj, jp.plant, cfg.plant)
 
 

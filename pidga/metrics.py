@@ -15,6 +15,8 @@ from typing import TYPE_CHECKING
 import numpy as np
 from numba import njit
 
+from .diagnostics import unsettled
+
 if TYPE_CHECKING:
     from .simulate import SimResult
 
@@ -143,6 +145,11 @@ _PER_JOINT = (
     "itse",
     "effort",
     "peak_torque",
+    "effort_limit",
+    "saturated",
+    "peak_velocity",
+    "velocity_limit",
+    "velocity_ratio",
     "overshoot",
     "steady_state_error",
     "rise_time",
@@ -158,7 +165,11 @@ class Metrics:
         ise, iae, itae, itse: Integral error costs (see the functions of the same names), or
             ``None`` where the simulation was told not to accumulate them.
         effort: ``int tau^2 dt``, or ``None``.
-        peak_torque: Largest ``|tau|`` [N*m or N].
+        peak_torque: Largest ``|tau|`` [N*m or N]; ``effort_limit`` the URDF's (``inf``: none).
+        saturated: Fraction of the samples with the torque at the effort limit, or ``None``
+            if not recorded.
+        peak_velocity: Largest ``|v|`` [rad/s or m/s]; ``velocity_limit`` the URDF's (``inf``:
+            none); ``velocity_ratio`` their ratio (above 1: the limit was exceeded).
         overshoot: Percent overshoot [%].
         steady_state_error: ``|e|`` at the end of the horizon [rad or m].
         rise_time: 10-90 % rise time [s] (``inf``: never reached), or ``None`` if not recorded.
@@ -179,6 +190,12 @@ class Metrics:
     settling_time: np.ndarray | None
     diverged: np.ndarray
     joint_names: tuple[str, ...]
+    effort_limit: np.ndarray | None = None
+    saturated: np.ndarray | None = None
+    peak_velocity: np.ndarray | None = None
+    velocity_limit: np.ndarray | None = None
+    velocity_ratio: np.ndarray | None = None
+    step: np.ndarray | None = None
 
     def row(self, index: int) -> dict[str, object]:
         """JSON-friendly metrics of one individual: totals and a dict per joint.
@@ -199,6 +216,8 @@ class Metrics:
             for key in _PER_JOINT:
                 value = getattr(self, key)
                 entry[key] = None if value is None else clean(value[index, j])
+            if self.step is not None and entry["steady_state_error"] is not None:
+                entry["settled"] = not unsettled(entry["steady_state_error"], float(self.step[j]))
             per_joint[name] = entry
         diverged = bool(self.diverged[index])
         totals = {name: total(getattr(self, name)) for name in ("ise", "iae", "itae", "itse")}
@@ -229,6 +248,17 @@ def compute_metrics(result: SimResult) -> Metrics:
         r = np.broadcast_to(result.q_ref[-1], y0.shape)
         rise = rise_time(result.t, result.q, y0, r)
         settle = settling_time(result.t, result.q, y0, r)
+    shape = result.peak_tau.shape
+    effort = velocity = ratio = saturated = None
+    if result.effort_limit is not None:
+        effort = np.broadcast_to(result.effort_limit, shape)
+        if result.tau is not None:
+            at_limit = np.abs(result.tau) >= (1.0 - 1e-9) * effort[:, None, :]
+            saturated = at_limit.mean(axis=1)
+    if result.velocity_limit is not None and result.peak_velocity is not None:
+        velocity = np.broadcast_to(result.velocity_limit, shape)
+        with np.errstate(divide="ignore", invalid="ignore"):
+            ratio = np.where(np.isfinite(velocity), result.peak_velocity / velocity, 0.0)
     return Metrics(
         ise=result.integrals.get("ise"),
         iae=result.integrals.get("iae"),
@@ -242,4 +272,10 @@ def compute_metrics(result: SimResult) -> Metrics:
         settling_time=settle,
         diverged=result.diverged,
         joint_names=result.joint_names,
+        effort_limit=effort,
+        saturated=saturated,
+        peak_velocity=result.peak_velocity,
+        velocity_limit=velocity,
+        velocity_ratio=ratio,
+        step=np.asarray(result.step, dtype=float),
     )

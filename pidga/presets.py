@@ -42,6 +42,8 @@ PAPER_GA = (97.47, 98.05, 13.46, 98.52, 70.24, 12.15)
 #: Every gain the paper reports lies in [0, 100].
 PAPER_BOUNDS = (0.0, 100.0)
 
+#: Smallest default step [s] :func:`default_dt` picks.
+MIN_DEFAULT_DT = 1e-6
 #: Closed-loop bandwidth [rad/s] of the default gains for robots without a preset.
 DEFAULT_BANDWIDTH = 10.0
 
@@ -124,17 +126,31 @@ def default_bounds(robot: Robot, q: np.ndarray | None = None, factor: float = 5.
     return np.zeros_like(upper), upper
 
 
+def default_dt(robot: Robot, gains: Gains, q: np.ndarray) -> float:
+    """The default physics step [s]: 1 ms, unless ``gains`` on ``robot`` at ``q`` are unstable
+    at 1 ms under semi-implicit Euler (:func:`pidga.diagnostics.stable_dt`: typically URDF joint
+    damping on a light joint, integrated explicitly: xarm7's joint7, 2 N*m*s/rad on
+    1.4e-4 kg*m^2), then the round step below half the stable one (at least 1 us)."""
+    from .diagnostics import stable_dt, suggest_dt
+
+    box = np.stack([gains.kp[0], gains.ki[0], gains.kd[0]], axis=1)
+    limit = stable_dt(robot, q, box)
+    return PAPER_DT if limit >= PAPER_DT else max(suggest_dt(limit), MIN_DEFAULT_DT)
+
+
 def robot_preset(robot: Robot, task: Task | None = None) -> Preset:
     """Documented defaults for any robot: :func:`default_task`, :func:`default_gains`,
-    :func:`default_bounds`."""
+    :func:`default_bounds`, :func:`default_dt`."""
     task = task or default_task(robot)
     lower, upper = default_bounds(robot, task.q0)
+    baseline = default_gains(robot, task.q0)
     return Preset(
         name=robot.source,
         robot=robot,
         task=task,
-        baseline=default_gains(robot, task.q0),
+        baseline=baseline,
         baseline_label="default",
         lower=lower,
         upper=upper,
+        dt=default_dt(robot, baseline, task.q0),
     )

@@ -110,6 +110,8 @@ def task_dict(task: Task, sim: SimConfig) -> dict[str, Any]:
             "q0": task.q0,
             "target": getattr(reference, "target", None),
             "reference": type(reference).__name__,
+            "move_time": getattr(reference, "move_time", None),
+            "description": task.describe(),
             "duration": task.duration,
             "dt": sim.dt,
             "integrator": sim.integrator,
@@ -134,6 +136,7 @@ def tune_result_dict(result: TuneResult) -> dict[str, Any]:
             "interrupted": result.interrupted,
             "optimizer": result.optimizer,
             "elapsed": result.elapsed,
+            "warnings": list(result.warnings),
             "history": {
                 "best": ga.best,
                 "mean": ga.mean,

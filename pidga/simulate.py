@@ -102,6 +102,8 @@ class SimResult:
         dt: Physics step [s].
         command: The controller's output (after saturation, before delay and actuator)
             ``(B, T, n)``, or ``None``; equal to ``tau`` in the ideal loop.
+        peak_velocity: ``(B, n)`` largest |v| [rad/s or m/s] (``None`` where not tracked).
+        velocity_limit, effort_limit: The robot's limits ``(n,)`` (``inf``: none), or ``None``.
     """
 
     t: np.ndarray
@@ -121,6 +123,9 @@ class SimResult:
     joint_names: tuple[str, ...]
     dt: float
     command: np.ndarray | None = None
+    peak_velocity: np.ndarray | None = None
+    velocity_limit: np.ndarray | None = None
+    effort_limit: np.ndarray | None = None
 
     @property
     def batch(self) -> int:
@@ -191,6 +196,9 @@ def _result(r: Rollout) -> SimResult:
         diverged_time=r.individuals["diverged_time"].copy(),
         integrals=integrals,
         peak_tau=costs["peak_torque"].copy(),
+        peak_velocity=costs["peak_velocity"].copy(),
+        velocity_limit=np.asarray(r.robot.velocity_limit, dtype=float),
+        effort_limit=np.asarray(r.robot.effort_limit, dtype=float),
         final_error=error,
         peak_excursion=np.maximum(costs["excursion"], 0.0),
         step=r.step_vector,

@@ -33,6 +33,8 @@ from .simulate import SimConfig, SimResult, simulate
 from .task import Task
 
 METRICS = ("ise", "iae", "itae", "itse")
+#: Default weight of the velocity-limit penalty (see :class:`Objective`).
+VELOCITY_WEIGHT = 100.0
 
 
 @dataclass(frozen=True)
@@ -40,7 +42,13 @@ class Objective:
     """The cost a tuner minimises, from a simulation of B individuals.
 
     ``cost = sum_j metric_j + effort_weight * sum_j int tau_j^2 dt
-    + overshoot_weight * sum_j overshoot_j[%]``.
+    + overshoot_weight * sum_j overshoot_j[%]
+    + velocity_weight * sum_j max(0, peak|v_j| / vlimit_j - 1)``.
+
+    The last term keeps the joints within their URDF velocity limits (joints without one are
+    free): a penalty, not yet a constraint, but heavy enough (100 per 100 % over the limit, by
+    default) that any gains within the limits beat gains outside them on every robot whose
+    tracking cost is below that.
     A diverged individual costs ``divergence_penalty * (2 - t_div / T)``: finite, worse than
     any sane controller, and lower the longer it survived, so selection still prefers the
     better of two failures.
@@ -49,12 +57,14 @@ class Objective:
         metric: ``"ise"`` (the paper's eq. 5), ``"iae"``, ``"itae"`` or ``"itse"``.
         effort_weight: Weight of the control effort [1/(N^2*m^2*s) in cost units].
         overshoot_weight: Weight per percent of overshoot.
+        velocity_weight: Weight of the relative excess over the URDF velocity limits (0: off).
         divergence_penalty: Scale of the cost of a diverged individual.
     """
 
     metric: str = "ise"
     effort_weight: float = 0.0
     overshoot_weight: float = 0.0
+    velocity_weight: float = VELOCITY_WEIGHT
     divergence_penalty: float = 1e6
 
     def __post_init__(self) -> None:
@@ -62,6 +72,7 @@ class Objective:
             raise ConfigError("objective", f"must be one of {', '.join(METRICS)}, got '{self.metric}'")
         real(self, "effort_weight", low=0.0)
         real(self, "overshoot_weight", low=0.0)
+        real(self, "velocity_weight", low=0.0)
         real(self, "divergence_penalty", low=0.0, open_low=True)
 
     @property
@@ -78,6 +89,11 @@ class Objective:
             size = np.maximum(np.abs(result.step), 1e-9)
             pct = np.where(np.abs(result.step) > 1e-9, 100.0 * result.peak_excursion / size, 0.0)
             cost = cost + self.overshoot_weight * pct.sum(axis=1)
+        if self.velocity_weight > 0 and result.peak_velocity is not None and result.velocity_limit is not None:
+            limit = np.asarray(result.velocity_limit, dtype=float)
+            with np.errstate(divide="ignore", invalid="ignore"):
+                excess = np.where(np.isfinite(limit), np.maximum(result.peak_velocity / limit - 1.0, 0.0), 0.0)
+            cost = cost + self.velocity_weight * excess.sum(axis=1)
         survived = result.diverged_time / result.duration
         penalty = self.divergence_penalty * (2.0 - survived)
         cost = np.where(result.diverged | ~np.isfinite(cost), penalty, cost)
@@ -164,6 +180,8 @@ class TuneResult:
         interrupted: Stopped by SIGINT/SIGTERM: ``best`` is the best so far.
         optimizer: Name of the optimizer (``"ga"``).
         written: Files the run wrote (results, figures).
+        warnings: What the user must know before trusting the gains, one line each
+            (:mod:`pidga.diagnostics`).
     """
 
     best: Evaluation
@@ -175,6 +193,7 @@ class TuneResult:
     interrupted: bool = False
     optimizer: str = "ga"
     written: tuple[Path, ...] = ()
+    warnings: tuple[str, ...] = ()
 
     @property
     def gains(self) -> Gains:
@@ -295,6 +314,7 @@ def tune(
     baselines = {preset.baseline_label: preset.baseline} if baselines is None else baselines
     labels = ["tuned", *baselines]
     evaluated = evaluate(robot, task, Gains.stack([best_gains, *baselines.values()]), config, labels)
+    notes = _diagnose(robot, task, config, history, evaluated) if opt.generation else []
     result = TuneResult(
         best=evaluated[0],
         baselines=tuple(evaluated[1:]),
@@ -305,9 +325,27 @@ def tune(
         elapsed=history.elapsed + (time.monotonic() - finishing) if opt.generation else time.monotonic() - start,
         interrupted=interrupted,
         optimizer=opt.name,
+        warnings=tuple(notes),
     )
     written = run.finish(result, opt, robot, config, task)
     return replace(result, written=tuple(written)) if written else result
+
+
+def _diagnose(
+    robot: Robot, task: Task, config: TuneConfig, history: OptimizerResult, evaluated: list[Evaluation]
+) -> list[str]:
+    """The run's warnings: a first generation that all diverged, gains on their bounds, and
+    what each evaluated gain set does wrong."""
+    from . import diagnostics
+
+    steps = task.reference.sample(np.array([task.duration]))[0][0] - task.q0
+    notes = diagnostics.first_generation(
+        float(history.best[0]), config.objective.divergence_penalty, robot, task.q0, config.upper, config.sim.dt
+    )
+    notes += diagnostics.bound_warnings(robot.joint_names, history.x, config.lower, config.upper)
+    for ev in evaluated:
+        notes += diagnostics.run_warnings(ev.label, ev.metrics, steps)
+    return notes
 
 
 def new_ga(config: TuneConfig) -> Optimizer:

@@ -14,6 +14,7 @@ import numpy as np
 import pytest
 
 import pidga
+from pidga.task import step_task
 
 GOLDEN = np.load(Path(__file__).parent / "data" / "golden_sim.npz")
 CASES = sorted({key.split("/")[0] for key in GOLDEN.files})
@@ -22,7 +23,7 @@ CASES = sorted({key.split("/")[0] for key in GOLDEN.files})
 def _setup(name: str):
     robot_name = name.split("_")[0]
     robot = pidga.paper_robot() if robot_name == "paper" else pidga.load_robot(robot_name)
-    task = pidga.paper_task() if robot_name == "paper" else pidga.default_task(robot, duration=1.0)
+    task = pidga.paper_task() if robot_name == "paper" else step_task(robot, duration=1.0)
     options = {
         "paper_euler_filter_period": dict(derivative_filter=0.02, control_period=0.002),
         "paper_rk4_filter_period": dict(derivative_filter=0.02, control_period=0.002),

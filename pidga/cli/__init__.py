@@ -1,7 +1,9 @@
 """The ``pidga`` command line: a thin layer over the library, one module per command.
 
 Every user mistake becomes one line on stderr, ``pidga: error: ...``, and exit code 2;
-``--debug`` shows the traceback instead. Shared option parsing lives in
+``--debug`` shows the traceback instead. Exit code 1 is ``pidga verify``'s FAIL; 3
+(:data:`NOTHING_STABLE`) a run in which no gain set stayed stable (the tuned gains diverged,
+or the simulated ones did); 130/143 an interrupted run. Shared option parsing lives in
 :mod:`pidga.cli.options`; each command (``simulate``, ``tune``, ``reproduce``, ``view``) has
 its module with an ``add_parser`` and a ``run``.
 """
@@ -15,7 +17,11 @@ from typing import NoReturn
 
 from .. import __version__
 from ..exceptions import PidgaError
-from . import compare, export, reproduce, simulate, tune, verify, view
+
+#: Exit code of a run in which nothing stayed stable.
+NOTHING_STABLE = 3
+
+from . import compare, export, reproduce, simulate, tune, verify, view  # noqa: E402
 
 __all__ = ["build_parser", "main"]
 

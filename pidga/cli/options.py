@@ -26,7 +26,7 @@ from ..presets import PAPER_URDF, Preset, paper_preset, robot_preset
 from ..robot import load_robot
 from ..sensors import SensorConfig
 from ..simulate import INTEGRATORS, SimConfig
-from ..task import Task
+from ..task import Task, retarget
 
 _OPS = {ast.Add: operator.add, ast.Sub: operator.sub, ast.Mult: operator.mul, ast.Div: operator.truediv}
 
@@ -244,15 +244,16 @@ def resolve_problem(args: argparse.Namespace) -> Problem:
             raise ConfigError(
                 field, f"needs {robot.n} values for joints {', '.join(robot.joint_names)}, got {len(values)}"
             )
-    duration = parse_number(args.duration, "--duration") if args.duration is not None else base.duration
-    if duration <= 0:
+    duration = parse_number(args.duration, "--duration") if args.duration is not None else None
+    if duration is not None and duration <= 0:
         raise ConfigError("--duration", f"must be > 0 [s], got {duration}")
+    task = retarget(robot, base, q0, target, duration)
+    duration = task.duration
     dt = parse_number(args.dt, "--dt") if args.dt is not None else preset.dt
     if dt <= 0:
         raise ConfigError("--dt", f"must be > 0 [s], got {dt}")
     if dt > duration:
         raise ConfigError("--dt", f"{dt} s is longer than the duration {duration} s")
-    task = Task.step(q0, target, duration)
     task.check(robot)
     period_text = option(args, "control_period", d)
     period = parse_number(period_text, "--control-period") if period_text is not None else None

@@ -60,6 +60,7 @@ TUNE_DEFAULTS: dict[str, Any] = {
     "objective": "ise",
     "effort_weight": "0",
     "overshoot_weight": "0",
+    "velocity_weight": "100",
     "baseline": None,
     "baseline_from": None,
     "seed_population": False,
@@ -123,6 +124,10 @@ def add_ga_options(p: argparse.ArgumentParser) -> None:
     o.add_argument("--objective", choices=METRICS, help="integral error cost (default ise, the paper's)")
     o.add_argument("--effort-weight", help="weight of int tau^2 dt added to the cost (default 0)")
     o.add_argument("--overshoot-weight", help="weight per percent overshoot added to the cost (default 0)")
+    o.add_argument(
+        "--velocity-weight",
+        help="penalty per 100 %% over the URDF velocity limits, summed over joints (default 100; 0: off)",
+    )
     o.add_argument(
         "--bounds",
         help="gain bounds: LOW:HIGH for all, or kp=LOW:HIGH,ki=...,kd=... "
@@ -240,6 +245,7 @@ def tune_config_from(
         metric=str(option(args, "objective", defaults)),
         effort_weight=parse_number(option(args, "effort_weight", defaults), "--effort-weight"),
         overshoot_weight=parse_number(option(args, "overshoot_weight", defaults), "--overshoot-weight"),
+        velocity_weight=parse_number(option(args, "velocity_weight", defaults), "--velocity-weight"),
     )
     ga = ga_config_from(args, defaults)
     return TuneConfig(

@@ -4,11 +4,14 @@ from __future__ import annotations
 
 import argparse
 import json
+import sys
 from typing import Any
 
+from ..diagnostics import run_warnings
 from ..metrics import compute_metrics
-from ..results import task_dict
+from ..results import jsonable, task_dict
 from ..simulate import simulate
+from . import NOTHING_STABLE
 from .options import add_problem_options, parse_gains, resolve_problem
 from .tables import format_table
 
@@ -19,6 +22,8 @@ def run(args: argparse.Namespace) -> int:
     robot = problem.preset.robot
     result = simulate(robot, gains, problem.task, problem.controller, problem.sim)
     metrics = compute_metrics(result)
+    label = "baseline " + problem.preset.baseline_label if args.gains is None else "given gains"
+    notes = run_warnings(label, metrics.row(0), result.step)
     if args.json:
         row = metrics.row(0)
         out = {
@@ -30,14 +35,14 @@ def run(args: argparse.Namespace) -> int:
             "diverged_time": float(result.diverged_time[0]) if result.diverged[0] else None,
             "metrics": row["joints"],
             "task": task_dict(problem.task, problem.sim),
+            "warnings": notes,
         }
-        print(json.dumps(out, indent=2))
+        print(json.dumps(jsonable(out), indent=2))
     else:
-        label = "baseline " + problem.preset.baseline_label if args.gains is None else "given gains"
-        print(
-            format_table(metrics, 0, f"{robot.name}: {label}, {problem.task.duration:g} s at dt={problem.sim.dt:g} s")
-        )
-    return 0
+        print(format_table(metrics, 0, f"{robot.name}: {label}; {problem.task.describe()} at dt={problem.sim.dt:g} s"))
+    for note in notes:
+        print(f"pidga: warning: {note}", file=sys.stderr)
+    return NOTHING_STABLE if result.diverged[0] else 0
 
 
 def add_parser(sub: Any) -> None:

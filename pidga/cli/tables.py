@@ -15,18 +15,22 @@ def format_table(metrics: Metrics, index: int, title: str) -> str:
     return format_rows([("", row)], title)
 
 
-def _fmt(x: Any) -> str:
-    if x is None:
-        return "never"
-    if isinstance(x, float) and not math.isfinite(x):
-        return "never"
+def _fmt(x: Any, col: str = "") -> str:
+    if x is None or (isinstance(x, float) and not math.isfinite(x)):
+        return "none" if col.endswith("limit") else "never"
     return f"{x:.4g}"
 
 
 def format_rows(rows: Sequence[tuple[str, dict[str, Any]]], title: str) -> str:
     """Per-joint metrics of several labelled gain sets, one table."""
-    cols = ("ise", "iae", "overshoot", "rise_time", "settling_time", "steady_state_error", "peak_torque")
-    heads = ("ISE", "IAE", "overshoot %", "rise s", "settle s", "ss error", "peak |tau|")
+    cols = (
+        "ise", "iae", "overshoot", "rise_time", "settling_time", "steady_state_error", "peak_torque", "effort_limit",
+        "peak_velocity", "velocity_limit",
+    )  # fmt: skip
+    heads = (
+        "ISE rad2s", "IAE rad*s", "overshoot %", "rise s", "settle s", "ss err rad", "peak|tau|",
+        "tau limit", "peak|v|", "v limit",
+    )  # fmt: skip
     first_joints = rows[0][1]["joints"]
     label_w = max([5] + [len(label) for label, _ in rows])
     width = max(8, *(len(j) for j in first_joints))
@@ -36,11 +40,13 @@ def format_rows(rows: Sequence[tuple[str, dict[str, Any]]], title: str) -> str:
     for label, row in rows:
         for name, entry in row["joints"].items():
             prefix = f"{label:<{label_w}} " if len(rows) > 1 or label else ""
-            lines.append(prefix + f"{name:<{width}} " + " ".join(f"{_fmt(entry[c]):>11}" for c in cols))
+            lines.append(prefix + f"{name:<{width}} " + " ".join(f"{_fmt(entry.get(c), c):>11}" for c in cols))
         prefix = f"{label:<{label_w}} " if len(rows) > 1 or label else ""
         if row["diverged"]:
             until = row.get("ise_until_divergence")
             lines.append(prefix + f"DIVERGED (stopped; ISE until then {_fmt(until)}, not a cost to compare)")
         else:
-            lines.append(prefix + f"total ISE {_fmt(row['ise'])}   IAE {_fmt(row['iae'])}   ok")
+            loose = [name for name, entry in row["joints"].items() if entry.get("settled") is False]
+            state = "ok" if not loose else "NOT SETTLED: " + ", ".join(loose)
+            lines.append(prefix + f"total ISE {_fmt(row['ise'])}   IAE {_fmt(row['iae'])}   {state}")
     return "\n".join(lines)

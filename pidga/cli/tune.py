@@ -19,6 +19,7 @@ import numpy as np
 from ..checkpoint import RUN_ONLY, load_checkpoint
 from ..exceptions import ConfigError
 from ..run import Run
+from . import NOTHING_STABLE
 from .options import (
     PROBLEM_DEFAULTS,
     Problem,
@@ -189,6 +190,8 @@ def run(args: argparse.Namespace, parser: argparse.ArgumentParser) -> int:
         print(json.dumps(tuning.payload(result, config, problem.task), indent=2))
     else:
         print_tune_report(result, problem, written)
+    for note in result.warnings:
+        print(f"pidga: warning: {note}", file=sys.stderr)
     if (getattr(args, "view", None) or html) and not result.interrupted:
         from .view import show
 
@@ -202,6 +205,9 @@ def run(args: argparse.Namespace, parser: argparse.ArgumentParser) -> int:
             file=sys.stderr,
         )
         return tuning.interrupts.exit_code
+    if result.best.metrics.get("diverged"):
+        print("pidga: error: no gain set stayed stable: the tuned gains diverged too", file=sys.stderr)
+        return NOTHING_STABLE
     return 0
 
 
