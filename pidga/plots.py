@@ -7,6 +7,7 @@ torques (Fig. 7), and the GA's convergence curve.
 from __future__ import annotations
 
 import io
+import math
 from collections.abc import Sequence
 from dataclasses import dataclass
 from pathlib import Path
@@ -53,24 +54,42 @@ def _pyplot() -> Any:
 
 _KINDS = {
     "q": ("Joint position", "q [rad]"),
+    "v": ("Joint velocity", "v [rad/s]"),
     "e": ("Tracking error", "e = q_ref - q [rad]"),
     "tau": ("Control torque", "tau [N m]"),
 }
+#: The URDF limit drawn on each kind of panel (both signs).
+_LIMITS = {"v": "velocity_limit", "tau": "effort_limit"}
 
 
 def plot_joints(runs: Sequence[Run], kind: str, title: str | None = None) -> Figure:
-    """One panel per joint of ``q`` (with the reference), ``e`` or ``tau`` over time."""
+    """One panel per joint of ``q`` or ``v`` (with the reference), ``e`` or ``tau`` over time;
+    velocity and torque panels draw the URDF limits. Many joints are laid out in a grid (up
+    to three columns), so a 15-joint robot stays a readable page."""
     if kind not in _KINDS:
         raise PidgaError(f"plot kind must be one of {', '.join(_KINDS)}, got '{kind}'")
     plt = _pyplot()
     first = runs[0].result
     n = len(first.joint_names)
-    fig, axes = plt.subplots(n, 1, figsize=(8, 2.2 * n + 0.8), sharex=True, squeeze=False)
+    cols = 1 if n <= 4 else 2 if n <= 8 else 3
+    rows = math.ceil(n / cols)
+    fig, grid = plt.subplots(
+        rows, cols, figsize=(8 if cols == 1 else 5 * cols, 2.0 * rows + 0.9), sharex=True, squeeze=False
+    )
+    axes = grid.reshape(-1, 1)
+    for k in range(n, rows * cols):  # an empty slot: the panel above it carries the time axis
+        axes[k, 0].set_visible(False)
+        axes[k - cols, 0].xaxis.set_tick_params(labelbottom=True)
+        axes[k - cols, 0].set_xlabel("t [s]")
     name, ylabel = _KINDS[kind]
+    limits = getattr(first, _LIMITS.get(kind, ""), None)
     for j in range(n):
         ax = axes[j, 0]
-        if kind == "q":
-            ax.plot(first.t, first.q_ref[:, j], "k--", lw=1.2, label="reference")
+        if kind in ("q", "v"):
+            ax.plot(first.t, (first.q_ref if kind == "q" else first.v_ref)[:, j], "k--", lw=1.2, label="reference")
+        if limits is not None and np.isfinite(limits[j]):
+            for sign in (1.0, -1.0):
+                ax.axhline(sign * limits[j], color="r", ls=":", lw=1.0, label="URDF limit" if sign > 0 else None)
         for run in runs:
             data = getattr(run.result, kind)
             if data is None:
@@ -79,13 +98,16 @@ def plot_joints(runs: Sequence[Run], kind: str, title: str | None = None) -> Fig
         ax.set_ylabel(f"{first.joint_names[j]}\n{ylabel}", fontsize=8)
         ax.grid(True, alpha=0.3)
     axes[0, 0].legend(loc="best", fontsize=8)
-    axes[-1, 0].set_xlabel("t [s]")
+    for ax in grid[-1, :]:
+        ax.set_xlabel("t [s]")
     fig.suptitle(title or name)
     fig.tight_layout()
     return fig
 
 
-def plot_convergence(ga: GAResult, title: str = "GA convergence") -> Figure:
+def plot_convergence(
+    ga: GAResult, title: str = "GA convergence", ylabel: str = "cost: ISE summed over joints [rad^2 s]"
+) -> Figure:
     """Best, mean and worst cost per generation (log scale), with the convergence generation."""
     plt = _pyplot()
     fig, ax = plt.subplots(figsize=(8, 4))
@@ -96,7 +118,7 @@ def plot_convergence(ga: GAResult, title: str = "GA convergence") -> Figure:
     what = "converged" if ga.converged else f"stopped: {ga.stop_reason}; last improvement"
     ax.axvline(ga.converged_generation, color="k", ls=":", lw=1, label=f"{what} (gen {ga.converged_generation})")
     ax.set_xlabel("generation")
-    ax.set_ylabel("cost")
+    ax.set_ylabel(ylabel)
     ax.grid(True, which="both", alpha=0.3)
     ax.legend(fontsize=8)
     ax.set_title(title)
@@ -137,12 +159,14 @@ def save_figure(fig: Figure, path: str | Path) -> Path:
 
 
 def save_report_figures(out_dir: str | Path, runs: Sequence[Run], ga: GAResult | None = None) -> list[Path]:
-    """Write ``joint_angles.png``, ``errors.png``, ``torques.png`` and ``convergence.png``."""
+    """Write ``joint_angles.png``, ``velocities.png``, ``errors.png``, ``torques.png`` and
+    ``convergence.png``."""
     out = Path(out_dir)
     paths = [
         save_figure(plot_joints(runs, "q", "Joint angles and reference"), out / "joint_angles.png"),
+        save_figure(plot_joints(runs, "v", "Joint velocities and URDF limits"), out / "velocities.png"),
         save_figure(plot_joints(runs, "e", "Tracking errors"), out / "errors.png"),
-        save_figure(plot_joints(runs, "tau", "Control torques"), out / "torques.png"),
+        save_figure(plot_joints(runs, "tau", "Control torques and effort limits"), out / "torques.png"),
     ]
     if ga is not None:
         paths.append(save_figure(plot_convergence(ga), out / "convergence.png"))

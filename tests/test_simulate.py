@@ -5,6 +5,7 @@ import pytest
 from paper_model import reference_ise
 
 import pidga
+from pidga.task import step_task
 from pidga.presets import PAPER_GA, PAPER_PID1, PAPER_Q0, PAPER_TARGET
 
 
@@ -127,7 +128,7 @@ def test_unstable_gains_diverge_with_finite_results(arm):
 
 
 def test_saturation_clips_at_effort_limit(ur5):
-    task = pidga.default_task(ur5)
+    task = step_task(ur5)  # a step saturates; the default smooth move need not
     big = pidga.Gains(kp=np.full((1, 6), 5000.0), ki=np.zeros((1, 6)), kd=np.full((1, 6), 50.0))
     res = pidga.simulate(ur5, big, task)
     assert np.all(np.abs(res.tau) <= ur5.effort_limit + 1e-9)
@@ -135,7 +136,7 @@ def test_saturation_clips_at_effort_limit(ur5):
 
 
 def test_anti_windup_reduces_overshoot_when_saturated(ur5):
-    task = pidga.default_task(ur5)
+    task = step_task(ur5)
     g = pidga.default_gains(ur5)
     g = pidga.Gains(kp=g.kp, ki=g.ki * 5, kd=g.kd)
     with_aw = pidga.compute_metrics(pidga.simulate(ur5, g, task))
