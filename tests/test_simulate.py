@@ -5,8 +5,8 @@ import pytest
 from paper_model import reference_ise
 
 import pidga
-from pidga.task import step_task
 from pidga.presets import PAPER_GA, PAPER_PID1, PAPER_Q0, PAPER_TARGET
+from pidga.task import step_task
 
 
 @pytest.fixture(scope="module")
