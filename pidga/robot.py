@@ -19,6 +19,7 @@ import numpy as np
 import pinocchio as pin
 
 from .exceptions import JointError, PidgaWarning, RobotError
+from .model_urdf import from_pinocchio
 from .pinmodel import check_inertia, distinct_frame_names
 from .sources import joint_positions, modelling_notes, resolve_source
 from .urdf import CONTROLLABLE_TYPES, captured_stderr, check_urdf, joint_table, parse_urdf
@@ -73,6 +74,8 @@ class Robot:
         package_dirs: Folders where ``package://`` mesh paths resolve.
         warnings: What pidga does differently from the robot's own description (a floating
             base held fixed, mimic joints controlled on their own), one sentence each.
+        geometry: ``(visual, collision)`` Pinocchio geometry models given with a Pinocchio
+            model (then ``full_model`` is that model), or ``None``: from the URDF.
     """
 
     name: str
@@ -92,6 +95,7 @@ class Robot:
     locked: Mapping[str, float]
     package_dirs: tuple[str, ...] = ()
     warnings: tuple[str, ...] = ()
+    geometry: tuple[Any, Any] | None = field(default=None, repr=False)
     _q_simple: tuple[np.ndarray, np.ndarray] = field(default=(np.zeros(0, int), np.zeros(0, int)), repr=False)
     _q_cont: tuple[np.ndarray, np.ndarray] = field(default=(np.zeros(0, int), np.zeros(0, int)), repr=False)
 
@@ -212,16 +216,24 @@ class Robot:
 
 
 def load_robot(
-    source: str | os.PathLike[str] | RobotSpec,
+    source: Any,
     joints: Sequence[str] | None = None,
     locked: Mapping[str, float] | None = None,
     home: Sequence[float] | None = None,
+    *,
+    package_dirs: Sequence[str | os.PathLike[str]] | None = None,
+    visual_model: Any = None,
+    collision_model: Any = None,
 ) -> Robot:
-    """Load a robot from a URDF path, URDF text, or an example-robot-data name.
+    """Load a robot from a URDF path or text, an example-robot-data name, or Pinocchio objects.
 
     Args:
         source: A path to a ``.urdf`` file, URDF XML text, the name of a robot that
-            example-robot-data ships (``"ur5"``, ``"panda"``, ...), or a :class:`RobotSpec`.
+            example-robot-data ships (``"ur5"``, ``"panda"``, ...), a :class:`RobotSpec`, a
+            ``pinocchio.Model`` or a ``pinocchio.RobotWrapper`` (written out as its URDF,
+            :mod:`pidga.model_urdf`; its geometry, or ``visual_model``/``collision_model``,
+            is what the viewer draws: a bare model works everywhere but there).
+        package_dirs: Folders where ``package://`` mesh paths resolve (default: beside the file).
         joints: Joints to control. Default: every revolute, continuous and prismatic joint
             except gripper joints (names containing "finger" or "gripper").
         locked: Positions [rad or m] of joints that are not controlled. Default: the home pose.
@@ -232,15 +244,20 @@ def load_robot(
         JointError: A joint named in ``joints`` or ``locked`` is not in the model or cannot be
             controlled.
     """
-    package_dirs: tuple[str, ...]
+    dirs: tuple[str, ...]
+    display, geometry, posture = None, None, {}
     if isinstance(source, RobotSpec):
-        label, xml, package_dirs = source.source, source.urdf_xml, source.package_dirs
+        label, xml, dirs = source.source, source.urdf_xml, source.package_dirs
         joints = source.joints if joints is None else joints
         locked = dict(source.locked) if locked is None else locked
         home = source.home if home is None else home
-        posture: dict[str, float] = {}
+    elif isinstance(source, (str, os.PathLike)):
+        label, xml, dirs, posture = resolve_source(source)
     else:
-        label, xml, package_dirs, posture = resolve_source(source)
+        label, xml, display, geometry = from_pinocchio(source, visual_model, collision_model)
+        dirs = ()
+    if package_dirs is not None:
+        dirs = tuple(str(d) for d in package_dirs)
     urdf = parse_urdf(xml, label)
     check_urdf(urdf, label)
     table = joint_table(urdf)
@@ -333,7 +350,7 @@ def load_robot(
         source=label,
         urdf_xml=xml,
         model=model,
-        full_model=full,
+        full_model=full if display is None else display,
         joint_names=names,
         joint_types=types,
         lower=lower,
@@ -344,8 +361,9 @@ def load_robot(
         friction=np.array([table[n].friction for n in names]),
         home=home_arr,
         locked=locked_out,
-        package_dirs=package_dirs,
+        package_dirs=dirs,
         warnings=notes,
+        geometry=geometry,
         _q_simple=_pairs(simple),
         _q_cont=_pairs(cont),
     )

@@ -27,7 +27,7 @@ from .controller import Gains, PIDConfig
 from .exceptions import ConfigError
 from .integrators import INTEGRATORS, RUNNERS
 from .metrics import INTEGRALS
-from .robot import Robot
+from .robot import Robot, load_robot
 from .rollout import Rollout
 from .task import Task
 
@@ -153,7 +153,7 @@ def simulate(
     """Simulate B gain sets on one robot and task, all advanced together.
 
     Args:
-        robot: The robot (see :func:`pidga.load_robot`).
+        robot: The robot, or anything :func:`pidga.load_robot` takes (a ``pinocchio.Model``, ...).
         gains: Gains ``(B, n)``; B may be 1.
         task: Start state, reference and horizon.
         controller: PID options (saturation, anti-windup, filter, feed-forward, period).
@@ -164,6 +164,10 @@ def simulate(
     """
     controller = controller or PIDConfig()
     config = config or SimConfig()
+    if not isinstance(robot, Robot):  # a pinocchio.Model, RobotWrapper, URDF path or name
+        robot = load_robot(robot)
+    if not isinstance(gains, Gains):
+        raise ConfigError("gains", f"must be pidga.Gains, got {type(gains).__name__}")
     if gains.n != robot.n:
         raise ConfigError(
             "gains", f"have {gains.n} joints but {robot.name} controls {robot.n}: {', '.join(robot.joint_names)}"

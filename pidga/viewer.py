@@ -94,6 +94,16 @@ def geometry_model(robot: Robot, kind: str = "auto") -> pin.GeometryModel:
 def _geometry(robot: Robot, kind: str = "auto") -> tuple[pin.GeometryModel, str]:
     if kind not in GEOMETRIES:
         raise ViewerError(f"geometry must be one of {', '.join(GEOMETRIES)}, got '{kind}'")
+    if robot.source.startswith("<pinocchio model"):
+        visual_given, collision_given = robot.geometry or (None, None)
+        if visual_given is None and collision_given is None:
+            raise ViewerError(
+                f"{robot.source} has no geometry to draw: pass visual_model= or collision_model= to "
+                "load_robot (or load a RobotWrapper)"
+            )
+        if kind == "collision" or visual_given is None:
+            return _as_triangles(collision_given.copy()), "collision"
+        return visual_given.copy(), "visual"
     dirs = list(robot.package_dirs)
 
     def build(gtype: Any) -> pin.GeometryModel:
