@@ -22,8 +22,8 @@ SETTLE_FRACTION = 0.05
 SETTLE_ABSOLUTE = 1e-3
 #: Saturated "for most of the run": the torque at the effort limit in more than this fraction of samples.
 SATURATED_MOST = 0.5
-#: A gain within this fraction of its range from a bound is "on" it.
-ON_BOUND = 1e-3
+#: A gain within this fraction (1 %) of its range from a bound is "on" it.
+ON_BOUND = 0.01
 TERMS = ("kp", "ki", "kd")
 
 
@@ -56,19 +56,27 @@ def run_warnings(label: str, row: dict[str, Any], steps: Sequence[float]) -> lis
     return out
 
 
-def bound_warnings(joint_names: Sequence[str], x: np.ndarray, lower: np.ndarray, upper: np.ndarray) -> list[str]:
-    """One line naming every tuned gain (joint and term) that sits on its search bound."""
+def on_bounds(x: np.ndarray, lower: np.ndarray, upper: np.ndarray) -> list[tuple[int, int, str]]:
+    """``(joint, term, "upper"|"lower")`` of every gain of ``x`` on its search bound (a lower
+    bound of 0 is a physical floor, not a search limit; fixed gains are skipped)."""
     x = np.asarray(x, dtype=float).reshape(-1, 3)
     span = upper - lower
     hits = []
-    for j, name in enumerate(joint_names):
-        for t, term in enumerate(TERMS):
+    for j in range(x.shape[0]):
+        for t in range(3):
             if span[j, t] <= 0:
                 continue  # a fixed gain (e.g. Ki of a position actuator)
             if x[j, t] >= upper[j, t] - ON_BOUND * span[j, t]:
-                hits.append(f"{name} {term}={x[j, t]:.4g} (upper)")
+                hits.append((j, t, "upper"))
             elif x[j, t] <= lower[j, t] + ON_BOUND * span[j, t] and lower[j, t] > 0:
-                hits.append(f"{name} {term}={x[j, t]:.4g} (lower)")
+                hits.append((j, t, "lower"))
+    return hits
+
+
+def bound_warnings(joint_names: Sequence[str], x: np.ndarray, lower: np.ndarray, upper: np.ndarray) -> list[str]:
+    """One line naming every tuned gain (joint and term) that sits on its search bound."""
+    x = np.asarray(x, dtype=float).reshape(-1, 3)
+    hits = [f"{joint_names[j]} {TERMS[t]}={x[j, t]:.4g} ({side})" for j, t, side in on_bounds(x, lower, upper)]
     if not hits:
         return []
     return [

@@ -32,6 +32,46 @@ def distinct_frame_names(model: pin.Model) -> pin.Model:
     return model
 
 
+#: A joint the URDF gives no effort limit is bounded at the torque that gives its own inertia
+#: this acceleration [rad/s^2 or m/s^2] (the default gains' w^2 x 0.5 rad, w = 10 rad/s) ...
+DEFAULT_EFFORT_ACCELERATION = 50.0
+#: ... plus this many times the largest gravity torque it holds over its workspace
+#: (:data:`GRAVITY_SAMPLES` seeded poses within the joint limits, and home).
+DEFAULT_EFFORT_GRAVITY = 2.0
+GRAVITY_SAMPLES = 64
+
+
+def configuration(
+    model: pin.Model, q: np.ndarray, simple: list[tuple[int, int]], cont: list[tuple[int, int]]
+) -> np.ndarray:
+    """Pinocchio's configuration vector of joint coordinates ``q`` (cos, sin for continuous joints)."""
+    q_pin = pin.neutral(model)
+    for iq, iv in simple:
+        q_pin[iq] = q[iv]
+    for iq, iv in cont:
+        q_pin[iq], q_pin[iq + 1] = math.cos(q[iv]), math.sin(q[iv])
+    return q_pin
+
+
+def default_effort(model: pin.Model, q_pin: np.ndarray) -> np.ndarray:
+    """A torque bound per joint for joints without an URDF effort limit:
+    ``M_jj(home) * DEFAULT_EFFORT_ACCELERATION + DEFAULT_EFFORT_GRAVITY * max |G_j|`` [N*m or N],
+    the gravity maximum taken over home and :data:`GRAVITY_SAMPLES` seeded poses within the
+    limits (unbounded joints: a full turn): enough to accelerate the joint's own inertia
+    briskly and to hold gravity twice over anywhere, the range of a real arm's drive."""
+    data = model.createData()
+    inertia = np.diag(pin.crba(model, data, q_pin)) + np.asarray(model.armature)
+    gravity = np.abs(pin.computeGeneralizedGravity(model, data, q_pin))
+    lo, hi = np.asarray(model.lowerPositionLimit), np.asarray(model.upperPositionLimit)
+    bounded = (np.abs(lo) < 1e6) & (np.abs(hi) < 1e6) & (hi > lo)  # else unset: a full turn
+    lower, upper = np.where(bounded, lo, -math.pi), np.where(bounded, hi, math.pi)
+    rng = np.random.default_rng(0)
+    for _ in range(GRAVITY_SAMPLES):
+        q = pin.normalize(model, rng.uniform(lower, upper))  # continuous joints: normalised (cos, sin)
+        gravity = np.maximum(gravity, np.abs(pin.computeGeneralizedGravity(model, data, q)))
+    return DEFAULT_EFFORT_ACCELERATION * inertia + DEFAULT_EFFORT_GRAVITY * gravity
+
+
 def check_inertia(
     model: pin.Model,
     names: tuple[str, ...],
@@ -41,12 +81,7 @@ def check_inertia(
     label: str,
 ) -> None:
     """Refuse a model whose mass matrix is singular: some joint would move nothing."""
-    q_pin = pin.neutral(model)
-    for iq, iv in simple:
-        q_pin[iq] = q[iv]
-    for iq, iv in cont:
-        q_pin[iq], q_pin[iq + 1] = math.cos(q[iv]), math.sin(q[iv])
-    m = pin.crba(model, model.createData(), q_pin)
+    m = pin.crba(model, model.createData(), configuration(model, q, simple, cont))
     m = np.triu(m) + np.triu(m, 1).T + np.diag(np.asarray(model.armature))
     diag = np.diag(m)
     scale = max(float(np.abs(diag).max()), 1e-300)

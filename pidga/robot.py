@@ -20,7 +20,7 @@ import pinocchio as pin
 
 from .exceptions import JointError, PidgaWarning, RobotError
 from .model_urdf import from_pinocchio
-from .pinmodel import check_inertia, distinct_frame_names
+from .pinmodel import check_inertia, configuration, default_effort, distinct_frame_names
 from .sources import joint_positions, modelling_notes, resolve_source
 from .urdf import CONTROLLABLE_TYPES, captured_stderr, check_urdf, joint_table, parse_urdf
 
@@ -64,7 +64,8 @@ class Robot:
         joint_types: URDF type of each controlled joint.
         lower: Lower position limits [rad or m] (``-inf`` for continuous joints).
         upper: Upper position limits [rad or m] (``+inf`` for continuous joints).
-        effort_limit: Torque/force limits [N*m or N] (``inf`` where the URDF gives none).
+        effort_limit: Torque/force limits [N*m or N]; where the URDF gives none, pidga's
+            default bound :func:`pidga.pinmodel.default_effort` (said in ``warnings``).
         velocity_limit: Velocity limits [rad/s or m/s] (``inf`` where the URDF gives none).
         damping: Viscous friction [N*m*s/rad or N*s/m] from the URDF's ``<dynamics>``.
         friction: Coulomb friction [N*m or N] from the URDF's ``<dynamics>``.
@@ -342,7 +343,15 @@ def load_robot(
     order = [model.joints[j].idx_v for j in range(1, model.njoints)]
     if order != list(range(len(names))):
         raise RobotError(label, "unexpected joint ordering in the reduced model")
+    effort = np.array([table[n].effort for n in names])
     notes = modelling_notes(xml, label, names, source if isinstance(source, str) else "")
+    if not np.all(np.isfinite(effort)):
+        bound = default_effort(model, configuration(model, home_arr, simple, cont))
+        free = ~np.isfinite(effort)
+        effort[free] = bound[free]
+        listed = ", ".join(f"{n} {b:.3g}" for n, b, f in zip(names, bound, free, strict=True) if f)
+        notes += (f"{label}: no effort limit in the URDF for {listed} [N*m or N]: pidga's default bound "
+                  "(M_jj(home) * 50 rad/s^2 + twice its largest gravity torque)",)  # fmt: skip
     for note in notes:
         warnings.warn(note, PidgaWarning, stacklevel=2)
     return Robot(
@@ -355,7 +364,7 @@ def load_robot(
         joint_types=types,
         lower=lower,
         upper=upper,
-        effort_limit=np.array([table[n].effort for n in names]),
+        effort_limit=effort,
         velocity_limit=np.array([table[n].velocity for n in names]),
         damping=np.array([table[n].damping for n in names]),
         friction=np.array([table[n].friction for n in names]),

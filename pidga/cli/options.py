@@ -12,6 +12,7 @@ import math
 import operator
 import sys
 import tomllib
+from collections.abc import Sequence
 from dataclasses import dataclass
 from pathlib import Path
 from typing import Any
@@ -81,14 +82,16 @@ def parse_list(text: str, field: str) -> list[float]:
     return [parse_number(t, field) for t in tokens]
 
 
-def parse_bounds(text: str, n: int, field: str = "--bounds") -> tuple[np.ndarray, np.ndarray]:
-    """Gain bounds: ``LOW:HIGH`` for every gain, or ``kp=LOW:HIGH,ki=...,kd=...`` per term.
-
-    Terms not named keep their defaults (see :func:`pidga.default_bounds`), returned as NaN.
-    """
+def parse_bounds(
+    text: str, n: int, field: str = "--bounds", joint_names: Sequence[str] = ()
+) -> tuple[np.ndarray, np.ndarray]:
+    """Gain bounds: ``LOW:HIGH`` for every gain, or ``TERM=LOW:HIGH`` items for a term of every
+    joint (``kp=0:100,kd=0:20``) or ``JOINT.TERM=LOW:HIGH`` for one joint's (``elbow.kp=0:400``);
+    later items win. Terms not named keep their defaults (see :func:`pidga.default_bounds`),
+    returned as NaN."""
     lower = np.full((n, 3), np.nan)
     upper = np.full((n, 3), np.nan)
-    allowed = "LOW:HIGH or kp=LOW:HIGH,ki=LOW:HIGH,kd=LOW:HIGH"
+    allowed = "LOW:HIGH, or TERM=LOW:HIGH and JOINT.TERM=LOW:HIGH items (TERM: kp, ki, kd)"
 
     def span(part: str) -> tuple[float, float]:
         if part.count(":") != 1:
@@ -109,14 +112,20 @@ def parse_bounds(text: str, n: int, field: str = "--bounds") -> tuple[np.ndarray
     for item in text.split(","):
         if "=" not in item:
             raise ConfigError(field, f"'{item}' must be TERM=LOW:HIGH (allowed: {allowed})")
-        key, value = (s.strip() for s in item.split("=", 1))
-        if key.lower() not in terms:
-            raise ConfigError(field, f"unknown term '{key}' (valid: kp, ki, kd)")
+        key, value = (part.strip() for part in item.split("=", 1))
+        joint, _, term = key.rpartition(".")
+        if term.lower() not in terms:
+            raise ConfigError(field, f"unknown term '{term}' in '{key}' (valid: kp, ki, kd)")
         if key.lower() in seen:
-            raise ConfigError(field, f"term '{key}' is given twice")
+            raise ConfigError(field, f"'{key}' is given twice")
         seen.add(key.lower())
+        rows = slice(None)
+        if joint:
+            if joint not in joint_names:
+                raise ConfigError(field, f"'{joint}' is not a controlled joint (valid: {', '.join(joint_names)})")
+            rows = list(joint_names).index(joint)
         lo, hi = span(value)
-        lower[:, terms[key.lower()]], upper[:, terms[key.lower()]] = lo, hi
+        lower[rows, terms[term.lower()]], upper[rows, terms[term.lower()]] = lo, hi
     return lower, upper
 
 

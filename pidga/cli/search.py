@@ -57,6 +57,7 @@ TUNE_DEFAULTS: dict[str, Any] = {
     "sampling": "uniform",
     "log_scale": False,
     "bounds": None,
+    "widen_bounds": False,
     "objective": "ise",
     "effort_weight": "0",
     "overshoot_weight": "0",
@@ -132,6 +133,12 @@ def add_ga_options(p: argparse.ArgumentParser) -> None:
         "--bounds",
         help="gain bounds: LOW:HIGH for all, or kp=LOW:HIGH,ki=...,kd=... "
         "(default: paper [0,100]; else from the robot)",
+    )
+    o.add_argument(
+        "--widen-bounds",
+        action="store_true",
+        default=None,
+        help="when tuned gains end on a search bound, re-run once with that bound moved 4x out (into OUT/widened)",
     )
     o.add_argument("--baseline", help="baseline gains to compare against, Kp1,Ki1,Kd1,... (default: the preset's)")
     o.add_argument(
@@ -234,7 +241,7 @@ def tune_config_from(
     lower, upper = preset.lower.copy(), preset.upper.copy()
     bounds = option(args, "bounds", defaults)
     if bounds is not None:
-        lo, hi = parse_bounds(bounds, preset.robot.n)
+        lo, hi = parse_bounds(bounds, preset.robot.n, joint_names=preset.robot.joint_names)
         given = ~np.isnan(lo)
         lower[given], upper[given] = lo[given], hi[given]
         bad = np.argwhere(lower > upper)

@@ -205,10 +205,49 @@ def run(args: argparse.Namespace, parser: argparse.ArgumentParser) -> int:
             file=sys.stderr,
         )
         return tuning.interrupts.exit_code
+    if option(args, "widen_bounds", TUNE_DEFAULTS) and not result.interrupted:
+        wider = widened_bounds(args, problem, config, result.best.gains.to_vector()[0])
+        if wider is not None:
+            return rerun_wider(args, parser, wider)
     if result.best.metrics.get("diverged"):
         print("pidga: error: no gain set stayed stable: the tuned gains diverged too", file=sys.stderr)
         return NOTHING_STABLE
     return 0
+
+
+#: How far ``--widen-bounds`` moves a bound the tuned gains ended on.
+WIDEN = 4.0
+
+
+def widened_bounds(args: argparse.Namespace, problem: Problem, config: Any, x: np.ndarray) -> str | None:
+    """The ``--bounds`` text of a re-run with every bound the gains ``x`` hit moved
+    :data:`WIDEN` times out (an upper bound of 0 to 1), or ``None`` when none was hit."""
+    from ..diagnostics import TERMS, on_bounds
+
+    hits = on_bounds(x, config.lower, config.upper)
+    if not hits:
+        return None
+    names = problem.preset.robot.joint_names
+    items = []
+    for j, t, side in hits:
+        lo, hi = float(config.lower[j, t]), float(config.upper[j, t])
+        lo, hi = (lo, hi * WIDEN if hi > 0 else 1.0) if side == "upper" else (lo / WIDEN, hi)
+        items.append(f"{names[j]}.{TERMS[t]}={lo:.12g}:{hi:.12g}")
+    given = option(args, "bounds", TUNE_DEFAULTS)
+    if given is not None and "=" not in str(given):  # one box for every gain: spell it per term first
+        given = ",".join(f"{term}={given}" for term in TERMS)
+    return ",".join(([str(given)] if given else []) + items)
+
+
+def rerun_wider(args: argparse.Namespace, parser: argparse.ArgumentParser, bounds: str) -> int:
+    """Tune again with ``bounds``, into ``OUT/widened`` (once: the re-run does not widen again)."""
+    out = option(args, "out", TUNE_DEFAULTS)
+    target = None if out is None else str(Path(str(out)) / "widened")
+    print(
+        f"pidga: note: re-running with wider bounds {bounds}" + (f" into {target}" if target else ""), file=sys.stderr
+    )
+    again = argparse.Namespace(**{**vars(args), "bounds": bounds, "widen_bounds": False, "out": target, "resume": None})
+    return run(again, parser)
 
 
 def _check_in_bounds(gains: Any, config: Any, joint_names: Any) -> None:
