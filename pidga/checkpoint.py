@@ -39,6 +39,7 @@ RUN_ONLY = frozenset(
         "html",
         "debug",
         "time-scale",
+        "overlay",
         "geometry",
         "port",
         "host",

@@ -28,6 +28,9 @@ PALETTE = ((0.95, 0.45, 0.1, 0.45), (0.3, 0.4, 0.95, 0.45), (0.6, 0.2, 0.7, 0.45
 GHOST = (0.2, 0.75, 0.3, 0.22)
 SOLID = (0.62, 0.64, 0.7, 1.0)
 GEOMETRIES = ("auto", "visual", "collision")
+LAYOUTS = ("side", "overlay")
+#: Swatch of the first copy, which keeps its URDF colours.
+URDF_SWATCH = (0.75, 0.75, 0.78, 1.0)
 
 
 @dataclass(frozen=True)
@@ -40,6 +43,9 @@ class ViewConfig:
         geometry: ``"auto"``, ``"visual"`` or ``"collision"`` (see :func:`geometry_model`).
         clean: White background, no grid or axes (for screenshots).
         spacing: Distance [m] between copies side by side; default from the robot's size.
+        layout: ``"side"`` (copies side by side) or ``"overlay"`` (all at one place, the others
+            translucent ghosts over the first).
+        labels: Label each copy in the scene (its gain set's name and colour).
     """
 
     time_scale: float = 1.0
@@ -47,6 +53,8 @@ class ViewConfig:
     geometry: str = "auto"
     clean: bool = False
     spacing: float | None = None
+    layout: str = "side"
+    labels: bool = True
 
     def __post_init__(self) -> None:
         if not (np.isfinite(self.time_scale) and self.time_scale > 0):
@@ -55,6 +63,8 @@ class ViewConfig:
             raise ViewerError(f"fps must be a whole number >= 1, got {self.fps}")
         if self.geometry not in GEOMETRIES:
             raise ViewerError(f"geometry must be one of {', '.join(GEOMETRIES)}, got '{self.geometry}'")
+        if self.layout not in LAYOUTS:
+            raise ViewerError(f"layout must be one of {', '.join(LAYOUTS)}, got '{self.layout}'")
 
 
 @dataclass(frozen=True)
@@ -160,6 +170,8 @@ class Scene:
         self.uses_collision = self.geometry == "collision"
         self._cls = MeshcatVisualizer
         self.copies: dict[str, Any] = {}
+        self.legend: list[tuple[str, Sequence[float]]] = []
+        self.time_scale, self.duration = 1.0, 0.0
         self.offsets: dict[str, np.ndarray] = {}
         if clean:
             vis["/Grid"].set_property("visible", False)
@@ -226,23 +238,39 @@ def build_animation(
         if r.result.q is None:
             raise ViewerError(f"rollout '{r.label}' was simulated without recording (record=False)")
     meshcat = _meshcat()
+    from . import viewer_layout as layout
+
     scene = Scene(robot, vis, view.geometry, view.clean)
     size = reach(robot)
-    gap = 2.2 * size if view.spacing is None else view.spacing
+    gap = 1.5 * size if view.spacing is None else view.spacing
     # Collision meshes carry no colour (Meshcat draws them black): give the first copy one.
     first_color = SOLID if scene.uses_collision else None
     m = len(rollouts)
+    side = view.layout == "side"
+    looking = layout.view_direction(layout.planar_axis(robot))
+    offsets = layout.side_by_side(m, gap if side else 0.0, looking)
+    scene.legend = []
     for i, r in enumerate(rollouts):
-        offset = ((i - 0.5 * (m - 1)) * gap, 0.0, 0.0)  # side by side along x, centred
-        scene.add(r.label, first_color if i == 0 else PALETTE[(i - 1) % len(PALETTE)], offset)
-        if target is not None:
-            scene.add(f"{r.label}_target", GHOST, offset)
+        color = first_color if i == 0 else PALETTE[(i - 1) % len(PALETTE)]
+        scene.add(r.label, color, offsets[i])  # side by side along x, centred; or overlaid
+        scene.legend.append((r.label, URDF_SWATCH if color is None else color))
+        if target is not None and (side or i == 0):
+            scene.add(f"{r.label}_target", GHOST, offsets[i])
             scene.pose(f"{r.label}_target", np.asarray(target, dtype=float))
         scene.pose(r.label, _positions(r)[0])
-    span = gap * (m - 1)
-    # Meshcat's camera has a 75 degree vertical field of view; frame the row of robots.
-    d = 0.42 * (span + 2.5 * size)
-    scene.look_from((0.15 * d, -d, 0.3 * d))
+    # Frame the box of everything the robots sweep, three-quarter view (a planar arm face-on).
+    points = layout.frame_points(robot, [_positions(r) for r in rollouts], offsets)
+    # The links' thickness around their frames, and the labels above them, are in the picture too.
+    lo, hi = points.min(axis=0) - 0.12 * size, points.max(axis=0) + 0.12 * size
+    if view.labels:
+        hi[2] += (0.12 + 0.12 + (0 if side else 0.14 * (m - 1))) * size
+    corners = np.array([[x, y, z] for x in (lo[0], hi[0]) for y in (lo[1], hi[1]) for z in (lo[2], hi[2])])
+    center, eye = layout.camera(np.vstack([points, corners]), looking)
+    for node in ("pidga", "Grid", "Axes"):  # the box centre to the origin, where the camera looks
+        vis[node].set_transform(meshcat.transformations.translation_matrix(list(-center)))
+    scene.look_from(eye - center)
+    if view.labels:
+        _add_labels(scene, meshcat, points, offsets, size, eye - center, side)
 
     fps, time_scale = view.fps, view.time_scale
     anim = meshcat.animation.Animation(default_framerate=fps)
@@ -255,7 +283,33 @@ def build_animation(
                 k = min(int(round(t / r.result.dt)), r.result.t.size - 1)
                 scene.pose(r.label, _positions(r)[k], frame)
     vis.set_animation(anim, play=True, repetitions=1)
+    scene.time_scale, scene.duration = time_scale, duration
     return scene
+
+
+def _add_labels(
+    scene: Scene, meshcat: Any, points: np.ndarray, offsets: list[np.ndarray], size: float, eye: np.ndarray, side: bool
+) -> None:
+    """A card with each copy's name and colour above it, turned to face the camera."""
+    from . import viewer_layout as layout
+
+    g = meshcat.geometry
+    top = float(points[:, 2].max())
+    width = 0.45 * size
+    view = -eye / np.linalg.norm(eye)
+    right, up = layout.screen_axes(view)
+    rotation = np.eye(4)
+    rotation[:3, :3] = np.column_stack([right, -view, up])  # the card's +y face looks at the camera
+    for i, (label, color) in enumerate(scene.legend):
+        texture = g.ImageTexture(image=g.PngImage(layout.label_png(label, color)))
+        card = g.Box([width, 1e-4, width / 4.0])
+        node = scene.vis[f"pidga/labels/{label}"]
+        node.set_object(card, g.MeshBasicMaterial(map=texture, transparent=True))
+        # Above each copy side by side; stacked above the one place when overlaid.
+        where = np.array([offsets[i][0], offsets[i][1], top + 0.12 * size]) + (0.0 if side else i * 0.3 * width) * up
+        placement = rotation.copy()
+        placement[:3, 3] = where
+        node.set_transform(placement)
 
 
 def connect(server: MeshcatServer) -> Any:
@@ -282,9 +336,43 @@ def export_html(
     """
     with MeshcatServer() as server:
         vis = connect(server)
-        build_animation(robot, vis, rollouts, target, view)
+        scene = build_animation(robot, vis, rollouts, target, view)
         html = vis.static_html()
-    return atomic_write_text(path, html)
+    return atomic_write_text(path, html.replace("</body>", overlay_html(robot.name, scene) + "</body>", 1))
+
+
+def overlay_html(title: str, scene: Scene) -> str:
+    """A legend (each copy's name and colour) and the simulated time while the replay plays,
+    drawn over the Meshcat page; plain HTML and an inline script, nothing fetched."""
+    import html as escape
+
+    rows = "".join(
+        f'<div class="pidga-row"><span class="pidga-swatch" style="background:rgba({int(255 * c[0])},'
+        f'{int(255 * c[1])},{int(255 * c[2])},1)"></span>{escape.escape(label)}</div>'
+        for label, c in scene.legend
+    )
+    return f"""
+<div id="pidga-overlay" style="position:absolute;top:10px;left:10px;z-index:10;font:14px sans-serif;
+ background:rgba(255,255,255,0.88);border:1px solid #888;border-radius:6px;padding:8px 12px;color:#111">
+ <div style="font-weight:bold;margin-bottom:4px">{escape.escape(title)}</div>{rows}
+ <div id="pidga-time" style="margin-top:6px;font-family:monospace">t = 0.00 s of {scene.duration:.2f} s</div>
+</div>
+<style>.pidga-swatch{{display:inline-block;width:14px;height:14px;margin-right:8px;border:1px solid #333;
+ vertical-align:middle}}.pidga-row{{margin:2px 0}}</style>
+<script>
+(function () {{
+  var el = document.getElementById("pidga-time"), scale = {scene.time_scale!r}, total = {scene.duration!r};
+  function tick() {{
+    if (typeof viewer !== "undefined" && viewer.animator) {{
+      var t = Math.min(viewer.animator.time * scale, total);
+      el.textContent = "t = " + t.toFixed(2) + " s of " + total.toFixed(2) + " s";
+    }}
+    requestAnimationFrame(tick);
+  }}
+  tick();
+}})();
+</script>
+"""
 
 
 def serve(

@@ -66,7 +66,11 @@ def show(
     scale = parse_number(getattr(args, "time_scale", None) or "1", "--time-scale")
     if scale <= 0:
         raise ConfigError("--time-scale", f"must be > 0, got {scale}")
-    view = ViewConfig(time_scale=scale, geometry=getattr(args, "geometry", None) or "auto")
+    view = ViewConfig(
+        time_scale=scale,
+        geometry=getattr(args, "geometry", None) or "auto",
+        layout="overlay" if getattr(args, "overlay", None) else "side",
+    )
     written: list[Path] = []
     if html:
         written.append(export_html(html, robot, rollouts, target, view))
@@ -75,7 +79,9 @@ def show(
         port = getattr(args, "port", None)
 
         def ready(url: str) -> None:
-            print(f"meshcat: {url}  ({', '.join(label for label, _ in labelled)}; Ctrl-C to stop)", flush=True)
+            where = "overlaid, the first solid" if view.layout == "overlay" else "left to right"
+            names = ", ".join(label for label, _ in labelled)
+            print(f"meshcat: {url}  ({names}, {where}; labelled in the scene; Ctrl-C to stop)", flush=True)
 
         serve(
             robot,
@@ -102,6 +108,9 @@ def add_view_options(p: argparse.ArgumentParser, standalone: bool) -> None:
         )
         v.add_argument("--html", help="write a self-contained HTML replay of tuned beside baseline")
     v.add_argument("--time-scale", help="simulated seconds per second of playback (default 1)")
+    v.add_argument(
+        "--overlay", action="store_true", default=None, help="draw the robots at one place, the others as ghosts"
+    )
     v.add_argument(
         "--geometry", choices=("auto", "visual", "collision"), help="which URDF geometry to draw (default auto)"
     )

@@ -1,0 +1,138 @@
+"""Where the replay's camera goes and what its labels look like: geometry only, no Meshcat.
+
+The robots are framed on the bounding box of every frame origin they pass through (all copies,
+the whole motion), seen from a three-quarter view; a planar arm (every controlled joint a
+revolute about one world axis, the paper's) is seen face-on, along that axis. The distance
+fits the box in Meshcat's 75 degree vertical field of view at a 16:9 aspect, filling
+:data:`FILL` of the limiting side.
+"""
+
+from __future__ import annotations
+
+import io
+import math
+from collections.abc import Sequence
+
+import numpy as np
+import pinocchio as pin
+
+#: Meshcat's default perspective camera: vertical field of view [rad]; the aspect framed for.
+FOV = math.radians(75.0)
+ASPECT = 16.0 / 9.0
+#: Fraction of the limiting image side the robots' box fills.
+FILL = 0.8
+#: The three-quarter view: from the front right, above (world x, y, z; looking at the box).
+THREE_QUARTER = np.array([0.55, -1.0, 0.55])
+UP = np.array([0.0, 0.0, 1.0])
+
+
+def frame_points(
+    robot: object, trajectories: Sequence[np.ndarray], offsets: Sequence[np.ndarray], samples: int = 24
+) -> np.ndarray:
+    """World positions ``(P, 3)`` of every frame of the robot's display model, at ``samples``
+    instants of each joint trajectory ``(T, n)``, each copy shifted by its offset."""
+    model = robot.full_model  # type: ignore[attr-defined]
+    data = model.createData()
+    points = []
+    for q_traj, offset in zip(trajectories, offsets, strict=True):
+        for k in np.unique(np.linspace(0, len(q_traj) - 1, samples).astype(int)):
+            pin.framesForwardKinematics(model, data, robot.to_full_q(q_traj[k]))  # type: ignore[attr-defined]
+            points += [np.asarray(f.translation) + offset for f in data.oMf]
+    return np.array(points)
+
+
+def planar_axis(robot: object) -> np.ndarray | None:
+    """The world axis every controlled joint turns about, at home, if they all share one
+    (a planar arm); else ``None``."""
+    model = robot.full_model  # type: ignore[attr-defined]
+    data = model.createData()
+    pin.forwardKinematics(model, data, robot.to_full_q(robot.home))  # type: ignore[attr-defined]
+    axes = []
+    for name, kind in zip(robot.joint_names, robot.joint_types, strict=True):  # type: ignore[attr-defined]
+        if kind == "prismatic":
+            return None
+        jid = model.getJointId(name)
+        motion = model.joints[jid].shortname()
+        local = {"X": [1, 0, 0], "Y": [0, 1, 0], "Z": [0, 0, 1]}.get(motion[-1], None)
+        if "Unaligned" in motion:
+            local = list(model.joints[jid].extract().axis)
+        if local is None:
+            return None
+        axes.append(data.oMi[jid].rotation @ np.asarray(local, dtype=float))
+    first = axes[0] / np.linalg.norm(axes[0])
+    if all(abs(abs(float(a @ first)) / np.linalg.norm(a) - 1.0) < 1e-6 for a in axes):
+        return first
+    return None
+
+
+def view_direction(axis: np.ndarray | None = None) -> np.ndarray:
+    """Unit direction the camera looks along: the three-quarter view, or face-on along a
+    planar arm's ``axis`` (from the front, -y; from above, tilted, for a horizontal arm)."""
+    if axis is None:
+        view = -THREE_QUARTER
+    else:
+        view = -np.asarray(axis, float)
+        if abs(view[1]) > 0.5 and view[1] < 0:
+            view = -view  # face-on from the front (-y), whichever way the axis points
+        if abs(view @ UP) > 0.99:
+            view = np.array([0.0, 0.3, -1.0])
+    return view / np.linalg.norm(view)
+
+
+def screen_axes(view: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+    """``(right, up)`` unit vectors of the image for a camera looking along ``view``."""
+    up = UP - (UP @ view) * view
+    up = up / np.linalg.norm(up) if np.linalg.norm(up) > 1e-9 else np.array([0.0, 1.0, 0.0])
+    return np.cross(view, up), up
+
+
+def side_by_side(count: int, gap: float, view: np.ndarray) -> list[np.ndarray]:
+    """Offsets of ``count`` copies in a row across the image (horizontal, centred)."""
+    right, _ = screen_axes(view)
+    right = np.array([right[0], right[1], 0.0])
+    right = right / np.linalg.norm(right) if np.linalg.norm(right) > 1e-9 else np.array([1.0, 0.0, 0.0])
+    return [(i - 0.5 * (count - 1)) * gap * right for i in range(count)]
+
+
+def camera(points: np.ndarray, view: np.ndarray, aspect: float = ASPECT) -> tuple[np.ndarray, np.ndarray]:
+    """``(center, eye)``: the box centre to look at and the camera position [m], world frame,
+    for a camera looking along ``view`` that frames every point."""
+    lo, hi = points.min(axis=0), points.max(axis=0)
+    center = 0.5 * (lo + hi)
+    right, up = screen_axes(view)
+    rel = points - center
+    half_w = max(float(np.abs(rel @ right).max()), 1e-3)
+    half_h = max(float(np.abs(rel @ up).max()), 1e-3)
+    depth = float(np.abs(rel @ view).max())
+    tan = math.tan(FOV / 2.0)
+    distance = max(half_h / (FILL * tan), half_w / (FILL * tan * aspect)) + depth
+    return center, center - distance * view
+
+
+def label_png(text: str, color: Sequence[float]) -> bytes:
+    """A PNG of ``text`` on a translucent white card with a ``color`` swatch (for a label in
+    the scene)."""
+    import matplotlib
+
+    matplotlib.use("Agg", force=False)
+    from matplotlib.figure import Figure
+
+    fig = Figure(figsize=(3.2, 0.8), dpi=100)
+    fig.patch.set_alpha(0.0)
+    ax = fig.add_axes((0, 0, 1, 1))
+    ax.set_axis_off()
+    ax.add_patch(matplotlib.patches.FancyBboxPatch((0.02, 0.08), 0.96, 0.84, boxstyle="round,pad=0.02",
+                                                   fc=(1, 1, 1, 0.85), ec=(0.3, 0.3, 0.3, 0.8)))  # fmt: skip
+    ax.add_patch(matplotlib.patches.Rectangle((0.06, 0.3), 0.12, 0.4, fc=tuple(color[:3]), ec="k", lw=0.5))
+    ax.text(0.23, 0.5, text, fontsize=18, va="center", ha="left", color="black")
+    ax.set_xlim(0, 1)
+    ax.set_ylim(0, 1)
+    buf = io.BytesIO()
+    fig.savefig(buf, format="png", transparent=True)
+    # Meshcat maps the image onto the card's camera-facing side upside down: store it flipped.
+    import matplotlib.image as mpimg
+
+    image = mpimg.imread(io.BytesIO(buf.getvalue()), format="png")[::-1]
+    out = io.BytesIO()
+    mpimg.imsave(out, image, format="png")
+    return out.getvalue()
