@@ -45,6 +45,7 @@ RUN_ONLY = frozenset(
         "host",
         "threads",
         "export",
+        "no-replay",
     }
 )
 

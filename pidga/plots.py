@@ -88,8 +88,13 @@ def plot_joints(runs: Sequence[Run], kind: str, title: str | None = None) -> Fig
         if kind in ("q", "v"):
             ax.plot(first.t, (first.q_ref if kind == "q" else first.v_ref)[:, j], "k--", lw=1.2, label="reference")
         if limits is not None and np.isfinite(limits[j]):
-            for sign in (1.0, -1.0):
-                ax.axhline(sign * limits[j], color="r", ls=":", lw=1.0, label="URDF limit" if sign > 0 else None)
+            peak = max(float(np.abs(getattr(run.result, kind)[run.index, :, j]).max()) for run in runs)
+            if limits[j] <= 2.0 * peak:
+                for sign in (1.0, -1.0):
+                    ax.axhline(sign * limits[j], color="r", ls=":", lw=1.0, label="URDF limit" if sign > 0 else None)
+            else:  # far off the data: say it instead of squashing the curves
+                ax.text(0.99, 0.03, f"URDF limit +-{limits[j]:.3g}, off scale", transform=ax.transAxes,
+                        ha="right", va="bottom", fontsize=7, color="r")  # fmt: skip
         for run in runs:
             data = getattr(run.result, kind)
             if data is None:

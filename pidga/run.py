@@ -112,6 +112,8 @@ class Run:
         handle_signals: Catch SIGINT/SIGTERM (main thread only). Default: when there is a
             folder to write the checkpoint to.
         figures: Write the PNG figures beside ``results.json`` (needs matplotlib).
+        replay: Write the Meshcat replay ``replay.html`` beside it (the robot needs geometry).
+        command: The command line that started the run (stored in ``results.json``).
         progress: Callables run after every generation with the optimizer; one returning
             ``True`` stops the run.
     """
@@ -125,17 +127,22 @@ class Run:
         handle_signals: bool | None = None,
         figures: bool = True,
         progress: Sequence[Progress] = (),
+        replay: bool = True,
+        command: str | None = None,
     ) -> None:
         self.out = None if out is None else check_out_dir(out)
         self.interrupt_out = None if interrupt_out is None else Path(interrupt_out)
         self.options = options
         self.figures = figures
+        self.replay = replay
+        self.command = command
         self.progress = list(progress)
         enabled = (self.out is not None or self.interrupt_out is not None) if handle_signals is None else handle_signals
         self.interrupts = Interrupts(enabled)
         self.identity: Any = None
         self.urdf_sha256 = ""
         self.limits: dict[str, Any] = {}
+        self.robot_name = ""
         self.written: list[Path] = []
         self._last: dict[str, Any] | None = None
         self._finished = 0
@@ -153,6 +160,7 @@ class Run:
         self.identity = describe({"config": config, "task": task})
         self.urdf_sha256 = urdf_hash(robot.urdf_xml)
         self.limits = jsonable({"effort": robot.effort_limit, "velocity": robot.velocity_limit})
+        self.robot_name = robot.name
         if not resume:
             return
         if self.out is None:
@@ -218,6 +226,8 @@ class Run:
         # What `pidga export` and `pidga verify` need: the controller the gains were tuned for
         # and the URDF limits of the controlled joints (null: none).
         payload["controller"] = self.identity["config"]["controller"]
+        payload["command"] = self.command
+        payload["robot_name"] = self.robot_name
         payload["limits"] = self.limits
         payload["urdf_sha256"] = self.urdf_sha256
         payload["versions"] = package_versions()
@@ -237,7 +247,7 @@ class Run:
         payload = self.payload(result, config, task)
         labelled = [("tuned", result.best.gains)] + [(b.label, b.gains) for b in result.baselines]
         self.written = write_results(
-            out, payload, robot, task, config.controller, config.sim, labelled, result.ga, self.figures
+            out, payload, robot, task, config.controller, config.sim, labelled, result.ga, self.figures, self.replay
         )
         return self.written
 
@@ -252,26 +262,52 @@ def write_results(
     labelled: Sequence[tuple[str, Gains]],
     history: OptimizerResult | None,
     figures: bool = True,
+    replay: bool = True,
 ) -> list[Path]:
-    """``OUT/results.json`` and, when matplotlib imports, the response and convergence figures."""
+    """``OUT/results.json``; with ``figures`` the response and convergence figures; with
+    ``replay`` the Meshcat replay ``replay.html`` (when the robot has geometry); and always
+    ``report.html`` (:mod:`pidga.report`), which shows them all."""
+    from dataclasses import replace
+
+    from .controller import Gains
+    from .report import write_report
+    from .simulate import simulate
+
     out = check_out_dir(out)
     written = [atomic_write_json(out / "results.json", payload)]
-    if not figures:
-        return written
+    res = None
+    if figures or replay:
+        gains = Gains.stack([g for _, g in labelled])
+        res = simulate(robot, gains, task, controller, replace(sim, record=True))
+    if figures:
+        written += _figures(out, res, labelled, history)
+    if replay:
+        written += _replay(out, robot, res, labelled, task)
+    written.append(write_report(out))
+    return written
+
+
+def _figures(out: Path, res: Any, labelled: Sequence[tuple[str, Gains]], history: OptimizerResult | None) -> list[Path]:
     try:
         import matplotlib  # noqa: F401
     except ImportError:
         print("pidga: note: matplotlib not installed, no figures (pip install matplotlib)", file=sys.stderr)
-        return written
-    from dataclasses import replace
-
-    from .controller import Gains
+        return []
     from .plots import Run as PlotRun
     from .plots import save_report_figures
-    from .simulate import simulate
 
-    gains = Gains.stack([g for _, g in labelled])
-    res = simulate(robot, gains, task, controller, replace(sim, record=True))
-    runs = [PlotRun(label, res, i) for i, (label, _) in enumerate(labelled)]
-    written += save_report_figures(out, runs, history)
-    return written
+    return save_report_figures(out, [PlotRun(label, res, i) for i, (label, _) in enumerate(labelled)], history)
+
+
+def _replay(out: Path, robot: Robot, res: Any, labelled: Sequence[tuple[str, Gains]], task: Task) -> list[Path]:
+    """``replay.html``, or a note saying why there is none (no meshcat, no geometry)."""
+    from .exceptions import PidgaError
+
+    try:
+        from .viewer import Rollout, export_html
+
+        rollouts = [Rollout(label, res, i) for i, (label, _) in enumerate(labelled)]
+        return [export_html(out / "replay.html", robot, rollouts, getattr(task.reference, "target", None))]
+    except (PidgaError, ImportError) as exc:
+        print(f"pidga: note: no replay.html ({exc})", file=sys.stderr)
+        return []

@@ -241,18 +241,22 @@ def build_animation(
     from . import viewer_layout as layout
 
     scene = Scene(robot, vis, view.geometry, view.clean)
-    size = reach(robot)
-    gap = 1.5 * size if view.spacing is None else view.spacing
+    looking = layout.view_direction(layout.planar_axis(robot))
+    right, _ = layout.screen_axes(looking)
+    # The size that matters is what one copy sweeps, across the image and overall.
+    alone = layout.frame_points(robot, [_positions(r) for r in rollouts], [np.zeros(3)] * len(rollouts))
+    across = float(np.ptp(alone @ right))
+    size = max(float(np.ptp(alone, axis=0).max()), 0.1)
+    gap = max(1.3 * across, 0.6 * size) if view.spacing is None else view.spacing
     # Collision meshes carry no colour (Meshcat draws them black): give the first copy one.
     first_color = SOLID if scene.uses_collision else None
     m = len(rollouts)
     side = view.layout == "side"
-    looking = layout.view_direction(layout.planar_axis(robot))
     offsets = layout.side_by_side(m, gap if side else 0.0, looking)
     scene.legend = []
     for i, r in enumerate(rollouts):
         color = first_color if i == 0 else PALETTE[(i - 1) % len(PALETTE)]
-        scene.add(r.label, color, offsets[i])  # side by side along x, centred; or overlaid
+        scene.add(r.label, color, offsets[i])  # in a row across the image, centred; or overlaid
         scene.legend.append((r.label, URDF_SWATCH if color is None else color))
         if target is not None and (side or i == 0):
             scene.add(f"{r.label}_target", GHOST, offsets[i])
@@ -261,11 +265,8 @@ def build_animation(
     # Frame the box of everything the robots sweep, three-quarter view (a planar arm face-on).
     points = layout.frame_points(robot, [_positions(r) for r in rollouts], offsets)
     # The links' thickness around their frames, and the labels above them, are in the picture too.
-    lo, hi = points.min(axis=0) - 0.12 * size, points.max(axis=0) + 0.12 * size
-    if view.labels:
-        hi[2] += (0.12 + 0.12 + (0 if side else 0.14 * (m - 1))) * size
-    corners = np.array([[x, y, z] for x in (lo[0], hi[0]) for y in (lo[1], hi[1]) for z in (lo[2], hi[2])])
-    center, eye = layout.camera(np.vstack([points, corners]), looking)
+    above = (0.1 + 0.1 + (0 if side else 0.1 * (m - 1))) * size if view.labels else 0.0
+    center, eye = layout.camera(points, looking, margin=0.1 * size, above=above)
     for node in ("pidga", "Grid", "Axes"):  # the box centre to the origin, where the camera looks
         vis[node].set_transform(meshcat.transformations.translation_matrix(list(-center)))
     scene.look_from(eye - center)
@@ -295,7 +296,7 @@ def _add_labels(
 
     g = meshcat.geometry
     top = float(points[:, 2].max())
-    width = 0.45 * size
+    width = 0.35 * size
     view = -eye / np.linalg.norm(eye)
     right, up = layout.screen_axes(view)
     rotation = np.eye(4)
@@ -306,7 +307,7 @@ def _add_labels(
         node = scene.vis[f"pidga/labels/{label}"]
         node.set_object(card, g.MeshBasicMaterial(map=texture, transparent=True))
         # Above each copy side by side; stacked above the one place when overlaid.
-        where = np.array([offsets[i][0], offsets[i][1], top + 0.12 * size]) + (0.0 if side else i * 0.3 * width) * up
+        where = np.array([offsets[i][0], offsets[i][1], top + 0.08 * size]) + (0.0 if side else i * 0.3 * width) * up
         placement = rotation.copy()
         placement[:3, 3] = where
         node.set_transform(placement)

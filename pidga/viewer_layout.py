@@ -94,18 +94,20 @@ def side_by_side(count: int, gap: float, view: np.ndarray) -> list[np.ndarray]:
     return [(i - 0.5 * (count - 1)) * gap * right for i in range(count)]
 
 
-def camera(points: np.ndarray, view: np.ndarray, aspect: float = ASPECT) -> tuple[np.ndarray, np.ndarray]:
-    """``(center, eye)``: the box centre to look at and the camera position [m], world frame,
-    for a camera looking along ``view`` that frames every point."""
-    lo, hi = points.min(axis=0), points.max(axis=0)
-    center = 0.5 * (lo + hi)
+def camera(
+    points: np.ndarray, view: np.ndarray, margin: float = 0.0, above: float = 0.0, aspect: float = ASPECT
+) -> tuple[np.ndarray, np.ndarray]:
+    """``(center, eye)``: the point to look at and the camera position [m], world frame, for a
+    camera looking along ``view`` that frames every point with ``margin`` [m] around them in
+    the image and ``above`` [m] more on top (the labels)."""
     right, up = screen_axes(view)
-    rel = points - center
-    half_w = max(float(np.abs(rel @ right).max()), 1e-3)
-    half_h = max(float(np.abs(rel @ up).max()), 1e-3)
-    depth = float(np.abs(rel @ view).max())
+    x, y, z = points @ right, points @ up, points @ view
+    x0, x1 = x.min() - margin, x.max() + margin
+    y0, y1 = y.min() - margin, y.max() + margin + above
+    center = 0.5 * ((x0 + x1) * right + (y0 + y1) * up + (z.min() + z.max()) * view)
+    half_w, half_h = max(0.5 * (x1 - x0), 1e-3), max(0.5 * (y1 - y0), 1e-3)
     tan = math.tan(FOV / 2.0)
-    distance = max(half_h / (FILL * tan), half_w / (FILL * tan * aspect)) + depth
+    distance = max(half_h / (FILL * tan), half_w / (FILL * tan * aspect)) + 0.5 * float(np.ptp(z))
     return center, center - distance * view
 
 

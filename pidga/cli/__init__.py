@@ -21,7 +21,7 @@ from ..exceptions import PidgaError
 #: Exit code of a run in which nothing stayed stable.
 NOTHING_STABLE = 3
 
-from . import compare, export, reproduce, simulate, tune, verify, view  # noqa: E402
+from . import compare, export, report, reproduce, simulate, tune, verify, view  # noqa: E402
 
 __all__ = ["build_parser", "main"]
 
@@ -79,7 +79,7 @@ def build_parser() -> argparse.ArgumentParser:
     parser.add_argument("--version", action="version", version=f"pidga {__version__}")
     parser.add_argument("--debug", action="store_true", help="show tracebacks instead of one-line errors")
     sub = parser.add_subparsers(dest="command", metavar="COMMAND", parser_class=_Parser)
-    for command in (simulate, tune, view, reproduce, compare, export, verify):
+    for command in (simulate, tune, view, reproduce, compare, export, verify, report):
         command.add_parser(sub)
     return parser
 
@@ -106,6 +106,9 @@ def main(argv: Sequence[str] | None = None) -> int:
     if not getattr(args, "command", None):
         parser.print_help()
         return 2
+    import shlex
+
+    args.command_line = shlex.join(["pidga", *(sys.argv[1:] if argv is None else [str(a) for a in argv])])
     try:
         return int(args.func(args))
     except PidgaError as exc:

@@ -7,9 +7,18 @@ import json
 import sys
 from typing import Any
 
+from ..checkpoint import describe
 from ..controller import Gains
 from ..presets import PAPER_GA
-from ..results import atomic_write_text, evaluation_dict, package_versions, task_dict, tune_result_dict, urdf_hash
+from ..results import (
+    atomic_write_text,
+    evaluation_dict,
+    jsonable,
+    package_versions,
+    task_dict,
+    tune_result_dict,
+    urdf_hash,
+)
 from ..run import Run, check_out_dir, write_results
 from ..tune import evaluate, tune
 from .options import PROBLEM_DEFAULTS, effective_options, option, resolve_problem
@@ -73,6 +82,12 @@ def run(args: argparse.Namespace) -> int:
     payload["urdf_sha256"] = urdf_hash(problem.preset.robot.urdf_xml)
     payload["versions"] = package_versions()
     payload["paper_ga"] = evaluation_dict(paper)
+    payload["controller"] = describe(problem.controller)
+    payload["limits"] = jsonable(
+        {"effort": problem.preset.robot.effort_limit, "velocity": problem.preset.robot.velocity_limit}
+    )
+    payload["command"] = getattr(args, "command_line", None)
+    payload["robot_name"] = problem.preset.robot.name
     evaluated = [("PID1", problem.preset.baseline), ("paper GA", paper.gains), ("pidga", result.best.gains)]
     written = write_results(
         out, payload, problem.preset.robot, problem.task, problem.controller, problem.sim, evaluated, ga

@@ -66,6 +66,7 @@ TUNE_DEFAULTS: dict[str, Any] = {
     "baseline_from": None,
     "seed_population": False,
     "export": None,
+    "no_replay": False,
     "out": None,
     "json": False,
     "quiet": False,

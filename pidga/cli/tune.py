@@ -42,6 +42,9 @@ def add_output_options(p: argparse.ArgumentParser) -> None:
     out.add_argument("--quiet", action="store_true", default=None, help="no progress line")
     out.add_argument("--config", help="TOML file setting any of these options (command-line options win)")
     out.add_argument(
+        "--no-replay", action="store_true", default=None, help="do not write the Meshcat replay (replay.html)"
+    )
+    out.add_argument(
         "--export", help="also write the tuned gains as FORMAT[,FORMAT] into --out: ros2-jtc, ros2-pid, mjcf, drake"
     )
     d = p.add_argument_group("distributed evaluation")
@@ -54,24 +57,58 @@ def add_output_options(p: argparse.ArgumentParser) -> None:
 
 
 class Progress:
-    """A one-line progress display on stderr, only on a terminal."""
+    """A one-line progress display on stderr, only on a terminal: generation, best cost,
+    evaluations, elapsed time and the time left at most (the run may converge sooner)."""
 
     def __init__(self, enabled: bool, total: int) -> None:
+        import time
+
         self.enabled = enabled
         self.total = total
+        self.start = time.monotonic()
+        self.first: int | None = None
+
+    def say(self, text: str) -> None:
+        """A status line (what pidga is doing before the first generation)."""
+        if self.enabled:
+            sys.stderr.write(f"\r{text}\033[K")
+            sys.stderr.flush()
 
     def __call__(self, ga: Any) -> None:
-        if self.enabled:
-            best = ga.costs[0] if ga.costs is not None else math.nan
-            sys.stderr.write(
-                f"\rgeneration {ga.generation}/{self.total}  best {best:.6g}  evaluations {ga.evaluations}"
-            )
-            sys.stderr.flush()
+        if not self.enabled:
+            return
+        import time
+
+        now = time.monotonic() - self.start
+        if self.first is None:
+            self.first = ga.generation - 1  # a resumed run starts past 0
+            self.start_gen_time = now
+        done = ga.generation - self.first
+        per = (now - self.start_gen_time) / max(done - 1, 1) if done > 1 else now
+        left = max(self.total - ga.generation, 0) * per
+        best = float(getattr(ga, "best_cost", math.nan))
+        width = 24
+        filled = int(width * ga.generation / max(self.total, 1))
+        bar = "#" * filled + "." * (width - filled)
+        sys.stderr.write(
+            f"\r[{bar}] generation {ga.generation}/{self.total}  best {best:.6g}  evaluations {ga.evaluations}"
+            f"  {_clock(now)} elapsed, at most {_clock(left)} left\033[K"
+        )
+        sys.stderr.flush()
 
     def close(self) -> None:
         if self.enabled:
             sys.stderr.write("\n")
             sys.stderr.flush()
+
+
+def _clock(seconds: float) -> str:
+    seconds = max(0, int(round(seconds)))
+    return (
+        f"{seconds // 3600}:{seconds // 60 % 60:02d}:{seconds % 60:02d}"
+        if seconds >= 3600
+        else f"{seconds // 60}:{seconds % 60:02d}"
+    )
 
 
 def make_executor(
@@ -118,8 +155,13 @@ def run(args: argparse.Namespace, parser: argparse.ArgumentParser) -> int:
                 setattr(args, dest, value)
         if args.out is None:
             args.out = resume
+    quiet = bool(option(args, "quiet", TUNE_DEFAULTS)) or bool(option(args, "json", TUNE_DEFAULTS))
+    progress = Progress(enabled=not quiet and sys.stdout.isatty() and sys.stderr.isatty(), total=0)
+    progress.say(f"loading {option(args, 'robot', PROBLEM_DEFAULTS)} ...")
     problem = resolve_problem(args)
     config = tune_config_from(args, problem)
+    progress.total = config.ga.max_generations
+    progress.say(f"{problem.preset.robot.name}: preparing the simulator (compiled on first use) ...")
     baseline_text = option(args, "baseline", TUNE_DEFAULTS)
     baseline_file = option(args, "baseline_from", TUNE_DEFAULTS)
     if baseline_file is not None:
@@ -154,16 +196,14 @@ def run(args: argparse.Namespace, parser: argparse.ArgumentParser) -> int:
         from .view import check_html_path
 
         check_html_path(html)
-    quiet = bool(option(args, "quiet", TUNE_DEFAULTS)) or bool(option(args, "json", TUNE_DEFAULTS))
-    progress = Progress(
-        enabled=not quiet and sys.stdout.isatty() and sys.stderr.isatty(), total=config.ga.max_generations
-    )
     tuning = Run(
         out,
         options=options,
         interrupt_out=None if out else "pidga-tune-interrupted",
         handle_signals=True,
         progress=[progress],
+        replay=not option(args, "no_replay", TUNE_DEFAULTS),
+        command=getattr(args, "command_line", None),
     )
     executor, client, chunks = make_executor(args, problem, config.ga.population, config.ga.max_generations)
     try:
@@ -299,6 +339,11 @@ def print_tune_report(result: Any, problem: Problem, written: list[Path]) -> Non
         print(f"  {name}: {g.kp[0, j]:.6g}, {g.ki[0, j]:.6g}, {g.kd[0, j]:.6g}")
     print("gains vector: " + ",".join(f"{x:.6g}" for x in g.to_vector()[0]))
     print(format_rows(rows, "metrics on the task:"))
+    if result.baselines:
+        from ..report import verdict
+
+        base = result.baselines[0]
+        print(verdict({"metrics": result.best.metrics}, {"metrics": base.metrics}, base.label))
     for path in written:
         print(f"wrote {path}")
 
