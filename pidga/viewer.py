@@ -339,41 +339,10 @@ def export_html(
         vis = connect(server)
         scene = build_animation(robot, vis, rollouts, target, view)
         html = vis.static_html()
-    return atomic_write_text(path, html.replace("</body>", overlay_html(robot.name, scene) + "</body>", 1))
+    from .viewer_layout import overlay_html
 
-
-def overlay_html(title: str, scene: Scene) -> str:
-    """A legend (each copy's name and colour) and the simulated time while the replay plays,
-    drawn over the Meshcat page; plain HTML and an inline script, nothing fetched."""
-    import html as escape
-
-    rows = "".join(
-        f'<div class="pidga-row"><span class="pidga-swatch" style="background:rgba({int(255 * c[0])},'
-        f'{int(255 * c[1])},{int(255 * c[2])},1)"></span>{escape.escape(label)}</div>'
-        for label, c in scene.legend
-    )
-    return f"""
-<div id="pidga-overlay" style="position:absolute;top:10px;left:10px;z-index:10;font:14px sans-serif;
- background:rgba(255,255,255,0.88);border:1px solid #888;border-radius:6px;padding:8px 12px;color:#111">
- <div style="font-weight:bold;margin-bottom:4px">{escape.escape(title)}</div>{rows}
- <div id="pidga-time" style="margin-top:6px;font-family:monospace">t = 0.00 s of {scene.duration:.2f} s</div>
-</div>
-<style>.pidga-swatch{{display:inline-block;width:14px;height:14px;margin-right:8px;border:1px solid #333;
- vertical-align:middle}}.pidga-row{{margin:2px 0}}</style>
-<script>
-(function () {{
-  var el = document.getElementById("pidga-time"), scale = {scene.time_scale!r}, total = {scene.duration!r};
-  function tick() {{
-    if (typeof viewer !== "undefined" && viewer.animator) {{
-      var t = Math.min(viewer.animator.time * scale, total);
-      el.textContent = "t = " + t.toFixed(2) + " s of " + total.toFixed(2) + " s";
-    }}
-    requestAnimationFrame(tick);
-  }}
-  tick();
-}})();
-</script>
-"""
+    page = overlay_html(robot.name, scene.legend, scene.time_scale, scene.duration)
+    return atomic_write_text(path, html.replace("</body>", page + "</body>", 1))
 
 
 def serve(

@@ -1,4 +1,4 @@
-"""Where the replay's camera goes and what its labels look like: geometry only, no Meshcat.
+"""Where the replay's camera goes, what its labels and legend look like (no Meshcat here).
 
 The robots are framed on the bounding box of every frame origin they pass through (all copies,
 the whole motion), seen from a three-quarter view; a planar arm (every controlled joint a
@@ -138,3 +138,37 @@ def label_png(text: str, color: Sequence[float]) -> bytes:
     out = io.BytesIO()
     mpimg.imsave(out, image, format="png")
     return out.getvalue()
+
+
+def overlay_html(title: str, legend: Sequence[tuple[str, Sequence[float]]], time_scale: float, duration: float) -> str:
+    """A legend (each copy's name and colour) and the simulated time while the replay plays,
+    drawn over the Meshcat page; plain HTML and an inline script, nothing fetched."""
+    import html as escape
+
+    rows = "".join(
+        f'<div class="pidga-row"><span class="pidga-swatch" style="background:rgba({int(255 * c[0])},'
+        f'{int(255 * c[1])},{int(255 * c[2])},1)"></span>{escape.escape(label)}</div>'
+        for label, c in legend
+    )
+    return f"""
+<div id="pidga-overlay" style="position:absolute;top:10px;left:10px;z-index:10;font:14px sans-serif;
+ background:rgba(255,255,255,0.88);border:1px solid #888;border-radius:6px;padding:8px 12px;color:#111">
+ <div style="font-weight:bold;margin-bottom:4px">{escape.escape(title)}</div>{rows}
+ <div id="pidga-time" style="margin-top:6px;font-family:monospace">t = 0.00 s of {duration:.2f} s</div>
+</div>
+<style>.pidga-swatch{{display:inline-block;width:14px;height:14px;margin-right:8px;border:1px solid #333;
+ vertical-align:middle}}.pidga-row{{margin:2px 0}}</style>
+<script>
+(function () {{
+  var el = document.getElementById("pidga-time"), scale = {time_scale!r}, total = {duration!r};
+  function tick() {{
+    if (typeof viewer !== "undefined" && viewer.animator) {{
+      var t = Math.min(viewer.animator.time * scale, total);
+      el.textContent = "t = " + t.toFixed(2) + " s of " + total.toFixed(2) + " s";
+    }}
+    requestAnimationFrame(tick);
+  }}
+  tick();
+}})();
+</script>
+"""
