@@ -201,6 +201,46 @@ def _figures(out: Path) -> str:
     return "".join(parts) or "<p>No figures in this folder.</p>"
 
 
+def _robust(robust: dict[str, Any]) -> str:
+    """Scenarios: every gain set's nominal, mean, worst and feasibility, on the tuning scenarios
+    and the held-out ones, and the tuned gains' constraint margins per scenario."""
+
+    def summary(rows: dict[str, Any], labels: list[str]) -> str:
+        head = "<tr><th class='l'>gains</th><th>nominal</th><th>mean</th><th>worst</th><th>feasible</th></tr>"
+        body = "".join(
+            f"<tr><td class='l'>{html.escape(k)}</td><td>{_fmt(rows[k]['nominal'])}</td>"
+            f"<td>{_fmt(rows[k]['mean'])}</td>"
+            f"<td>{_fmt(rows[k]['worst'])}</td><td{'' if rows[k]['feasible'] else ' class=bad'}>"
+            f"{_fmt(rows[k]['feasible'])}</td></tr>"
+            for k in labels
+        )
+        return f"<table>{head}{body}</table>"
+
+    labels = list(robust["summary"])
+    parts = [f"<h2>Scenarios ({len(robust['scenarios'])}, cost aggregated as {html.escape(robust['aggregate'])})</h2>"]
+    parts.append(summary(robust["summary"], labels))
+    held = robust.get("holdout")
+    if held:
+        parts.append(f"<p>Held-out check: {len(held['scenarios'])} fresh scenarios (seed {held['seed']}).</p>")
+        parts.append(summary(held, labels))
+    tuned = robust["per_scenario"][labels[0]]
+    names = list(tuned[0]["constraints"]) if tuned else []
+    head = "".join(f"<th>{html.escape(n)} margin</th>" for n in names)
+    body = "".join(
+        f"<tr><td class='l'>{html.escape(r['scenario'])}</td><td>{_fmt(r['cost'])}</td>"
+        + "".join(
+            f"<td{'' if r['constraints'][n]['met'] else ' class=bad'}>{_fmt(r['constraints'][n]['margin'])}</td>"
+            for n in names
+        )  # fmt: skip
+        + "</tr>"
+        for r in tuned
+    )
+    parts.append(
+        f"<table><tr><th class='l'>scenario ({html.escape(labels[0])})</th><th>cost</th>{head}</tr>{body}</table>"
+    )
+    return "".join(parts)
+
+
 def render(out: Path, data: dict[str, Any]) -> str:
     """The report page for the run in folder ``out`` with results ``data``."""
     entries = [data["best"], *data.get("baselines", [])]
@@ -227,6 +267,8 @@ def render(out: Path, data: dict[str, Any]) -> str:
             "<h2>The paper</h2><p>PID1 is the paper's hand-tuned baseline, 'paper GA' the gains its text "
             f"reports, 'tuned' what pidga finds with the paper's GA settings.</p><ul>{notes}</ul>"
         )
+    if data.get("robust"):
+        sections.append(_robust(data["robust"]))
     sections += ["<h2>Figures</h2>", _figures(out)]
     if (out / "replay.html").is_file():
         sections.append(

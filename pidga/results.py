@@ -137,6 +137,7 @@ def tune_result_dict(result: TuneResult) -> dict[str, Any]:
             "optimizer": result.optimizer,
             "elapsed": result.elapsed,
             "warnings": list(result.warnings),
+            "robust": result.robust,
             "history": {
                 "best": ga.best,
                 "mean": ga.mean,

@@ -117,6 +117,8 @@ class TuneConfig:
         seed: Seed of the random generator (``None``: fresh entropy).
         seed_population: Gain vectors ``(k, 3n)`` put into the GA's first generation (a warm
             start from known gains, reported as such); ``None``: a random first generation.
+        robust: Tune over scenarios with constraints (:class:`pidga.robust.RobustConfig`);
+            ``None``: the one task on the nominal model.
     """
 
     lower: np.ndarray
@@ -128,6 +130,7 @@ class TuneConfig:
     controller: PIDConfig = field(default_factory=PIDConfig)
     seed: int | None = 0
     seed_population: np.ndarray | None = None
+    robust: Any = None
 
     def __post_init__(self) -> None:
         whole(self, "seed", low=0, allow_none=True)
@@ -182,6 +185,8 @@ class TuneResult:
         written: Files the run wrote (results, figures).
         warnings: What the user must know before trusting the gains, one line each
             (:mod:`pidga.diagnostics`).
+        robust: With scenarios: the per-scenario table of every gain set, and the held-out check
+            (:mod:`pidga.robust`), JSON-ready; else ``None``.
     """
 
     best: Evaluation
@@ -194,6 +199,7 @@ class TuneResult:
     optimizer: str = "ga"
     written: tuple[Path, ...] = ()
     warnings: tuple[str, ...] = ()
+    robust: dict[str, Any] | None = None
 
     @property
     def gains(self) -> Gains:
@@ -217,6 +223,12 @@ def make_cost(
     simulated in parallel by :mod:`pidga.distributed`.
     """
     sim = _quiet(config.sim, config.objective)
+    if config.robust is not None and config.robust.active:
+        from .robust import RobustCost
+        from .scenarios import draw
+
+        scenarios = draw(robot, task, config.robust.space)
+        return RobustCost(robot, scenarios, config.robust, config.controller, sim, config.objective, executor)
     if executor is not None:
         from .distributed import DistributedCost
 
@@ -315,6 +327,14 @@ def tune(
     labels = ["tuned", *baselines]
     evaluated = evaluate(robot, task, Gains.stack([best_gains, *baselines.values()]), config, labels)
     notes = _diagnose(robot, task, config, history, evaluated) if opt.generation else []
+    robust = None
+    if config.robust is not None and config.robust.active:
+        from .robust import run_report
+
+        labelled = list(zip(labels, [e.gains for e in evaluated], strict=True))
+        robust = run_report(
+            robot, task, config.robust, config.controller, config.sim, config.objective, labelled, notes
+        )
     result = TuneResult(
         best=evaluated[0],
         baselines=tuple(evaluated[1:]),
@@ -326,6 +346,7 @@ def tune(
         interrupted=interrupted,
         optimizer=opt.name,
         warnings=tuple(notes),
+        robust=robust,
     )
     written = run.finish(result, opt, robot, config, task)
     return replace(result, written=tuple(written)) if written else result

@@ -24,6 +24,7 @@ from ..ga import (
 )
 from ..tune import METRICS, Objective, TuneConfig
 from .options import Problem, option, parse_bounds, parse_int, parse_number
+from .scenario_options import SCENARIO_DEFAULTS, robust_config_from
 
 OPTIMIZER_NAMES = ("ga", "cmaes", "de", "random")
 
@@ -78,6 +79,7 @@ TUNE_DEFAULTS: dict[str, Any] = {
     "geometry": "auto",
     "port": None,
 }
+TUNE_DEFAULTS.update(SCENARIO_DEFAULTS)
 
 
 SELECTIONS = ("tournament", "rank", "roulette")
@@ -265,4 +267,5 @@ def tune_config_from(
         sim=problem.sim,
         controller=problem.controller,
         seed=parse_int(option(args, "seed", defaults), "--seed"),
+        robust=robust_config_from(args, problem),
     )

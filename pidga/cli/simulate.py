@@ -13,6 +13,7 @@ from ..results import jsonable, task_dict
 from ..simulate import simulate
 from . import NOTHING_STABLE
 from .options import add_problem_options, parse_gains, resolve_problem
+from .scenario_options import add_scenario_options, robust_config_from
 from .tables import format_table
 
 
@@ -40,14 +41,47 @@ def run(args: argparse.Namespace) -> int:
         print(json.dumps(jsonable(out), indent=2))
     else:
         print(format_table(metrics, 0, f"{robot.name}: {label}; {problem.task.describe()} at dt={problem.sim.dt:g} s"))
+    robust = robust_config_from(args, problem)
+    if robust is not None:
+        table = scenarios_of(problem, robust, gains, label)
+        if args.json:
+            print(json.dumps(jsonable({"scenarios": table}), indent=2))
+        else:
+            print(scenario_text(table, label))
     for note in notes:
         print(f"pidga: warning: {note}", file=sys.stderr)
     return NOTHING_STABLE if result.diverged[0] else 0
 
 
+def scenarios_of(problem: Any, robust: Any, gains: Any, label: str) -> dict[str, Any]:
+    """The per-scenario table of one gain set (JSON-ready)."""
+    from ..robust import run_report
+    from ..tune import Objective
+
+    notes: list[str] = []
+    args = (problem.controller, problem.sim, Objective(), [(label, gains)], notes)
+    return run_report(problem.preset.robot, problem.task, robust, *args)
+
+
+def scenario_text(table: dict[str, Any], label: str) -> str:
+    """Per scenario: cost (ISE), diverged or not, and each constraint's worst margin."""
+    rows = table["per_scenario"][label]
+    lines = [f"per scenario ({len(rows)}), {label}:"]
+    for row in rows:
+        checks = "  ".join(
+            f"{name} {'ok' if c['met'] else 'VIOLATED'} ({c['margin']:+.3g})" for name, c in row["constraints"].items()
+        )
+        state = "DIVERGED" if row["diverged"] else f"cost {row['cost']:.4g}"
+        lines.append(f"  {row['scenario']:<48} {state:<16} {checks}")
+    s = table["summary"][label]
+    lines.append(f"  mean {s['mean']:.4g}, worst {s['worst']:.4g}, {'feasible' if s['feasible'] else 'INFEASIBLE'}")
+    return "\n".join(lines)
+
+
 def add_parser(sub: Any) -> None:
     p = sub.add_parser("simulate", help="simulate one gain set and print its metrics")
     add_problem_options(p)
+    add_scenario_options(p)
     p.add_argument("--gains", help="Kp1,Ki1,Kd1,Kp2,Ki2,Kd2,... (default: the preset's baseline, PID1 for the paper)")
     p.add_argument("--json", action="store_true", help="print one JSON object instead of a table")
     p.set_defaults(func=run)

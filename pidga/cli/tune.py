@@ -31,6 +31,7 @@ from .options import (
     parse_int,
     resolve_problem,
 )
+from .scenario_options import add_scenario_options
 from .search import TUNE_DEFAULTS, add_ga_options, tune_config_from
 from .tables import format_rows
 
@@ -325,6 +326,23 @@ def _write_exports(formats: list[str], result: Any, problem: Problem, out: Path)
     return [write_export(f, source, out / FILENAME[f], None, False, problem.sim.dt) for f in formats]
 
 
+def robust_summary(robust: dict[str, Any]) -> str:
+    """The scenarios' and held-out figures of a robust run, a few lines."""
+
+    def line(label: str, row: dict[str, Any]) -> str:
+        state = "feasible" if row["feasible"] else f"INFEASIBLE (violation {row['violation']:.3g})"
+        return (f"  {label:<12} nominal {row['nominal']:.4g}  mean {row['mean']:.4g}  worst {row['worst']:.4g}"
+                f"  -> {robust['aggregate']} {row.get('aggregate', row['worst']):.4g}  {state}")  # fmt: skip
+
+    lines = [f"scenarios ({len(robust['scenarios'])}), cost aggregated as {robust['aggregate']}:"]
+    lines += [line(label, row) for label, row in robust["summary"].items()]
+    held = robust.get("holdout")
+    if held:
+        lines.append(f"held-out check ({len(held['scenarios'])} fresh scenarios, seed {held['seed']}):")
+        lines += [line(label, held[label]) for label in robust["summary"]]
+    return "\n".join(lines)
+
+
 def print_tune_report(result: Any, problem: Problem, written: list[Path]) -> None:
     rows = [("tuned", result.best.metrics)] + [(b.label, b.metrics) for b in result.baselines]
     ga = result.ga
@@ -339,6 +357,8 @@ def print_tune_report(result: Any, problem: Problem, written: list[Path]) -> Non
         print(f"  {name}: {g.kp[0, j]:.6g}, {g.ki[0, j]:.6g}, {g.kd[0, j]:.6g}")
     print("gains vector: " + ",".join(f"{x:.6g}" for x in g.to_vector()[0]))
     print(format_rows(rows, "metrics on the task:"))
+    if result.robust is not None:
+        print(robust_summary(result.robust))
     if result.baselines:
         from ..report import verdict
 
@@ -352,6 +372,7 @@ def add_parser(sub: Any) -> None:
     p = sub.add_parser("tune", help="tune the gains with the GA and compare them with a baseline")
     add_problem_options(p)
     add_ga_options(p)
+    add_scenario_options(p)
     add_output_options(p)
     p.add_argument("--resume", help="continue the interrupted run whose checkpoint is in this folder")
     from .view import add_view_options

@@ -1,0 +1,167 @@
+"""Options of robust tuning: scenarios (tasks x model variants), aggregation, constraints, holdout.
+
+Every option is also a key of ``--config FILE.toml``; ``--scenarios FILE.toml`` holds the
+same keys (underscores or hyphens) plus ``[[task]]`` tables (``q0``, ``target``, optional
+``duration`` and ``move_time``) for explicit tasks.
+"""
+
+from __future__ import annotations
+
+import argparse
+import tomllib
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+
+from ..constraints import Constraints
+from ..exceptions import ConfigError
+from ..reference import QuinticMove
+from ..robust import AGGREGATES, RobustConfig
+from ..scenarios import ScenarioSpace
+from ..task import Task, retarget
+from .options import Problem, option, parse_int, parse_list, parse_number
+
+SCENARIO_DEFAULTS: dict[str, Any] = {
+    "scenarios": None,
+    "payload": None,
+    "payload_frame": None,
+    "mass_scale": None,
+    "damping_scale": None,
+    "friction_scale": None,
+    "moves": "0",
+    "trajectory": None,
+    "samples": None,
+    "scenario_seed": "0",
+    "aggregate": "mean",
+    "max_overshoot": None,
+    "max_torque": None,
+    "max_velocity": None,
+    "max_settling": None,
+    "max_ss_error": None,
+    "holdout": "0",
+}
+
+
+def add_scenario_options(p: argparse.ArgumentParser) -> None:
+    g = p.add_argument_group("scenarios and constraints (robust tuning; default: the one task, nominal model)")
+    g.add_argument("--scenarios", help="TOML file describing the scenarios (keys as these options, plus [[task]])")
+    g.add_argument("--payload", help="payload mass range LOW:HIGH [kg] on the last link (or --payload-frame)")
+    g.add_argument("--payload-frame", help="link the payload is fixed to (default: the last controlled link)")
+    g.add_argument("--mass-scale", help="range LOW:HIGH of each link's mass and inertia factor")
+    g.add_argument("--damping-scale", help="range LOW:HIGH of the joints' damping factor")
+    g.add_argument("--friction-scale", help="range LOW:HIGH of the joints' friction factor")
+    g.add_argument("--moves", help="random reachable point-to-point moves added to the tasks (seeded)")
+    g.add_argument("--trajectory", help="CSV reference to follow: header t,<joint>,... (every controlled joint)")
+    g.add_argument("--samples", help="model variants drawn from the ranges (Latin hypercube; default 8 with a range)")
+    g.add_argument("--scenario-seed", help="seed of the scenario draws (default 0; the held-out set uses another)")
+    g.add_argument("--aggregate", help="how scenario costs combine: mean (default), worst, cvar[:ALPHA] (default 0.2)")
+    g.add_argument("--max-overshoot", help="constraint: overshoot of every joint [%%]")
+    g.add_argument("--max-torque", help="constraint: peak |tau| [N*m], or auto (the URDF effort limits)")
+    g.add_argument("--max-velocity", help="constraint: peak |v| [rad/s], or auto (the URDF velocity limits)")
+    g.add_argument("--max-settling", help="constraint: 2 %% settling time of every joint [s]")
+    g.add_argument("--max-ss-error", help="constraint: final |error| of every joint [rad]")
+    g.add_argument("--holdout", help="model variants of the held-out check after tuning (default 0: none)")
+
+
+def _span(text: Any, field: str) -> tuple[float, float] | None:
+    if text is None:
+        return None
+    if isinstance(text, (list, tuple)):
+        values = [float(x) for x in text]
+    else:
+        parts = str(text).split(":")
+        if len(parts) != 2:
+            raise ConfigError(field, f"'{text}' must be LOW:HIGH")
+        values = [parse_number(x, field) for x in parts]
+    if len(values) != 2:
+        raise ConfigError(field, f"'{text}' must be LOW:HIGH")
+    return values[0], values[1]
+
+
+def _file(path: str) -> dict[str, Any]:
+    p = Path(path)
+    if not p.is_file():
+        raise ConfigError("--scenarios", f"{p}: no such file")
+    try:
+        data = tomllib.loads(p.read_text(encoding="utf-8"))
+    except (tomllib.TOMLDecodeError, UnicodeDecodeError) as exc:
+        raise ConfigError("--scenarios", f"{p} is not valid TOML ({exc})") from None
+    out = {k.replace("-", "_"): v for k, v in data.items()}
+    unknown = sorted(set(out) - set(SCENARIO_DEFAULTS) - {"task", "seed"})
+    if unknown:
+        valid = ", ".join(sorted(k.replace("_", "-") for k in SCENARIO_DEFAULTS if k != "scenarios"))
+        raise ConfigError(f"{p}: key '{unknown[0]}'", f"unknown (valid: {valid}, task)")
+    return out
+
+
+def _tasks(entries: Any, problem: Problem, path: str) -> tuple[Task, ...]:
+    robot = problem.preset.robot
+    tasks = []
+    for i, entry in enumerate(entries or []):
+        if not isinstance(entry, dict) or "target" not in entry:
+            raise ConfigError(f"{path}: task {i + 1}", "needs a target (and optionally q0, duration, move_time)")
+        q0 = np.asarray(entry.get("q0", problem.task.q0), dtype=float)
+        target = np.asarray(entry["target"], dtype=float)
+        for name, values in (("q0", q0), ("target", target)):
+            if values.shape != (robot.n,):
+                raise ConfigError(f"{path}: task {i + 1} {name}", f"needs {robot.n} values, got {values.size}")
+        task = retarget(robot, problem.task, q0, target, entry.get("duration"))
+        if "move_time" in entry:
+            task = Task(q0, QuinticMove(q0, target, float(entry["move_time"])), task.duration)
+        task.check(robot)
+        tasks.append(task)
+    return tuple(tasks)
+
+
+def robust_config_from(args: argparse.Namespace, problem: Problem) -> RobustConfig | None:
+    """The :class:`RobustConfig` the options ask for, or ``None`` for a plain (nominal) run."""
+    values = {k: option(args, k, SCENARIO_DEFAULTS) for k in SCENARIO_DEFAULTS}
+    tasks: tuple[Task, ...] = ()
+    if values["scenarios"] is not None:
+        data = _file(str(values["scenarios"]))
+        for key, value in data.items():  # the command line wins over the file
+            if key in values and getattr(args, key, None) is None and key != "scenarios":
+                values[key] = value
+        if "seed" in data and getattr(args, "scenario_seed", None) is None:
+            values["scenario_seed"] = data["seed"]
+        tasks = _tasks(data.get("task"), problem, str(values["scenarios"]))
+    ranges = {
+        k: _span(values[k], "--" + k.replace("_", "-"))
+        for k in ("payload", "mass_scale", "damping_scale", "friction_scale")
+    }
+    varied = any(r is not None for r in ranges.values())
+    samples = values["samples"]
+    samples = (8 if varied else 0) if samples is None else parse_int(samples, "--samples")
+    aggregate, alpha = str(values["aggregate"]), 0.2
+    if aggregate.startswith("cvar:"):
+        aggregate, alpha = "cvar", parse_number(aggregate.split(":", 1)[1], "--aggregate")
+    if aggregate not in AGGREGATES:
+        raise ConfigError("--aggregate", f"must be mean, worst or cvar[:ALPHA], got '{values['aggregate']}'")
+
+    def bound(key: str, auto: bool = False) -> float | str | None:
+        value = values[key]
+        if value is None:
+            return None
+        if auto and str(value).strip().lower() == "auto":
+            return "auto"
+        return parse_number(value, "--" + key.replace("_", "-"))
+
+    seed = parse_int(values["scenario_seed"], "--scenario-seed")
+    moves = parse_int(values["moves"], "--moves")
+    space = ScenarioSpace(
+        tasks=tasks, moves=moves, trajectory=values["trajectory"], payload_frame=values["payload_frame"],
+        samples=samples, seed=seed, **ranges,
+    )  # fmt: skip
+    constraints = Constraints(
+        max_overshoot=bound("max_overshoot"), max_torque=bound("max_torque", True),
+        max_velocity=bound("max_velocity", True), max_settling=bound("max_settling"),
+        max_ss_error=bound("max_ss_error"),
+    )  # fmt: skip
+    config = RobustConfig(space, aggregate, alpha, constraints, parse_int(values["holdout"], "--holdout"))
+    if config.holdout and not config.active:
+        raise ConfigError("--holdout", "checks gains on fresh scenarios: give scenarios (--payload, --moves, ...)")
+    return config if config.active else None
+
+
+__all__ = ["SCENARIO_DEFAULTS", "add_scenario_options", "parse_list", "robust_config_from"]
