@@ -149,6 +149,31 @@ def dask_speedup(B: int, steps: int, repeats: int) -> dict[str, float]:
     }
 
 
+def scenario_case(steps: int, repeats: int, variants: int = 16, B: int = 20) -> dict[str, float]:
+    """A scenario batch against the bare ABA cost of its rows: ``variants`` UR5 models (payload
+    0-3 kg, masses 0.9-1.1) x B individuals, pidga's robust cost (each variant's rows with its
+    own model pool) against ``abaInParallel`` on each variant's B rows, per step."""
+    from pidga.robust import RobustConfig, RobustCost
+    from pidga.scenarios import ScenarioSpace, draw, variant_robot
+    from pidga.tune import Objective
+
+    ur5 = pidga.load_robot("ur5")
+    task = task_for(ur5, steps, 1e-3)
+    space = ScenarioSpace(payload=(0.0, 3.0), mass_scale=(0.9, 1.1), samples=variants - 1)
+    scenarios = draw(ur5, task, space)
+    sim = pidga.SimConfig(record=False, integrals=("ise",))
+    cost = RobustCost(ur5, scenarios, RobustConfig(space), pidga.PIDConfig(), sim, Objective())
+    x = population(ur5, B).to_vector()
+    floors = [floor_fn(variant_robot(ur5, s.variant), B, steps) for s in scenarios]
+
+    def bare() -> None:
+        for run in floors:
+            run()
+
+    a, b, ratio = paired(bare, lambda: cost.rows(x), repeats)
+    return {f"floor_ratio_ur5_s{variants}_b{B}": ratio, f"scenario_batch_s_ur5_s{variants}_b{B}": b}
+
+
 def reproduce_time(generations: int) -> dict[str, float]:
     """Wall time of a paper tuning run against generations x population x floor rollout cost."""
     from pidga.ga import GAConfig
@@ -201,6 +226,7 @@ def main(argv: list[str] | None = None) -> int:
                 repeats,
             )
             out[f"floor_ratio_{key}_hw"] = hw_ratio
+    out.update(scenario_case(args.steps, repeats))
     if not args.quick:
         out.update(dask_speedup(200, args.steps, repeats))
         out.update(reproduce_time(50))

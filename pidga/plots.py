@@ -110,6 +110,43 @@ def plot_joints(runs: Sequence[Run], kind: str, title: str | None = None) -> Fig
     return fig
 
 
+def plot_scenario_band(
+    results: Sequence[SimResult], names: Sequence[str], worst: int, title: str = "Tuned gains over the model variants"
+) -> Figure:
+    """One panel per joint: the tuned gains' position on every model variant of the nominal task
+    as a band (min to max over variants), the nominal model's line, and the worst variant's."""
+    plt = _pyplot()
+    first = results[0]
+    n = len(first.joint_names)
+    cols = 1 if n <= 4 else 2 if n <= 8 else 3
+    rows = math.ceil(n / cols)
+    fig, grid = plt.subplots(
+        rows, cols, figsize=(8 if cols == 1 else 5 * cols, 2.0 * rows + 0.9), sharex=True, squeeze=False
+    )
+    axes = grid.reshape(-1)
+    for k in range(n, rows * cols):
+        axes[k].set_visible(False)
+    stack = [r.q[0] for r in results if r.q is not None]
+    t = first.t
+    length = min(len(q) for q in stack)
+    band = np.stack([q[:length] for q in stack])
+    for j in range(n):
+        ax = axes[j]
+        ax.plot(t, first.q_ref[:, j], "k--", lw=1.0, label="reference")
+        ax.fill_between(t[:length], band[:, :, j].min(axis=0), band[:, :, j].max(axis=0), alpha=0.3,
+                        label=f"spread over {len(stack)} models")  # fmt: skip
+        ax.plot(t[:length], band[0, :, j], lw=1.3, label="nominal model")
+        ax.plot(t[:length], band[worst, :, j], lw=1.3, color="C3", label=f"worst: {names[worst]}")
+        ax.set_ylabel(f"{first.joint_names[j]}\nq [rad]", fontsize=8)
+        ax.grid(True, alpha=0.3)
+    axes[0].legend(loc="best", fontsize=7)
+    for ax in grid[-1, :]:
+        ax.set_xlabel("t [s]")
+    fig.suptitle(title)
+    fig.tight_layout()
+    return fig
+
+
 def plot_convergence(
     ga: GAResult, title: str = "GA convergence", ylabel: str = "cost: ISE summed over joints [rad^2 s]"
 ) -> Figure:

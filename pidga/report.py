@@ -29,6 +29,7 @@ FIGURES = (
     ("errors.png", "Tracking errors"),
     ("torques.png", "Torques and the URDF effort limits"),
     ("convergence.png", "Convergence of the search"),
+    ("scenarios.png", "The tuned gains on every model variant: the spread, the nominal and the worst"),
 )
 #: Where the paper's text is wrong (its facts are in the repository's docs/paper.md).
 PAPER_NOTES = (

@@ -138,6 +138,13 @@ def tune_result_dict(result: TuneResult) -> dict[str, Any]:
             "elapsed": result.elapsed,
             "warnings": list(result.warnings),
             "robust": result.robust,
+            # The robust run's headline figures, also at the top level (the full table is in "robust").
+            "scenarios": None if result.robust is None else result.robust["scenarios"],
+            "scenario_costs": None
+            if result.robust is None
+            else [r["cost"] for r in result.robust["per_scenario"]["tuned"]],
+            "holdout": None if result.robust is None else result.robust["holdout"],
+            "constraints": None if result.robust is None else result.robust["constraints"],
             "history": {
                 "best": ga.best,
                 "mean": ga.mean,

@@ -247,7 +247,17 @@ class Run:
         payload = self.payload(result, config, task)
         labelled = [("tuned", result.best.gains)] + [(b.label, b.gains) for b in result.baselines]
         self.written = write_results(
-            out, payload, robot, task, config.controller, config.sim, labelled, result.ga, self.figures, self.replay
+            out,
+            payload,
+            robot,
+            task,
+            config.controller,
+            config.sim,
+            labelled,
+            result.ga,
+            self.figures,
+            self.replay,
+            config.robust,
         )
         return self.written
 
@@ -263,6 +273,7 @@ def write_results(
     history: OptimizerResult | None,
     figures: bool = True,
     replay: bool = True,
+    robust: Any = None,
 ) -> list[Path]:
     """``OUT/results.json``; with ``figures`` the response and convergence figures; with
     ``replay`` the Meshcat replay ``replay.html`` (when the robot has geometry); and always
@@ -281,6 +292,8 @@ def write_results(
         res = simulate(robot, gains, task, controller, replace(sim, record=True))
     if figures:
         written += _figures(out, res, labelled, history)
+        if robust is not None and getattr(robust, "active", False):
+            written += _scenario_figure(out, robot, task, controller, sim, labelled[0][1], robust)
     if replay:
         written += _replay(out, robot, res, labelled, task)
     written.append(write_report(out))
@@ -297,6 +310,25 @@ def _figures(out: Path, res: Any, labelled: Sequence[tuple[str, Gains]], history
     from .plots import save_report_figures
 
     return save_report_figures(out, [PlotRun(label, res, i) for i, (label, _) in enumerate(labelled)], history)
+
+
+def _scenario_figure(
+    out: Path, robot: Robot, task: Task, controller: Any, sim: Any, gains: Any, robust: Any
+) -> list[Path]:
+    """``scenarios.png``: the tuned gains on every model variant of the nominal task, as a band."""
+    from dataclasses import replace
+
+    from .plots import plot_scenario_band, save_figure
+    from .scenarios import draw, variant_robot
+    from .simulate import simulate
+
+    nominal = [s for s in draw(robot, task, robust.space) if s.name.startswith(("nominal task", "task 1,"))]
+    results = [
+        simulate(variant_robot(robot, s.variant), gains, s.task, controller, replace(sim, record=True)) for s in nominal
+    ]
+    worst = max(range(len(results)), key=lambda i: float(results[i].ise[0]))
+    names = [s.name.split(", ", 1)[-1] for s in nominal]
+    return [save_figure(plot_scenario_band(results, names, worst), out / "scenarios.png")]
 
 
 def _replay(out: Path, robot: Robot, res: Any, labelled: Sequence[tuple[str, Gains]], task: Task) -> list[Path]:

@@ -263,10 +263,20 @@ def trajectory_task(robot: Robot, path: str | Path) -> Task:
         raise ConfigError("trajectory", f"{p}: rows have {data.shape[1]} values for {len(header)} columns")
     times = data[:, 0] - data[0, 0]
     positions = data[:, [header.index(j) for j in robot.joint_names]]
-    reference = Sampled(times, positions)
-    task = Task(q0=positions[0], reference=reference, duration=float(times[-1]))
-    task.check(robot)
-    return task
+    try:
+        reference = Sampled(times, positions)
+    except ConfigError as exc:
+        raise ConfigError("trajectory", f"{p}: column t: {exc.problem}") from None
+    for j, name in enumerate(robot.joint_names):
+        outside = np.nonzero((positions[:, j] < robot.lower[j] - 1e-9) | (positions[:, j] > robot.upper[j] + 1e-9))[0]
+        if outside.size:
+            row = int(outside[0])
+            raise ConfigError(
+                "trajectory",
+                f"{p}: row {row + 2}: joint '{name}' = {positions[row, j]:g} is outside its limits "
+                f"[{robot.lower[j]:g}, {robot.upper[j]:g}]",
+            )
+    return Task(q0=positions[0], reference=reference, duration=float(times[-1]))
 
 
 def draw(robot: Robot, nominal: Task, space: ScenarioSpace, seed: int | None = None) -> list[Scenario]:

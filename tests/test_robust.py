@@ -73,6 +73,9 @@ def test_aggregates_and_deb_order():
     costs = np.array([[1.0, 2.0, 3.0, 10.0]])
     assert combine(costs, "mean")[0] == 4.0 and combine(costs, "worst")[0] == 10.0
     assert combine(costs, "cvar", 0.5)[0] == 6.5
+    assert combine(costs, "cvar", 1.0)[0] == combine(costs, "mean")[0]
+    one = np.array([[3.5], [1.25]])
+    np.testing.assert_array_equal(combine(one, "cvar", 0.2), one[:, 0])
     key = feasibility_key(np.array([5.0, 1e6, 0.1, 0.1]), np.array([0.0, 0.0, 0.2, 0.1]))
     assert key[0] < key[1] < key[3] < key[2]  # feasible by cost, then infeasible by violation
     assert key[3] >= FEASIBILITY_OFFSET
@@ -183,3 +186,35 @@ duration = 3
     path.write_text("payloads = 3\n")
     code, _, err = run(capsys, "simulate", "--scenarios", path)
     assert code == 2 and "unknown" in err
+
+
+@pytest.mark.parametrize(
+    "argv, csv, needle",
+    [
+        (["--payload", "0:1", "--payload-frame", "nosuch"], None, "'nosuch' is not a link"),
+        (["--payload", "-1:2"], None, "--payload"),
+        (["--mass-scale", "1.1:0.9"], None, "--mass-scale"),
+        ([], "t,joint1\n0,3\n1,3\n", "no column for joint 'joint2'"),
+        ([], "t,joint1,joint2\n0,3,1.5\n0,3,1.5\n1,3,1.5\n", "strictly increasing"),
+        ([], "t,joint1,joint2\n0,3,1.5\n1,9,1.5\n", "row 3: joint 'joint1' = 9 is outside its limits"),
+    ],
+)
+def test_bad_scenarios_name_the_field_in_one_line(tmp_path, capsys, argv, csv, needle):
+    if csv is not None:
+        path = tmp_path / "bad.csv"
+        path.write_text(csv)
+        argv = [*argv, "--trajectory", str(path)]
+    code, _, err = run(capsys, "tune", "--generations", "1", "--workers", "0", *argv)
+    assert code == 2 and needle in err and len(err.strip().splitlines()) == 1, err
+
+
+def test_the_scenario_batch_equals_each_scenario_simulated_on_its_own(arm):
+    scenarios = draw(arm, pidga.paper_task(), ScenarioSpace(payload=(0, 2), mass_scale=(0.9, 1.1), samples=2, moves=1))
+    x = np.random.default_rng(3).uniform(0, 100, (5, 6))
+    sim = pidga.SimConfig(record=False, integrals=("ise",))
+    costs, _ = RobustCost(arm, scenarios, RobustConfig(), pidga.PIDConfig(), sim, Objective()).rows(x)
+    for s_index, scenario in enumerate(scenarios):
+        alone = pidga.simulate(
+            variant_robot(arm, scenario.variant), pidga.Gains.from_vector(x, 2), scenario.task, None, sim
+        )
+        np.testing.assert_array_equal(costs[:, s_index], Objective()(alone))

@@ -40,6 +40,7 @@ SCENARIO_DEFAULTS: dict[str, Any] = {
     "max_settling": None,
     "max_ss_error": None,
     "holdout": "0",
+    "compare_nominal": False,
 }
 
 
@@ -62,6 +63,12 @@ def add_scenario_options(p: argparse.ArgumentParser) -> None:
     g.add_argument("--max-settling", help="constraint: 2 %% settling time of every joint [s]")
     g.add_argument("--max-ss-error", help="constraint: final |error| of every joint [rad]")
     g.add_argument("--holdout", help="model variants of the held-out check after tuning (default 0: none)")
+    g.add_argument(
+        "--compare-nominal",
+        action="store_true",
+        default=None,
+        help="also tune on the nominal scenario alone (same budget and seed) and compare on every scenario",
+    )
 
 
 def _span(text: Any, field: str) -> tuple[float, float] | None:

@@ -207,12 +207,15 @@ def run(args: argparse.Namespace, parser: argparse.ArgumentParser) -> int:
         command=getattr(args, "command_line", None),
     )
     executor, client, chunks = make_executor(args, problem, config.ga.population, config.ga.max_generations)
+    baselines = {label: baseline}
     try:
+        if option(args, "compare_nominal", TUNE_DEFAULTS):
+            baselines[NOMINAL_LABEL] = _tune_nominal(problem, config, executor, chunks, progress)
         result = tune(
             problem.preset,
             config,
             task=problem.task,
-            baselines={label: baseline},
+            baselines=baselines,
             executor=executor,
             chunks=chunks,
             resume=resume if resume is not None else False,
@@ -254,6 +257,22 @@ def run(args: argparse.Namespace, parser: argparse.ArgumentParser) -> int:
         print("pidga: error: no gain set stayed stable: the tuned gains diverged too", file=sys.stderr)
         return NOTHING_STABLE
     return 0
+
+
+#: The label of the gains ``--compare-nominal`` tunes on the nominal scenario only.
+NOMINAL_LABEL = "tuned on nominal"
+
+
+def _tune_nominal(problem: Problem, config: Any, executor: Any, chunks: Any, progress: Progress) -> Any:
+    """The gains the same search finds on the nominal task and model alone (same budget and seed)."""
+    from ..tune import tune
+
+    if config.robust is None:
+        raise ConfigError("--compare-nominal", "compares robust with nominal tuning: give scenarios (--payload, ...)")
+    progress.say("tuning on the nominal model first, for --compare-nominal ...")
+    nominal = tune(problem.preset, replace(config, robust=None), task=problem.task, baselines={},
+                   executor=executor, chunks=chunks, run=Run(figures=False, replay=False))  # fmt: skip
+    return nominal.best.gains
 
 
 #: How far ``--widen-bounds`` moves a bound the tuned gains ended on.
