@@ -218,3 +218,12 @@ def test_the_scenario_batch_equals_each_scenario_simulated_on_its_own(arm):
             variant_robot(arm, scenario.variant), pidga.Gains.from_vector(x, 2), scenario.task, None, sim
         )
         np.testing.assert_array_equal(costs[:, s_index], Objective()(alone))
+
+
+def test_view_shows_the_nominal_scenario_beside_the_worst(tmp_path, capsys):
+    html = tmp_path / "spread.html"
+    code, out, err = run(capsys, "view", "--payload", "0:3", "--samples", "2", "--html", html)
+    assert code == 0, err
+    assert "worst of 3 scenarios" in out and html.stat().st_size > 10_000
+    text = html.read_text()
+    assert "nominal" in text and "worst: nominal task, model" in text

@@ -132,7 +132,45 @@ def run(args: argparse.Namespace) -> int:
         labelled.append((problem.preset.baseline_label, problem.preset.baseline))
     if args.html:
         check_html_path(args.html)
+    from .scenario_options import robust_config_from
+
+    robust = robust_config_from(args, problem)
+    if robust is not None:
+        return show_spread(args, problem, robust, labelled[0])
     show(args, problem, labelled, args.html, serve_live=not args.html)
+    return 0
+
+
+def show_spread(args: argparse.Namespace, problem: Problem, robust: Any, labelled: tuple[str, Gains]) -> int:
+    """One gain set on the nominal scenario beside its worst scenario (highest cost)."""
+    from ..robust import scenario_table
+    from ..scenarios import draw, variant_robot
+    from ..tune import Objective
+    from ..viewer import Rollout, ViewConfig, export_html
+
+    label, gains = labelled
+    scenarios = draw(problem.preset.robot, problem.task, robust.space)
+    table = scenario_table(
+        problem.preset.robot, scenarios, robust, problem.controller, problem.sim, Objective(), [labelled]
+    )
+    costs = [row["cost"] for row in table["per_scenario"][label]]
+    worst = max(range(len(costs)), key=costs.__getitem__)
+    print(
+        f"{label}: nominal cost {costs[0]:.4g}; worst of {len(costs)} scenarios {costs[worst]:.4g}"
+        f" ({scenarios[worst].name})"
+    )
+    rollouts = []
+    for name, s in (("nominal", scenarios[0]), (f"worst: {scenarios[worst].name}", scenarios[worst])):
+        res = simulate(variant_robot(problem.preset.robot, s.variant), gains, s.task, problem.controller, problem.sim)
+        rollouts.append(Rollout(name, res))
+    view = ViewConfig(geometry=getattr(args, "geometry", None) or "auto")
+    target = getattr(problem.task.reference, "target", None)
+    if args.html:
+        print(f"wrote {export_html(args.html, problem.preset.robot, rollouts, target, view)}")
+        return 0
+    from ..viewer import serve
+
+    serve(problem.preset.robot, rollouts, target, view, on_ready=lambda url: print(f"meshcat: {url}", flush=True))
     return 0
 
 
@@ -140,4 +178,7 @@ def add_parser(sub: Any) -> None:
     p = sub.add_parser("view", help="watch gains move the robot in Meshcat, or export an HTML replay")
     add_problem_options(p)
     add_view_options(p, standalone=True)
+    from .scenario_options import add_scenario_options
+
+    add_scenario_options(p)
     p.set_defaults(func=run)
