@@ -37,11 +37,11 @@ class Constraints:
         max_ss_error: |error| of each joint at the end [rad or m].
     """
 
-    max_overshoot: float | None = None
+    max_overshoot: float | str | None = None
     max_torque: float | str | None = None
     max_velocity: float | str | None = None
-    max_settling: float | None = None
-    max_ss_error: float | None = None
+    max_settling: float | str | None = None
+    max_ss_error: float | str | None = None
 
     def __post_init__(self) -> None:
         for name in NAMES:

@@ -32,7 +32,7 @@ def unsettled(final_error: float, step: float) -> bool:
     return abs(final_error) > max(SETTLE_FRACTION * abs(step), SETTLE_ABSOLUTE)
 
 
-def run_warnings(label: str, row: dict[str, Any], steps: Sequence[float]) -> list[str]:
+def run_warnings(label: str, row: dict[str, Any], steps: Sequence[float] | np.ndarray) -> list[str]:
     """Warnings about one gain set from its :meth:`pidga.metrics.Metrics.row` and each joint's
     move ``steps`` (final reference minus start)."""
     if row.get("diverged"):

@@ -42,7 +42,7 @@ def _floats(text: str | None, count: int, default: float = 0.0) -> np.ndarray:
     return np.array(values + [default] * (count - len(values)))[:count]
 
 
-def _fmt(values: Sequence[float]) -> str:
+def _fmt(values: Sequence[float] | np.ndarray) -> str:
     return " ".join(repr(float(v)) for v in values)
 
 
@@ -90,7 +90,7 @@ def actuator_xml(
     joint_names: Sequence[str],
     kp: Sequence[float],
     kv: Sequence[float],
-    forcerange: Sequence[float] | None,
+    forcerange: Sequence[float] | np.ndarray | None,
     model: str = "pidga",
     comment: str = "",
 ) -> str:

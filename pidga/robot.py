@@ -246,7 +246,8 @@ def load_robot(
             controlled.
     """
     dirs: tuple[str, ...]
-    display, geometry, posture = None, None, {}
+    display, geometry = None, None
+    posture: dict[str, float] = {}
     if isinstance(source, RobotSpec):
         label, xml, dirs = source.source, source.urdf_xml, source.package_dirs
         joints = source.joints if joints is None else joints

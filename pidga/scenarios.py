@@ -54,7 +54,7 @@ class ModelVariant:
     def nominal(self) -> bool:
         """The URDF itself."""
         scales = np.atleast_1d(np.asarray(self.mass_scale, dtype=float))
-        return self.payload == 0 and np.all(scales == 1) and self.damping_scale == 1 and self.friction_scale == 1
+        return bool(self.payload == 0 and np.all(scales == 1) and self.damping_scale == 1 and self.friction_scale == 1)
 
     def describe(self) -> str:
         if self.nominal:
@@ -168,15 +168,17 @@ def variant_urdf(robot: Robot, variant: ModelVariant) -> str:
         inertia = inertial.find("inertia")
         if inertia is not None:
             for key in ("ixx", "ixy", "ixz", "iyy", "iyz", "izz"):
-                if inertia.get(key) is not None:
-                    inertia.set(key, repr(float(inertia.get(key)) * float(s)))
+                value = inertia.get(key)
+                if value is not None:
+                    inertia.set(key, repr(float(value) * float(s)))
     for joint in root.findall("joint"):
         dyn = joint.find("dynamics")
         if dyn is None:
             continue
         for key, s in (("damping", variant.damping_scale), ("friction", variant.friction_scale)):
-            if dyn.get(key) is not None:
-                dyn.set(key, repr(float(dyn.get(key)) * float(s)))
+            value = dyn.get(key)
+            if value is not None:
+                dyn.set(key, repr(float(value) * float(s)))
     if variant.payload > 0:
         frame = variant.payload_frame or _last_link(root, robot)
         if frame not in {link.get("name") for link in links}:
@@ -187,7 +189,7 @@ def variant_urdf(robot: Robot, variant: ModelVariant) -> str:
         inertial = ET.SubElement(body, "inertial")
         ET.SubElement(inertial, "mass", value=repr(float(variant.payload)))
         moments = {k: repr(float(x + small)) for k, x in (("ixx", ix), ("iyy", iy), ("izz", iz))}
-        ET.SubElement(inertial, "inertia", ixy="0", ixz="0", iyz="0", **moments)
+        ET.SubElement(inertial, "inertia", {"ixy": "0", "ixz": "0", "iyz": "0", **moments})
         joint = ET.SubElement(root, "joint", name=f"{PAYLOAD_LINK}_joint", type="fixed")
         ET.SubElement(joint, "parent", link=frame)
         ET.SubElement(joint, "child", link=PAYLOAD_LINK)

@@ -112,6 +112,7 @@ def _geometry(robot: Robot, kind: str = "auto") -> tuple[pin.GeometryModel, str]
                 "load_robot (or load a RobotWrapper)"
             )
         if kind == "collision" or visual_given is None:
+            assert collision_given is not None
             return _as_triangles(collision_given.copy()), "collision"
         return visual_given.copy(), "visual"
     dirs = list(robot.package_dirs)
@@ -179,7 +180,9 @@ class Scene:
             vis["/Background"].set_property("top_color", [1.0, 1.0, 1.0])
             vis["/Background"].set_property("bottom_color", [1.0, 1.0, 1.0])
 
-    def add(self, name: str, color: Sequence[float] | None = None, offset: Sequence[float] = (0.0, 0.0, 0.0)) -> Any:
+    def add(
+        self, name: str, color: Sequence[float] | None = None, offset: Sequence[float] | np.ndarray = (0.0, 0.0, 0.0)
+    ) -> Any:
         """Add a copy of the robot under ``/pidga/<name>``, optionally tinted and shifted."""
         mt = _meshcat().transformations
         viz = self._cls(self.robot.full_model, self._geom.copy(), self._geom.copy())

@@ -119,7 +119,7 @@ def parse_bounds(
         if key.lower() in seen:
             raise ConfigError(field, f"'{key}' is given twice")
         seen.add(key.lower())
-        rows = slice(None)
+        rows: int | slice = slice(None)
         if joint:
             if joint not in joint_names:
                 raise ConfigError(field, f"'{joint}' is not a controlled joint (valid: {', '.join(joint_names)})")
