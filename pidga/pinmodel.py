@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import math
+from typing import Any
 
 import numpy as np
 import pinocchio as pin
@@ -93,3 +94,25 @@ def check_inertia(
     eig = np.linalg.eigvalsh(m)
     if not eig.min() > 1e-12 * eig.max():
         raise RobotError(label, f"the joint-space inertia matrix is singular (eigenvalues {eig.round(12).tolist()})")
+
+
+def into_limits(value: float, joint: Any) -> float:
+    """A posture value moved into the joint's limits: by a whole turn if that fits, else clipped."""
+    lo, hi = joint.lower, joint.upper
+    if lo <= value <= hi:
+        return value
+    if joint.type != "prismatic":
+        for turn in (2 * math.pi, -2 * math.pi):
+            if lo <= value + turn <= hi:
+                return value + turn
+    return min(max(value, lo), hi)
+
+
+def default_home(joint: Any) -> float:
+    """Zero, or the middle of the range when zero is outside the joint's limits."""
+    if joint is None:
+        return 0.0
+    lo, hi = joint.lower, joint.upper
+    if lo <= 0.0 <= hi:
+        return 0.0
+    return 0.5 * (lo + hi)

@@ -20,7 +20,7 @@ import pinocchio as pin
 
 from .exceptions import JointError, PidgaWarning, RobotError
 from .model_urdf import from_pinocchio
-from .pinmodel import check_inertia, configuration, default_effort, distinct_frame_names
+from .pinmodel import check_inertia, configuration, default_effort, default_home, distinct_frame_names, into_limits
 from .sources import joint_positions, modelling_notes, resolve_source
 from .urdf import CONTROLLABLE_TYPES, captured_stderr, check_urdf, joint_table, parse_urdf
 
@@ -301,7 +301,7 @@ def load_robot(
         joint = full.joints[jid]
         if joint.nv != 1:
             continue
-        value = locked.get(name, posture.get(name, _default_home(table.get(name))))
+        value = locked.get(name, posture.get(name, default_home(table.get(name))))
         if not math.isfinite(value):
             raise JointError(name, f"locked position must be finite, got {value}")
         if joint.nq == 2:
@@ -323,7 +323,7 @@ def load_robot(
     lower = np.array([table[n].lower for n in names])
     upper = np.array([table[n].upper for n in names])
     if home is None:
-        home_arr = np.array([_into_limits(posture.get(n, _default_home(table[n])), table[n]) for n in names])
+        home_arr = np.array([into_limits(posture.get(n, default_home(table[n])), table[n]) for n in names])
     else:
         home_arr = np.asarray(home, dtype=float)
         if home_arr.shape != (len(names),):
@@ -377,25 +377,3 @@ def load_robot(
         _q_simple=_pairs(simple),
         _q_cont=_pairs(cont),
     )
-
-
-def _into_limits(value: float, joint: Any) -> float:
-    """A posture value moved into the joint's limits: by a whole turn if that fits, else clipped."""
-    lo, hi = joint.lower, joint.upper
-    if lo <= value <= hi:
-        return value
-    if joint.type != "prismatic":
-        for turn in (2 * math.pi, -2 * math.pi):
-            if lo <= value + turn <= hi:
-                return value + turn
-    return min(max(value, lo), hi)
-
-
-def _default_home(joint: Any) -> float:
-    """Zero, or the middle of the range when zero is outside the joint's limits."""
-    if joint is None:
-        return 0.0
-    lo, hi = joint.lower, joint.upper
-    if lo <= 0.0 <= hi:
-        return 0.0
-    return 0.5 * (lo + hi)
