@@ -16,6 +16,7 @@ import math
 import xml.etree.ElementTree as ET
 from dataclasses import dataclass, field
 from pathlib import Path
+from typing import Any
 
 import numpy as np
 
@@ -92,6 +93,9 @@ class ScenarioSpace:
         payload, mass_scale, damping_scale, friction_scale: ``(low, high)`` ranges; ``None``:
             not varied.
         payload_frame: Link the payload is fixed to (default: the last controlled link).
+        payload_com: The payload's centre of mass in that link's frame [m].
+        payload_inertia: Its principal moments about the centre of mass [kg*m^2].
+        models: Model variants listed explicitly (added after the nominal model, before the drawn ones).
         samples: Model variants drawn (the nominal model is always one more, first).
         seed: Seed of the draws; the held-out set uses another.
     """
@@ -104,6 +108,9 @@ class ScenarioSpace:
     damping_scale: tuple[float, float] | None = None
     friction_scale: tuple[float, float] | None = None
     payload_frame: str | None = None
+    payload_com: tuple[float, float, float] = (0.0, 0.0, 0.0)
+    payload_inertia: tuple[float, float, float] = (0.0, 0.0, 0.0)
+    models: tuple[ModelVariant, ...] = ()
     samples: int = 0
     seed: int = 0
 
@@ -128,7 +135,7 @@ class ScenarioSpace:
     @property
     def active(self) -> bool:
         """More than the nominal task on the nominal model."""
-        return bool(len(self.tasks) > 1 or self.moves or self.trajectory or self.samples)
+        return bool(len(self.tasks) > 1 or self.moves or self.trajectory or self.samples or self.models)
 
 
 def latin_hypercube(count: int, dims: int, rng: np.random.Generator) -> np.ndarray:
@@ -143,13 +150,18 @@ def variants(space: ScenarioSpace, n_links: int, seed: int) -> list[ModelVariant
     ranges = [(k, getattr(space, k)) for k in ("payload", "damping_scale", "friction_scale") if getattr(space, k)]
     dims = len(ranges) + (n_links if space.mass_scale else 0)
     u = latin_hypercube(space.samples, dims, rng) if space.samples else np.zeros((0, dims))
-    out = [ModelVariant(payload_frame=space.payload_frame)]
+    payload: dict[str, Any] = {
+        "payload_frame": space.payload_frame,
+        "payload_com": space.payload_com,
+        "payload_inertia": space.payload_inertia,
+    }
+    out = [ModelVariant(payload_frame=space.payload_frame), *space.models]
     for row in u:
-        values = {k: lo + (hi - lo) * x for (k, (lo, hi)), x in zip(ranges, row, strict=False)}
+        values: dict[str, Any] = {k: lo + (hi - lo) * x for (k, (lo, hi)), x in zip(ranges, row, strict=False)}
         if space.mass_scale:
             lo, hi = space.mass_scale
             values["mass_scale"] = tuple(float(lo + (hi - lo) * x) for x in row[len(ranges) :])
-        out.append(ModelVariant(payload_frame=space.payload_frame, **values))
+        out.append(ModelVariant(**payload, **values))
     return out
 
 

@@ -227,3 +227,25 @@ def test_view_shows_the_nominal_scenario_beside_the_worst(tmp_path, capsys):
     assert "worst of 3 scenarios" in out and html.stat().st_size > 10_000
     text = html.read_text()
     assert "nominal" in text and "worst: nominal task, model" in text
+
+
+def test_listed_models_payload_offset_and_sinusoid_tasks(tmp_path, capsys, arm):
+    path = tmp_path / "s.toml"
+    path.write_text(
+        "payload-com = [0.0, 0.0, 0.1]\n"
+        "[[model]]\npayload = 1.5\npayload_com = [0.0, 0.0, 0.05]\n"
+        "[[model]]\nmass_scale = 1.2\nfriction_scale = 2\n"
+        "[[task]]\namplitude = [0.2, 0.1]\nfrequency = [0.5, 1.0]\nduration = 2\n"
+        "[[task]]\ntarget = [1.5, 3.0]\n"
+    )
+    code, out, err = run(capsys, "simulate", "--scenarios", path)
+    assert code == 0, err
+    assert "task 1, model 1 (payload 1.5 kg)" in out and "task 2, model 2 (mass x1.2, friction x2)" in out
+    # an offset payload weighs more on the joint than one at the joint's origin
+    near = variant_robot(arm, ModelVariant(payload=1.5))
+    far = variant_robot(arm, ModelVariant(payload=1.5, payload_com=(0.0, 0.0, 0.2)))
+    q = np.array([np.pi / 2, 0.3])
+    assert abs(far.gravity(q)[1]) > abs(near.gravity(q)[1])
+    path.write_text("[[model]]\npayload = -1\n")
+    code, _, err = run(capsys, "simulate", "--scenarios", path)
+    assert code == 2 and "payload" in err and len(err.strip().splitlines()) == 1

@@ -16,9 +16,9 @@ import numpy as np
 
 from ..constraints import Constraints
 from ..exceptions import ConfigError
-from ..reference import QuinticMove
+from ..reference import QuinticMove, Sinusoid
 from ..robust import AGGREGATES, RobustConfig
-from ..scenarios import ScenarioSpace
+from ..scenarios import ModelVariant, ScenarioSpace
 from ..task import Task, retarget
 from .options import Problem, option, parse_int, parse_list, parse_number
 
@@ -26,6 +26,8 @@ SCENARIO_DEFAULTS: dict[str, Any] = {
     "scenarios": None,
     "payload": None,
     "payload_frame": None,
+    "payload_com": None,
+    "payload_inertia": None,
     "mass_scale": None,
     "damping_scale": None,
     "friction_scale": None,
@@ -49,6 +51,10 @@ def add_scenario_options(p: argparse.ArgumentParser) -> None:
     g.add_argument("--scenarios", help="TOML file describing the scenarios (keys as these options, plus [[task]])")
     g.add_argument("--payload", help="payload mass range LOW:HIGH [kg] on the last link (or --payload-frame)")
     g.add_argument("--payload-frame", help="link the payload is fixed to (default: the last controlled link)")
+    g.add_argument("--payload-com", help="the payload's centre of mass X,Y,Z in that link's frame [m] (default 0,0,0)")
+    g.add_argument(
+        "--payload-inertia", help="the payload's principal moments IXX,IYY,IZZ [kg*m^2] (default 0: a point)"
+    )
     g.add_argument("--mass-scale", help="range LOW:HIGH of each link's mass and inertia factor")
     g.add_argument("--damping-scale", help="range LOW:HIGH of the joints' damping factor")
     g.add_argument("--friction-scale", help="range LOW:HIGH of the joints' friction factor")
@@ -95,19 +101,71 @@ def _file(path: str) -> dict[str, Any]:
     except (tomllib.TOMLDecodeError, UnicodeDecodeError) as exc:
         raise ConfigError("--scenarios", f"{p} is not valid TOML ({exc})") from None
     out = {k.replace("-", "_"): v for k, v in data.items()}
-    unknown = sorted(set(out) - set(SCENARIO_DEFAULTS) - {"task", "seed"})
+    unknown = sorted(set(out) - set(SCENARIO_DEFAULTS) - {"task", "model", "seed"})
     if unknown:
         valid = ", ".join(sorted(k.replace("_", "-") for k in SCENARIO_DEFAULTS if k != "scenarios"))
-        raise ConfigError(f"{p}: key '{unknown[0]}'", f"unknown (valid: {valid}, task)")
+        raise ConfigError(f"{p}: key '{unknown[0]}'", f"unknown (valid: {valid}, task, model)")
     return out
+
+
+def _triple(value: Any, field: str) -> tuple[float, float, float]:
+    if value is None:
+        return (0.0, 0.0, 0.0)
+    numbers = [float(x) for x in value] if isinstance(value, (list, tuple)) else parse_list(value, field)
+    if len(numbers) != 3:
+        raise ConfigError(field, f"needs 3 values (x, y, z), got {len(numbers)}")
+    return (numbers[0], numbers[1], numbers[2])
+
+
+#: Keys of a ``[[model]]`` table of a scenario file.
+MODEL_KEYS = (
+    "payload",
+    "payload_com",
+    "payload_inertia",
+    "payload_frame",
+    "mass_scale",
+    "damping_scale",
+    "friction_scale",
+)
+
+
+def _models(entries: Any, path: str) -> tuple[ModelVariant, ...]:
+    """Model variants listed in ``[[model]]`` tables."""
+    out = []
+    for i, entry in enumerate(entries or []):
+        where = f"{path}: model {i + 1}"
+        if not isinstance(entry, dict):
+            raise ConfigError(where, f"must be a table of {', '.join(MODEL_KEYS)}")
+        entry = {k.replace("-", "_"): v for k, v in entry.items()}
+        bad = [k for k in entry if k not in MODEL_KEYS]
+        if bad:
+            raise ConfigError(f"{where} key '{bad[0]}'", f"unknown (valid: {', '.join(MODEL_KEYS)})")
+        for key in ("payload", "mass_scale", "damping_scale", "friction_scale"):
+            value = entry.get(key)
+            if value is not None and not (
+                isinstance(value, (int, float)) and not isinstance(value, bool) and value >= 0
+            ):
+                raise ConfigError(f"{where} {key}", f"must be a number >= 0, got {value!r}")
+        if "payload_com" in entry:
+            entry["payload_com"] = _triple(entry["payload_com"], f"{where} payload_com")
+        if "payload_inertia" in entry:
+            entry["payload_inertia"] = _triple(entry["payload_inertia"], f"{where} payload_inertia")
+        out.append(ModelVariant(**entry))
+    return tuple(out)
 
 
 def _tasks(entries: Any, problem: Problem, path: str) -> tuple[Task, ...]:
     robot = problem.preset.robot
     tasks = []
     for i, entry in enumerate(entries or []):
+        if isinstance(entry, dict) and "amplitude" in entry:  # a sinusoid about q0
+            tasks.append(_sinusoid(entry, problem, f"{path}: task {i + 1}"))
+            continue
         if not isinstance(entry, dict) or "target" not in entry:
-            raise ConfigError(f"{path}: task {i + 1}", "needs a target (and optionally q0, duration, move_time)")
+            raise ConfigError(
+                f"{path}: task {i + 1}",
+                "needs a target (and optionally q0, duration, move_time), or amplitude and frequency (a sinusoid)",
+            )
         q0 = np.asarray(entry.get("q0", problem.task.q0), dtype=float)
         target = np.asarray(entry["target"], dtype=float)
         for name, values in (("q0", q0), ("target", target)):
@@ -121,10 +179,24 @@ def _tasks(entries: Any, problem: Problem, path: str) -> tuple[Task, ...]:
     return tuple(tasks)
 
 
+def _sinusoid(entry: dict[str, Any], problem: Problem, where: str) -> Task:
+    """``q0 + amplitude sin(2 pi frequency t + phase)`` from rest at ``q0`` (phase 0: starts at q0)."""
+    robot = problem.preset.robot
+    q0 = np.asarray(entry.get("q0", problem.task.q0), dtype=float)
+    try:
+        reference = Sinusoid(q0, entry["amplitude"], entry.get("frequency", 0.5), entry.get("phase", 0.0))
+    except (ValueError, TypeError, ConfigError) as exc:
+        raise ConfigError(where, f"is not a valid sinusoid ({exc})") from None
+    task = Task(q0=q0, reference=reference, duration=float(entry.get("duration", problem.task.duration)))
+    task.check(robot)
+    return task
+
+
 def robust_config_from(args: argparse.Namespace, problem: Problem) -> RobustConfig | None:
     """The :class:`RobustConfig` the options ask for, or ``None`` for a plain (nominal) run."""
     values = {k: option(args, k, SCENARIO_DEFAULTS) for k in SCENARIO_DEFAULTS}
     tasks: tuple[Task, ...] = ()
+    models: tuple[ModelVariant, ...] = ()
     if values["scenarios"] is not None:
         data = _file(str(values["scenarios"]))
         for key, value in data.items():  # the command line wins over the file
@@ -133,6 +205,7 @@ def robust_config_from(args: argparse.Namespace, problem: Problem) -> RobustConf
         if "seed" in data and getattr(args, "scenario_seed", None) is None:
             values["scenario_seed"] = data["seed"]
         tasks = _tasks(data.get("task"), problem, str(values["scenarios"]))
+        models = _models(data.get("model"), str(values["scenarios"]))
     ranges = {
         k: _span(values[k], "--" + k.replace("_", "-"))
         for k in ("payload", "mass_scale", "damping_scale", "friction_scale")
@@ -158,6 +231,8 @@ def robust_config_from(args: argparse.Namespace, problem: Problem) -> RobustConf
     moves = parse_int(values["moves"], "--moves")
     space = ScenarioSpace(
         tasks=tasks, moves=moves, trajectory=values["trajectory"], payload_frame=values["payload_frame"],
+        payload_com=_triple(values["payload_com"], "--payload-com"),
+        payload_inertia=_triple(values["payload_inertia"], "--payload-inertia"), models=models,
         samples=samples, seed=seed, **ranges,
     )  # fmt: skip
     constraints = Constraints(
