@@ -1,4 +1,4 @@
-"""Headless Chromium through Playwright for the viewer tests (flags from shared/BROWSER.md)."""
+"""Headless Chromium through Playwright for the viewer and report tests (Debian's chromium, offline flags)."""
 
 from __future__ import annotations
 
