@@ -123,7 +123,7 @@ def _clamp(value: float) -> float:
 
 
 def _update_rate(source: GainSet, dt: float | None, warnings: list[str]) -> int | None:
-    period = source.control_period or dt
+    period = source.control_period or dt or source.dt
     if period is None:
         return None
     rate = 1.0 / period

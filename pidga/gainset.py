@@ -4,7 +4,6 @@ a loaded robot (:func:`gain_set`) or a run's ``results.json`` (:func:`gain_set_f
 
 from __future__ import annotations
 
-import json
 from dataclasses import dataclass
 from pathlib import Path
 from typing import Any
@@ -33,6 +32,7 @@ class GainSet:
         label: Which gains these are (``"tuned"``, a baseline's label).
         integrator: The simulation's integrator (``"euler"``, ``"rk4"``).
         plain: The D term acts on the error, unfiltered, with no gravity feed-forward.
+        dt: The simulation step [s]: the controller period when none was set.
     """
 
     joint_names: tuple[str, ...]
@@ -49,6 +49,7 @@ class GainSet:
     label: str = "tuned"
     integrator: str = "euler"
     plain: bool = True
+    dt: float | None = None
 
     def __post_init__(self) -> None:
         if self.gains.batch != 1:
@@ -110,17 +111,11 @@ def gain_set_from_results(path: str | Path, label: str = "tuned") -> GainSet:
     Raises:
         ConfigError: No such file, not a pidga result, or no gains of that label.
     """
-    p = Path(path)
-    if p.is_dir():
-        p = p / "results.json"
-    if not p.is_file():
-        raise ConfigError("--results", f"{p}: no such file (give a results.json or the folder of a run)")
-    try:
-        data = json.loads(p.read_text(encoding="utf-8"))
-    except (json.JSONDecodeError, UnicodeDecodeError) as exc:
-        raise ConfigError("--results", f"{p} is not valid JSON ({exc})") from None
-    if not isinstance(data, dict) or "best" not in data or "joint_names" not in data:
-        raise ConfigError("--results", f"{p} is not a pidga tuning result (no 'best' and 'joint_names')")
+    from .results import read_results
+
+    p, data = read_results(path)
+    if "joint_names" not in data:
+        raise ConfigError("--results", f"{p} is not a pidga tuning result (no 'joint_names')")
     entries = {"tuned": data["best"], **{b.get("label", ""): b for b in data.get("baselines", [])}}
     if label not in entries:
         raise ConfigError("--label", f"{p} has no gains '{label}' (has: {', '.join(entries)})")
@@ -148,6 +143,7 @@ def gain_set_from_results(path: str | Path, label: str = "tuned") -> GainSet:
         robot=str(data.get("robot", "")),
         label=label,
         integrator=str((data.get("task") or {}).get("integrator", "euler")),
+        dt=(data.get("task") or {}).get("dt"),
         plain=_plain(c),
     )
 

@@ -13,13 +13,11 @@ from __future__ import annotations
 
 import base64
 import html
-import json
 import math
 from pathlib import Path
 from typing import Any
 
-from .exceptions import ConfigError
-from .results import atomic_write_text
+from .results import atomic_write_text, read_results
 
 FILENAME = "report.html"
 #: The figures, in the order shown, with their captions.
@@ -67,16 +65,7 @@ def _fmt(x: Any, digits: int = 4) -> str:
 
 def load(folder: str | Path) -> tuple[Path, dict[str, Any]]:
     """The run folder and its ``results.json``; :class:`ConfigError` naming what is wrong."""
-    out = Path(folder)
-    path = out / "results.json" if out.is_dir() else out
-    if not path.is_file():
-        raise ConfigError("report", f"{path}: no such file (give the folder of a run)")
-    try:
-        data = json.loads(path.read_text(encoding="utf-8"))
-    except (json.JSONDecodeError, UnicodeDecodeError) as exc:
-        raise ConfigError("report", f"{path} is not valid JSON ({exc})") from None
-    if not isinstance(data, dict) or "best" not in data:
-        raise ConfigError("report", f"{path} is not a pidga result (no 'best')")
+    path, data = read_results(folder, "report")
     return path.parent, data
 
 

@@ -153,3 +153,22 @@ def tune_result_dict(result: TuneResult) -> dict[str, Any]:
             },
         }
     )
+
+
+def read_results(path: str | os.PathLike[str], field: str = "--results") -> tuple[Path, dict[str, Any]]:
+    """``(file, data)`` of a run's ``results.json`` (or its folder); a :class:`ConfigError`
+    naming ``field`` when it is missing, not JSON, or not a pidga result (no ``best``)."""
+    from .exceptions import ConfigError
+
+    p = Path(path)
+    if p.is_dir():
+        p = p / "results.json"
+    if not p.is_file():
+        raise ConfigError(field, f"{p}: no such file (give a results.json or the folder of a run)")
+    try:
+        data = json.loads(p.read_text(encoding="utf-8"))
+    except (json.JSONDecodeError, UnicodeDecodeError) as exc:
+        raise ConfigError(field, f"{p} is not valid JSON ({exc})") from None
+    if not isinstance(data, dict) or "best" not in data:
+        raise ConfigError(field, f"{p} is not a pidga tuning result (no 'best')")
+    return p, data

@@ -49,8 +49,7 @@ def run(args: argparse.Namespace) -> int:
             raise ConfigError(
                 "--results", f"takes the robot, task and controller from the run; drop {', '.join(shown)}"
             )
-        source = gain_set_from_results(args.results, args.label)
-        dt = _results_dt(args.results)
+        source = gain_set_from_results(args.results, args.label)  # its step comes with it
     else:
         if args.gains is None:
             raise ConfigError("--results", "give a run's results (--results DIR) or gains (--gains ...) to export")
@@ -70,17 +69,6 @@ def run(args: argparse.Namespace) -> int:
             out = out / FILENAME[fmt[0]]
         print(f"wrote {atomic_write_text(out, text)}")
     return 0
-
-
-def _results_dt(path: str) -> float | None:
-    import json
-
-    p = Path(path)
-    p = p / "results.json" if p.is_dir() else p
-    try:
-        return float(json.loads(p.read_text(encoding="utf-8"))["task"]["dt"])
-    except (KeyError, TypeError, ValueError, OSError):
-        return None
 
 
 def add_parser(sub: Any) -> None:

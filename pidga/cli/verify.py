@@ -14,24 +14,17 @@ from pathlib import Path
 from typing import Any
 
 from ..exceptions import ConfigError
-from ..results import jsonable
+from ..results import jsonable, read_results
 from .options import PROBLEM_DEFAULTS, Problem, add_problem_options, parse_gains, parse_number, resolve_problem
 
 
 def options_from_results(args: argparse.Namespace, path: str) -> dict[str, Any]:
     """Fill the robot, task and controller options not given from the run in ``path``;
     returns that ``results.json``."""
-    p = Path(path)
-    p = p / "results.json" if p.is_dir() else p
-    if not p.is_file():
-        raise ConfigError("--results", f"{p}: no such file (give a results.json or the folder of a run)")
-    try:
-        data = json.loads(p.read_text(encoding="utf-8"))
-    except (json.JSONDecodeError, UnicodeDecodeError) as exc:
-        raise ConfigError("--results", f"{p} is not valid JSON ({exc})") from None
-    stored = data.get("config") if isinstance(data, dict) else None
-    if not isinstance(stored, dict) or "best" not in data:
-        raise ConfigError("--results", f"{p} is not a pidga tuning result")
+    p, data = read_results(path)
+    stored = data.get("config")
+    if not isinstance(stored, dict):
+        raise ConfigError("--results", f"{p} holds no run configuration ('config')")
     if "type" in stored:
         raise ConfigError(
             "--results", f"{p} was written by the library, not the CLI: give the robot and task options too"

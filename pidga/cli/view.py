@@ -3,7 +3,6 @@
 from __future__ import annotations
 
 import argparse
-import json
 from pathlib import Path
 from typing import Any
 
@@ -36,16 +35,12 @@ def check_html_path(path: str, field: str = "--html") -> Path:
 
 def gains_from_results(path: str, problem: Problem) -> Gains:
     """The tuned gains of a ``results.json`` written by ``pidga tune --out``."""
-    p = Path(path)
-    if p.is_dir():
-        p = p / "results.json"
-    if not p.is_file():
-        raise ConfigError("--results", f"{p}: no such file")
-    try:
-        data = json.loads(p.read_text(encoding="utf-8"))
-        vector = data["best"]["vector"]
-    except (json.JSONDecodeError, UnicodeDecodeError, KeyError, TypeError):
-        raise ConfigError("--results", f"{p}: not a pidga results.json (needs best.vector)") from None
+    from ..results import read_results
+
+    p, data = read_results(path)
+    vector = data["best"].get("vector") if isinstance(data["best"], dict) else None
+    if not isinstance(vector, list):
+        raise ConfigError("--results", f"{p}: not a pidga results.json (needs best.vector)")
     n = problem.preset.robot.n
     if len(vector) != 3 * n:
         raise ConfigError("--results", f"{p}: has gains for {len(vector) // 3} joints, the robot has {n}")
