@@ -1,16 +1,20 @@
 """Speed on a busy machine: one generation's rollouts idle and beside CPU-bound processes.
 
-For each case (model, batch B) one generation is evaluated as the tuner does it, in three ways:
-  default: serial, in this process, with pidga's default thread rule (1 thread for these sizes);
-  workers: split over two persistent local worker processes (``pidga tune --workers 2``);
-  omp2:    serial with two OpenMP threads in every ABA step (the default before 0.2; a barrier
-           per step).
+For each case (model, batch B) one generation is evaluated as the tuner does it, in five ways:
+  default:   serial, in this process, one thread (what ``make_cost`` does without an executor);
+  threads:   split over two threads of this process, whole native rollouts each
+             (``pidga tune --workers 2`` where the native batch dynamics is built);
+  processes: split over two persistent local worker processes (``--workers 2`` without it);
+  omp2:      serial with two OpenMP threads in every ABA step (the default before 0.2; a barrier
+             per step);
+  auto:      what ``pidga tune`` picks by itself at that moment (``--workers auto``: threads on
+             the idle cores, serial when fewer than two are idle).
 each (a) idle, (b) with one busy-loop process beside it, (c) with three. The busy loops are
 started and always stopped by this script and end by themselves after ``--hog-seconds``.
 
 Keys: ``contention_slowdown_<case>[_<way>]_<n>hog`` = time(n hogs) / time(idle) of that way
-(no suffix: default), and ``cores_speedup_<case>`` = time(default, 1 core) / time(workers,
-all cores), idle.
+(no suffix: default), ``cores_speedup_<case>`` = time(default, 1 core) / time(threads, all
+cores), idle, and ``cores_speedup_<case>_processes`` the same with worker processes.
 
 Usage: python benchmarks/contention.py [--json] [--repeats N]
        python benchmarks/contention.py --hogs 3 -- pidga reproduce --quiet   (time a command)
@@ -30,7 +34,7 @@ from collections.abc import Callable, Iterator
 import numpy as np
 
 import pidga
-from pidga.distributed import process_pool
+from pidga.distributed import auto_workers, local_pool, process_pool, thread_pool
 from pidga.presets import PAPER_PID1
 from pidga.tune import TuneConfig, make_cost
 
@@ -73,33 +77,53 @@ def generation(robot: pidga.Robot, B: int, steps: int) -> tuple[pidga.Task, np.n
 def measure(repeats: int, steps: int, hog_seconds: float) -> dict[str, float]:
     arm, ur5 = pidga.paper_robot(), pidga.load_robot("ur5")
     out: dict[str, float] = {}
-    pool = process_pool(2)
+    processes, threads = process_pool(2), thread_pool(2)
     try:
         for label, robot, B in (("2link", arm, 20), ("2link", arm, 200), ("ur5", ur5, 200)):
             task, x, cfg = generation(robot, B, steps)
-            ways = {
-                "default": make_cost(robot, task, cfg),
-                "workers": make_cost(robot, task, cfg, pool),
-                "omp2": make_cost(robot, task, TuneConfig(cfg.lower, cfg.upper, sim=pidga.SimConfig(threads=2))),
+            ways: dict[str, Callable[[], Callable[[np.ndarray], np.ndarray]]] = {
+                "default": lambda robot=robot, task=task, cfg=cfg: make_cost(robot, task, cfg),
+                "threads": lambda robot=robot, task=task, cfg=cfg: make_cost(robot, task, cfg, threads),
+                "processes": lambda robot=robot, task=task, cfg=cfg: make_cost(robot, task, cfg, processes),
+                "omp2": lambda robot=robot, task=task, cfg=cfg: make_cost(
+                    robot, task, TuneConfig(cfg.lower, cfg.upper, sim=pidga.SimConfig(threads=2))
+                ),
+                "auto": lambda robot=robot, task=task, cfg=cfg, B=B: auto_cost(robot, task, cfg, B),
             }
-            reference = ways["default"](x)
-            for way, cost in ways.items():
-                assert np.array_equal(cost(x), reference), f"{way} changed the costs"
+            reference = ways["default"]()(x)
             key = f"{label}_b{B}"
             times: dict[tuple[str, int], float] = {}
             for n in (0, 1, 3):
                 with hogs(n, hog_seconds):
-                    for way, cost in ways.items():
+                    for way, make in ways.items():
+                        cost = make()
+                        assert np.array_equal(cost(x), reference), f"{way} changed the costs"
                         times[(way, n)] = median_time(lambda cost=cost, x=x: cost(x), repeats)
+                        if way == "auto":
+                            out[f"auto_workers_{key}_{n}hog"] = float(getattr(cost, "workers", 1))
+                            close = getattr(getattr(cost, "executor", None), "shutdown", None)
+                            if close is not None:
+                                close()
             for way in ways:
                 suffix = "" if way == "default" else f"_{way}"
                 out[f"generation_s_{key}{suffix}_idle"] = times[(way, 0)]
                 for n in (1, 3):
                     out[f"contention_slowdown_{key}{suffix}_{n}hog"] = times[(way, n)] / times[(way, 0)]
-            out[f"cores_speedup_{key}"] = times[("default", 0)] / times[("workers", 0)]
+            out[f"cores_speedup_{key}"] = times[("default", 0)] / times[("threads", 0)]
+            out[f"cores_speedup_{key}_processes"] = times[("default", 0)] / times[("processes", 0)]
     finally:
-        pool.shutdown(wait=True)
+        processes.shutdown(wait=True)
+        threads.shutdown(wait=True)
     return out
+
+
+def auto_cost(robot: pidga.Robot, task: pidga.Task, cfg: TuneConfig, B: int) -> Callable[[np.ndarray], np.ndarray]:
+    """The cost function ``pidga tune --workers auto`` would use now (idle cores measured now)."""
+    from pidga.dynamics import _IDLE_CACHE
+
+    _IDLE_CACHE.clear()
+    workers = auto_workers(robot, task, cfg.sim, B)
+    return make_cost(robot, task, cfg, local_pool(robot, cfg.sim, workers) if workers else None)
 
 
 def time_command(command: list[str], count: int, hog_seconds: float) -> dict[str, float]:

@@ -1,8 +1,11 @@
 """Spreading a generation over workers: any ``concurrent.futures.Executor``.
 
-A ``ProcessPoolExecutor`` on one machine, or a Dask distributed client's
-``client.get_executor()`` for a cluster (``pip install 'pidga[dist]'``). The population is
-split into chunks; each chunk is simulated batched by a worker. What travels is plain data
+Threads of this process (:func:`thread_pool`: the native rollout releases the interpreter's
+lock, so chunks run truly in parallel with nothing to send), a ``ProcessPoolExecutor`` on one
+machine (:func:`process_pool`), or a Dask distributed client's ``client.get_executor()`` for a
+cluster (``pip install 'pidga[dist]'``). The population is split into chunks; each chunk is
+simulated batched by a worker, whole rollouts with no synchronisation until the generation
+ends. With threads the calling thread takes chunks too. To processes what travels is plain data
 (the URDF text in a :class:`~pidga.robot.RobotSpec`, frozen config dataclasses, the gain
 array), never a pickled closure, and each worker process builds its model once per robot and
 keeps it. Rows are simulated independently, so any split gives the same costs as one batch:
@@ -14,7 +17,7 @@ from __future__ import annotations
 import hashlib
 import time
 from collections.abc import Callable
-from concurrent.futures import Executor
+from concurrent.futures import Executor, ThreadPoolExecutor
 from dataclasses import replace
 from typing import TYPE_CHECKING, Any
 
@@ -90,12 +93,14 @@ class DistributedCost:
         live_workers: Callable[[], int] | None = None,
         worker_wait: float | None = None,
     ) -> None:
+        self.robot = robot
         self.spec = robot.spec()
+        self.local = is_thread_pool(executor)
         # One thread per worker: the workers already fill the cores.
         sim = replace(sim, threads=sim.threads or 1)
         self.task, self.controller, self.sim, self.objective = task, controller, sim, objective
         self.executor = executor
-        self.workers = int(getattr(executor, "_max_workers", 0) or 2)
+        self.workers = int(getattr(executor, "pidga_workers", 0) or getattr(executor, "_max_workers", 0) or 2)
         self.chunks = chunks
         self.should_stop = should_stop
         self.live_workers = live_workers or getattr(executor, "pidga_live_workers", None)
@@ -107,6 +112,8 @@ class DistributedCost:
         x = np.asarray(x, dtype=float)
         chunks = self.chunks or (2 * self.workers if len(x) >= 64 * self.workers else self.workers)
         parts = [p for p in np.array_split(x, chunks) if len(p)]
+        if self.local:
+            return self._threads(parts)
         try:
             futures = [
                 self.executor.submit(evaluate_chunk, self.spec, self.task, self.controller, self.sim, self.objective, p)
@@ -117,6 +124,13 @@ class DistributedCost:
         except (BrokenExecutor, CancelledError, EOFError, ConnectionError, OSError) as exc:
             kind = type(exc).__name__
             raise WorkerError(f"a worker stopped while evaluating a generation ({kind})") from None
+
+    def _threads(self, parts: list[np.ndarray]) -> np.ndarray:
+        def chunk(p: np.ndarray) -> Callable[[], np.ndarray]:
+            gains = Gains.from_vector(p, self.robot.n)
+            return lambda: self.objective(simulate(self.robot, gains, self.task, self.controller, self.sim))
+
+        return np.concatenate(run_on_threads(self.executor, [chunk(p) for p in parts], self._wait))
 
     def _wait(self, futures: list[Any]) -> None:
         """Wait for the chunks, never forever: a stop request (Ctrl-C) abandons the generation,
@@ -140,6 +154,60 @@ class DistributedCost:
                 lonely_since = time.monotonic()
             elif time.monotonic() - lonely_since > self.worker_wait:
                 raise WorkerError(f"the cluster has had no live worker for {self.worker_wait:g} s")
+
+
+class ThreadPool(ThreadPoolExecutor):
+    """Threads of this process for whole-rollout chunks (:func:`thread_pool`)."""
+
+    pidga_threads = True
+
+    def __init__(self, workers: int) -> None:
+        super().__init__(max_workers=max(1, workers - 1), thread_name_prefix="pidga-chunk")
+        self.pidga_workers = workers
+
+
+def run_on_threads(
+    executor: Executor, jobs: list[Callable[[], Any]], wait: Callable[[list[Any]], None] | None = None
+) -> list[Any]:
+    """The results of ``jobs`` in order, run by a :func:`thread_pool`'s threads and the calling
+    thread: each takes the next job until none is left (a thread slowed by other work simply
+    takes fewer). ``wait`` waits for the helper threads (default: without a time limit)."""
+    import threading
+
+    results: list[Any] = [None] * len(jobs)
+    queue = iter(range(len(jobs)))
+    lock = threading.Lock()
+
+    def drain() -> None:
+        while True:
+            with lock:
+                i = next(queue, None)
+            if i is None:
+                return
+            results[i] = jobs[i]()
+
+    workers = int(getattr(executor, "pidga_workers", 2))
+    helpers = [executor.submit(drain) for _ in range(min(workers, len(jobs)) - 1)]
+    try:
+        drain()
+    finally:
+        if wait is not None:
+            wait(helpers)
+        for f in helpers:
+            f.result()
+    return results
+
+
+def is_thread_pool(executor: Executor | None) -> bool:
+    """Whether ``executor`` is a :func:`thread_pool` (chunks see this process's robot objects)."""
+    return bool(getattr(executor, "pidga_threads", False))
+
+
+def thread_pool(workers: int) -> Executor:
+    """``workers`` parallel chunk runners in this process: ``workers - 1`` threads, and the
+    thread that evaluates the generation. Needs the native batch dynamics (:mod:`pidga.native`),
+    whose rollouts release the interpreter's lock; nothing is started, sent or built twice."""
+    return ThreadPool(workers)
 
 
 def _ignore_interrupts() -> None:
@@ -166,21 +234,43 @@ def process_pool(workers: int) -> Executor:
 AUTO_WORKERS_MIN_GENERATION_S = 0.03
 #: ... and for the whole run [s] (starting them costs about 1-2 s once).
 AUTO_WORKERS_MIN_RUN_S = 5.0
+#: Serial work per generation [s] from which threads pay off (waking one costs about 0.1 ms;
+#: nothing is started or sent).
+AUTO_THREADS_MIN_GENERATION_S = 0.005
 
 
 def auto_workers(robot: Robot, task: Task, sim: SimConfig, population: int, generations: int = 1000) -> int:
-    """Local worker processes for ``--workers auto``: one per idle core when a generation's
-    serial rollouts are estimated to take at least :data:`AUTO_WORKERS_MIN_GENERATION_S`, the
-    run at least :data:`AUTO_WORKERS_MIN_RUN_S`, and there are two idle cores; 0 (serial)
-    otherwise."""
+    """Parallel chunk runners for ``--workers auto``: one per idle core (at least two) when a
+    generation's serial rollouts are estimated to take at least
+    :data:`AUTO_THREADS_MIN_GENERATION_S` on threads (:func:`uses_threads`), or
+    :data:`AUTO_WORKERS_MIN_GENERATION_S` and the run :data:`AUTO_WORKERS_MIN_RUN_S` on worker
+    processes; 0 (serial) otherwise."""
     from .dynamics import ABA_US_PER_DOF, idle_cores
 
     steps = task.duration / sim.dt
     estimate = population * steps * (robot.model.nv * ABA_US_PER_DOF + 0.1) * 1e-6
-    if estimate < AUTO_WORKERS_MIN_GENERATION_S or estimate * generations < AUTO_WORKERS_MIN_RUN_S or population < 2:
+    if uses_threads(robot, sim):
+        enough = estimate >= AUTO_THREADS_MIN_GENERATION_S
+    else:
+        enough = estimate >= AUTO_WORKERS_MIN_GENERATION_S and estimate * generations >= AUTO_WORKERS_MIN_RUN_S
+    if not enough or population < 2:
         return 0
     idle = idle_cores()
     return min(idle, population) if idle >= 2 else 0
+
+
+def uses_threads(robot: Robot, sim: SimConfig) -> bool:
+    """Whether local workers are threads (the native batch dynamics holds this robot and the
+    rollouts run one thread each) rather than processes."""
+    from . import native
+
+    return (sim.threads or 1) == 1 and native.enabled() and native.batch(robot.model) is not None
+
+
+def local_pool(robot: Robot, sim: SimConfig, workers: int) -> Executor:
+    """``workers`` local chunk runners: :func:`thread_pool` where :func:`uses_threads`, else
+    :func:`process_pool`."""
+    return thread_pool(workers) if uses_threads(robot, sim) else process_pool(workers)
 
 
 def dask_executor(address: str, timeout: float = 15.0) -> tuple[Executor, object]:

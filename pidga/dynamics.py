@@ -22,6 +22,8 @@ import numpy as np
 import pinocchio as pin
 from numba import njit
 
+from . import native
+
 if TYPE_CHECKING:
     from .robot import Robot
 
@@ -100,6 +102,10 @@ class BatchDynamics:
         batch: Number of individuals B.
         threads: Threads for ``abaInParallel``; default from :func:`default_threads`.
         parallel: Use ``abaInParallel`` (default: where available). ``False`` forces the loop.
+
+    With one thread, ``native`` is the model's :class:`pidga.native.NativeBatch` when the native
+    batch dynamics is available (the compiled loops of :mod:`pidga.native_rollout` then run the
+    whole rollout); ``None`` otherwise.
     """
 
     def __init__(self, model: pin.Model, batch: int, threads: int | None = None, parallel: bool | None = None) -> None:
@@ -112,6 +118,7 @@ class BatchDynamics:
         else:
             self._data = model.createData()
         self._zeros = np.zeros((batch, model.nv))
+        self.native = native.batch(model) if self.parallel and self.threads == 1 else None
 
     def aba(self, q: np.ndarray, v: np.ndarray, tau: np.ndarray, out: np.ndarray) -> np.ndarray:
         """Joint accelerations ``(B, nv)`` into ``out`` for ``q (B, nq)``, ``v``, ``tau (B, nv)``."""

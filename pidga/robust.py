@@ -15,6 +15,7 @@ from __future__ import annotations
 import math
 from concurrent.futures import Executor
 from dataclasses import dataclass, field, replace
+from functools import partial
 from typing import Any
 
 import numpy as np
@@ -118,12 +119,17 @@ class RobustCost:
     def rows(self, x: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
         """Per-scenario costs and violations ``(B, S)``."""
         args = [(s.task, self.controller, self.sim, self.objective, self.config.constraints, x) for s in self.scenarios]
+        from .distributed import is_thread_pool, run_on_threads
+
+        pairs = list(zip(self.robots, args, strict=True))
         if self.executor is None:
-            out = [scenario_rows(r, *a) for r, a in zip(self.robots, args, strict=True)]
+            out = [scenario_rows(r, *a) for r, a in pairs]
+        elif is_thread_pool(self.executor):  # this process's threads: the robots themselves
+            out = run_on_threads(self.executor, [partial(scenario_rows, r, *a) for r, a in pairs])
         else:
             from concurrent.futures.process import BrokenProcessPool
 
-            futures = [self.executor.submit(_remote_rows, r.spec(), *a) for r, a in zip(self.robots, args, strict=True)]
+            futures = [self.executor.submit(_remote_rows, r.spec(), *a) for r, a in pairs]
             try:
                 out = [f.result() for f in futures]
             except BrokenProcessPool:

@@ -27,6 +27,7 @@ from .controller import Gains, PIDConfig
 from .exceptions import ConfigError
 from .integrators import INTEGRATORS, RUNNERS
 from .metrics import INTEGRALS
+from .native_rollout import RUNNERS as NATIVE_RUNNERS
 from .robot import Robot, load_robot
 from .rollout import Rollout
 from .task import Task
@@ -174,7 +175,7 @@ def simulate(
         )
     task.check(robot)
     r = Rollout(robot, gains, task, controller, config)
-    RUNNERS[config.integrator](r)
+    (NATIVE_RUNNERS if r.dynamics.native is not None else RUNNERS)[config.integrator](r)
     return _result(r)
 
 

@@ -54,13 +54,23 @@ def test_costs_bit_identical_for_any_chunking(arm, rng):
 
 
 def test_auto_workers_only_when_it_pays(arm, monkeypatch):
+    import pidga.distributed as dist
     import pidga.dynamics as dyn
 
     monkeypatch.setattr(dyn, "idle_cores", lambda: 2)
     task, sim = pidga.paper_task(), pidga.SimConfig()
+    short = pidga.Task.step(task.q0, task.reference.target, 0.05)
+    # Worker processes: the run must pay for starting them, a generation for sending it.
+    monkeypatch.setattr(dist, "uses_threads", lambda robot, sim: False)
     assert auto_workers(arm, task, sim, 20, generations=1000) == 2  # the paper's run: about 70 s serial
     assert auto_workers(arm, task, sim, 20, generations=3) == 0  # too short to pay for starting them
-    assert auto_workers(arm, pidga.Task.step(task.q0, task.reference.target, 0.05), sim, 20) == 0
+    assert auto_workers(arm, short, sim, 20) == 0
+    # Threads start nothing: a generation of 5 ms serial is enough, however short the run.
+    monkeypatch.setattr(dist, "uses_threads", lambda robot, sim: True)
+    assert auto_workers(arm, task, sim, 20, generations=3) == 2
+    assert auto_workers(arm, pidga.Task.step(task.q0, task.reference.target, 0.4), sim, 20) == 2  # ~5.6 ms
+    assert auto_workers(arm, short, sim, 20) == 0  # 0.7 ms: one thread
+    assert auto_workers(arm, task, sim, 1) == 0
     monkeypatch.setattr(dyn, "idle_cores", lambda: 1)
     assert auto_workers(arm, task, sim, 20, generations=1000) == 0  # a busy machine: stay serial
 

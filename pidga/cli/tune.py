@@ -51,8 +51,8 @@ def add_output_options(p: argparse.ArgumentParser) -> None:
     d = p.add_argument_group("distributed evaluation")
     d.add_argument(
         "--workers",
-        help="local worker processes per generation: N, 0 (serial), or auto (default: one per idle core "
-        "when a generation takes long enough to pay for them)",
+        help="parallel chunks per generation, on threads (native dynamics) or else worker processes: N, "
+        "0 (serial), or auto (default: one per idle core when a generation takes long enough to pay for them)",
     )
     d.add_argument("--scheduler", help="evaluate each generation on the Dask scheduler at ADDRESS (pidga[dist])")
 
@@ -117,9 +117,9 @@ def make_executor(
 ) -> tuple[Any, Any, int | None]:
     """(executor, dask client, chunks) from ``--workers`` / ``--scheduler``; Nones for serial.
 
-    ``--workers auto`` (the default) starts one persistent worker process per idle core when a
-    generation is long enough to pay for it (:func:`pidga.distributed.auto_workers`); ``0`` is
-    serial, in this process."""
+    ``--workers auto`` (the default) uses one chunk runner per idle core when a generation is
+    long enough to pay for it (:func:`pidga.distributed.auto_workers`): threads of this process
+    with the native batch dynamics, else persistent worker processes; ``0`` is serial."""
     workers = option(args, "workers", TUNE_DEFAULTS)
     scheduler = option(args, "scheduler", TUNE_DEFAULTS)
     if scheduler is not None:
@@ -130,7 +130,7 @@ def make_executor(
         executor, client = dask_executor(str(scheduler))
         n = max(1, len(client.scheduler_info().get("workers", {})))  # type: ignore[attr-defined]
         return executor, client, n
-    from ..distributed import auto_workers, process_pool
+    from ..distributed import auto_workers, local_pool
 
     if str(workers).strip().lower() == "auto":
         n = auto_workers(problem.preset.robot, problem.task, problem.sim, population, generations)
@@ -138,7 +138,7 @@ def make_executor(
         n = parse_int(workers, "--workers", 0)
     if n == 0:
         return None, None, None
-    return process_pool(n), None, None
+    return local_pool(problem.preset.robot, problem.sim, n), None, None
 
 
 def run(args: argparse.Namespace, parser: argparse.ArgumentParser) -> int:
