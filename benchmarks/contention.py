@@ -34,8 +34,9 @@ from collections.abc import Callable, Iterator
 import numpy as np
 
 import pidga
-from pidga.distributed import auto_workers, local_pool, process_pool, thread_pool
+from pidga.distributed import auto_workers, local_pool, process_pool
 from pidga.presets import PAPER_PID1
+from pidga.threads import thread_pool
 from pidga.tune import TuneConfig, make_cost
 
 HOG = "import time\nend = time.monotonic() + {seconds}\nwhile time.monotonic() < end:\n    pass\n"

@@ -17,8 +17,9 @@ from __future__ import annotations
 import hashlib
 import time
 from collections.abc import Callable
-from concurrent.futures import Executor, ThreadPoolExecutor
+from concurrent.futures import Executor
 from dataclasses import replace
+from functools import partial
 from typing import TYPE_CHECKING, Any
 
 import numpy as np
@@ -26,8 +27,9 @@ import numpy as np
 from .controller import Gains, PIDConfig
 from .exceptions import ConfigError, WorkerError
 from .robot import Robot, RobotSpec, load_robot
-from .simulate import SimConfig, simulate
+from .simulate import Rollouts, SimConfig, advance, finish, simulate
 from .task import Task
+from .threads import is_thread_pool, run_on_threads, thread_pool
 
 if TYPE_CHECKING:
     from .tune import Objective
@@ -99,6 +101,7 @@ class DistributedCost:
         # One thread per worker: the workers already fill the cores.
         sim = replace(sim, threads=sim.threads or 1)
         self.task, self.controller, self.sim, self.objective = task, controller, sim, objective
+        self._rollouts = Rollouts(robot, task, controller, sim)
         self.executor = executor
         self.workers = int(getattr(executor, "pidga_workers", 0) or getattr(executor, "_max_workers", 0) or 2)
         self.chunks = chunks
@@ -126,11 +129,14 @@ class DistributedCost:
             raise WorkerError(f"a worker stopped while evaluating a generation ({kind})") from None
 
     def _threads(self, parts: list[np.ndarray]) -> np.ndarray:
-        def chunk(p: np.ndarray) -> Callable[[], np.ndarray]:
-            gains = Gains.from_vector(p, self.robot.n)
-            return lambda: self.objective(simulate(self.robot, gains, self.task, self.controller, self.sim))
-
-        return np.concatenate(run_on_threads(self.executor, [chunk(p) for p in parts], self._wait))
+        """The chunks on this process's threads: prepared and finished on this thread (the
+        interpreter's share, tens of microseconds with reused rollouts), advanced in parallel.
+        Threads that run interpreter code at the same time hand its lock back and forth, which
+        on a virtual machine costs more than the work; so only the compiled loops overlap."""
+        rollouts = [self._rollouts.prepare(Gains.from_vector(p, self.robot.n), slot=i) for i, p in enumerate(parts)]
+        jobs: list[Callable[[], Any]] = [partial(advance, r) for r in rollouts]
+        run_on_threads(self.executor, jobs, self._wait)
+        return np.concatenate([self.objective(finish(r)) for r in rollouts])
 
     def _wait(self, futures: list[Any]) -> None:
         """Wait for the chunks, never forever: a stop request (Ctrl-C) abandons the generation,
@@ -154,60 +160,6 @@ class DistributedCost:
                 lonely_since = time.monotonic()
             elif time.monotonic() - lonely_since > self.worker_wait:
                 raise WorkerError(f"the cluster has had no live worker for {self.worker_wait:g} s")
-
-
-class ThreadPool(ThreadPoolExecutor):
-    """Threads of this process for whole-rollout chunks (:func:`thread_pool`)."""
-
-    pidga_threads = True
-
-    def __init__(self, workers: int) -> None:
-        super().__init__(max_workers=max(1, workers - 1), thread_name_prefix="pidga-chunk")
-        self.pidga_workers = workers
-
-
-def run_on_threads(
-    executor: Executor, jobs: list[Callable[[], Any]], wait: Callable[[list[Any]], None] | None = None
-) -> list[Any]:
-    """The results of ``jobs`` in order, run by a :func:`thread_pool`'s threads and the calling
-    thread: each takes the next job until none is left (a thread slowed by other work simply
-    takes fewer). ``wait`` waits for the helper threads (default: without a time limit)."""
-    import threading
-
-    results: list[Any] = [None] * len(jobs)
-    queue = iter(range(len(jobs)))
-    lock = threading.Lock()
-
-    def drain() -> None:
-        while True:
-            with lock:
-                i = next(queue, None)
-            if i is None:
-                return
-            results[i] = jobs[i]()
-
-    workers = int(getattr(executor, "pidga_workers", 2))
-    helpers = [executor.submit(drain) for _ in range(min(workers, len(jobs)) - 1)]
-    try:
-        drain()
-    finally:
-        if wait is not None:
-            wait(helpers)
-        for f in helpers:
-            f.result()
-    return results
-
-
-def is_thread_pool(executor: Executor | None) -> bool:
-    """Whether ``executor`` is a :func:`thread_pool` (chunks see this process's robot objects)."""
-    return bool(getattr(executor, "pidga_threads", False))
-
-
-def thread_pool(workers: int) -> Executor:
-    """``workers`` parallel chunk runners in this process: ``workers - 1`` threads, and the
-    thread that evaluates the generation. Needs the native batch dynamics (:mod:`pidga.native`),
-    whose rollouts release the interpreter's lock; nothing is started, sent or built twice."""
-    return ThreadPool(workers)
 
 
 def _ignore_interrupts() -> None:

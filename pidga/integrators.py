@@ -83,6 +83,8 @@ def compiled(fn: Any, *args: Any) -> Callable[..., None]:
 
 
 def _kind(value: Any) -> Any:
+    if isinstance(value, tuple):
+        return tuple(_kind(v) for v in value)
     if isinstance(value, np.ndarray):
         return (value.dtype, value.ndim, value.flags.c_contiguous, value.flags.writeable)
     return type(value)

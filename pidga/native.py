@@ -88,6 +88,15 @@ def status() -> str:
     return f"on ({_STATE['path']})"
 
 
+def spin_wait() -> Any:
+    """``pidga_spin_wait(word_address, seen, seconds) -> 1 | 0`` through ctypes (which releases
+    the interpreter's lock during the call): spin until the int64 at the address differs from
+    ``seen``, at most ``seconds``."""
+    if _library() is None:
+        raise RuntimeError("the native batch dynamics is not available")
+    return _STATE["spin"]
+
+
 def functions() -> tuple[Any, Any]:
     """The ctypes function pointers ``(aba, gravity)`` numba's loops call."""
     lib = _library()
@@ -212,6 +221,9 @@ def _library() -> ctypes.CDLL | None:
         lib.pidga_batch_new.argtypes = [_I, _P, _P, _P, _P, _P, _P, _P]
         lib.pidga_batch_free.argtypes = [_P]
         lib.pidga_batch_free.restype = None
+        lib.pidga_spin_wait.argtypes = [_P, _I, ctypes.c_double]
+        lib.pidga_spin_wait.restype = _I
+        _STATE["spin"] = lib.pidga_spin_wait
         _STATE["aba"] = ABA_TYPE(ctypes.cast(lib.pidga_batch_aba, _P).value or 0)
         _STATE["gravity"] = GRAVITY_TYPE(ctypes.cast(lib.pidga_batch_gravity, _P).value or 0)
         _STATE["path"] = str(path)

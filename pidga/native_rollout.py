@@ -15,7 +15,7 @@ import numpy as np
 from numba import njit
 
 from . import native
-from .integrators import euler_step, rk4_combine, rk4_stage_law, rk4_stage_state, sample
+from .integrators import compiled, euler_step, rk4_combine, rk4_stage_law, rk4_stage_state, sample
 from .rollout import RK4_STAGE, Rollout
 
 
@@ -79,12 +79,13 @@ def run_rk4(r: Rollout) -> None:
     aba, gravity = native.functions()
     B, n = r.B, r.n
     per = int(r.settings["controller"]["period_steps"][0])
-    rk4_loop(
+    args = (
         aba, gravity, _handle(r), r.steps, per, r.pid.gravity_feedforward, r.continuous_law,
         r.q_pin, r.v, r.tau, r.gravity, r.state, r.history, r.individuals, r.joints, r.settings, r.reference,
         r.midpoint, r.samples, np.zeros((B, n), dtype=RK4_STAGE), np.zeros((4, B, n)), np.empty_like(r.q_pin),
         np.empty_like(r.v),
     )  # fmt: skip
+    compiled(rk4_loop, *args)(*args)
 
 
 def _handle(r: Rollout) -> int:

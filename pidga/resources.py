@@ -11,6 +11,8 @@ from .exceptions import ConfigError
 
 #: Share of the available memory a single run may plan to use.
 MEMORY_SHARE = 0.8
+#: Plans below this many bytes are never refused, and cost no look at the system.
+MEMORY_CHECK_FROM = 256 * 2**20
 
 
 def available_memory() -> int:
@@ -27,6 +29,8 @@ def available_memory() -> int:
 
 def check_memory(needed: float, what: str, field: str) -> None:
     """Refuse with :class:`ConfigError` on ``field`` when ``needed`` bytes exceed the budget."""
+    if needed < MEMORY_CHECK_FROM:
+        return
     budget = MEMORY_SHARE * available_memory()
     if needed > budget:
         raise ConfigError(

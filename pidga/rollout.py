@@ -166,6 +166,16 @@ class Rollout:
         self.settings["costs"] = accumulators.settings(config.integrals, config.max_velocity)
         self.costs_settings = self.settings["costs"]
 
+        self.reset(gains)
+
+    def reset(self, gains: Gains) -> None:
+        """Start over from the task's initial state with these gains (the same batch size):
+        everything that evolves is made anew; the reference, joints, settings and Pinocchio's
+        models are kept. Tuning runs the same task every generation and reuses its rollouts."""
+        if gains.batch != self.B or gains.n != self.n:
+            shape = f"{gains.batch} x {gains.n}"
+            raise ConfigError("gains", f"a rollout of {self.B} x {self.n} cannot take gains of {shape}")
+        B, n, robot, task, pid = self.B, self.n, self.robot, self.task, self.pid
         self.state = np.zeros((B, n), dtype=STATE)
         self.state["q"] = task.q0
         self.state["controller"] = controller.initial_state(gains, pid, robot.effort_limit)
@@ -178,6 +188,6 @@ class Rollout:
         self.a = np.zeros((B, n))
         self.tau = np.zeros((B, n))
         self.gravity = np.zeros((B, n))
-        self.samples = np.zeros((B, steps + 1, n) if config.record else (1, 1, 1), dtype=SAMPLE)
+        self.samples = np.zeros((B, self.steps + 1, n) if self.config.record else (1, 1, 1), dtype=SAMPLE)
         #: Commands waiting out the sensor delay: a ring buffer of ``delay`` control instants.
         self.history = np.zeros((B, n, max(1, pid.sensors.delay)))

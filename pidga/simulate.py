@@ -163,6 +163,16 @@ def simulate(
     Returns:
         A :class:`SimResult` with finite arrays for every individual.
     """
+    return finish(advance(prepare(robot, gains, task, controller, config)))
+
+
+def prepare(
+    robot: Robot, gains: Gains, task: Task, controller: PIDConfig | None = None, config: SimConfig | None = None
+) -> Rollout:
+    """:func:`simulate`'s first phase: the checks and the :class:`~pidga.rollout.Rollout`
+    (interpreter work). :func:`advance` then runs it (compiled, and natively without the
+    interpreter's lock) and :func:`finish` reads the result: a caller running chunks on threads
+    prepares and finishes them on one thread and advances them in parallel."""
     controller = controller or PIDConfig()
     config = config or SimConfig()
     if not isinstance(robot, Robot):  # a pinocchio.Model, RobotWrapper, URDF path or name
@@ -174,12 +184,39 @@ def simulate(
             "gains", f"have {gains.n} joints but {robot.name} controls {robot.n}: {', '.join(robot.joint_names)}"
         )
     task.check(robot)
-    r = Rollout(robot, gains, task, controller, config)
-    (NATIVE_RUNNERS if r.dynamics.native is not None else RUNNERS)[config.integrator](r)
-    return _result(r)
+    return Rollout(robot, gains, task, controller, config)
 
 
-def _result(r: Rollout) -> SimResult:
+class Rollouts:
+    """Prepared rollouts of one robot, task, controller and configuration, kept for the next
+    batch: tuning simulates the same task every generation, and reusing a rollout
+    (:meth:`~pidga.rollout.Rollout.reset`) skips building its reference, joint tables and
+    Pinocchio models again. ``slot`` tells the chunks of one generation apart. With recorded
+    trajectories every batch gets a new rollout (a result's arrays stay its own)."""
+
+    def __init__(self, robot: Robot, task: Task, controller: PIDConfig, config: SimConfig) -> None:
+        self.robot, self.task, self.controller, self.config = robot, task, controller, config
+        self._kept: dict[int, Rollout] = {}
+
+    def prepare(self, gains: Gains, slot: int = 0) -> Rollout:
+        """A rollout of ``gains``, ready to :func:`advance`."""
+        kept = self._kept.get(slot)
+        if kept is not None and kept.B == gains.batch and not self.config.record:
+            kept.reset(gains)
+            return kept
+        r = prepare(self.robot, gains, self.task, self.controller, self.config)
+        if not self.config.record:
+            self._kept[slot] = r
+        return r
+
+
+def advance(r: Rollout) -> Rollout:
+    """Run ``r`` over its horizon with its integrator (the native loop where it has one)."""
+    (NATIVE_RUNNERS if r.dynamics.native is not None else RUNNERS)[r.config.integrator](r)
+    return r
+
+
+def finish(r: Rollout) -> SimResult:
     """The :class:`SimResult` of a finished rollout."""
     error = np.ascontiguousarray(r.state["controller"]["error"])
     torque = np.ascontiguousarray(r.state["applied"])

@@ -29,7 +29,7 @@ from .presets import Preset
 from .resources import check_memory
 from .robot import Robot
 from .run import Run
-from .simulate import SimConfig, SimResult, simulate
+from .simulate import Rollouts, SimConfig, SimResult, advance, finish, simulate
 from .task import Task
 
 METRICS = ("ise", "iae", "itae", "itse")
@@ -236,9 +236,10 @@ def make_cost(
             robot, task, config.controller, sim, config.objective, executor, chunks, should_stop=should_stop
         )
 
+    rollouts = Rollouts(robot, task, config.controller, sim)
+
     def cost(x: np.ndarray) -> np.ndarray:
-        result = simulate(robot, Gains.from_vector(x, robot.n), task, config.controller, sim)
-        return config.objective(result)
+        return config.objective(finish(advance(rollouts.prepare(Gains.from_vector(x, robot.n)))))
 
     return cost
 

@@ -13,8 +13,9 @@ import pytest
 
 import pidga
 from pidga import native
-from pidga.distributed import DistributedCost, is_thread_pool, local_pool, run_on_threads, thread_pool, uses_threads
+from pidga.distributed import DistributedCost, local_pool, uses_threads
 from pidga.dynamics import BatchDynamics
+from pidga.threads import is_thread_pool, run_on_threads, thread_pool
 from pidga.tune import Objective, TuneConfig, make_cost
 
 needs_native = pytest.mark.skipif(
@@ -222,3 +223,41 @@ def test_without_a_compiler_everything_still_runs(tmp_path):
     here = pidga.simulate(arm, pidga.Gains.from_vector(np.array([[30, 20, 12, 32, 30, 22.0]]), 2),
                           pidga.Task.step([3.1, 1.6], [1.6, 3.1], 0.2))  # fmt: skip
     assert float(ise) == float(here.ise[0])
+
+
+@pytest.mark.parametrize("integrator", ["euler", "rk4"])
+def test_reused_rollouts_equal_fresh_ones(ur5, rng, integrator):
+    from pidga.simulate import Rollouts, advance, finish
+
+    task = pidga.default_task(ur5, duration=0.2)
+    config = pidga.SimConfig(integrator=integrator, record=False)
+    controller = pidga.PIDConfig(saturate=False, sensors=pidga.SensorConfig(delay=1))
+    kept = Rollouts(ur5, task, controller, config)
+    first = None
+    for generation in range(3):  # the last one diverges on purpose: huge gains
+        scale = 1e4 if generation == 2 else 1.0
+        x = pidga.default_gains(ur5).to_vector() * rng.uniform(0.3, 3.0, (5, 18)) * scale
+        gains = pidga.Gains.from_vector(x, 6)
+        r = kept.prepare(gains)
+        first = first or r
+        assert r is first  # the same arrays, started over
+        reused = finish(advance(r))
+        fresh = pidga.simulate(ur5, gains, task, controller, config)
+        np.testing.assert_array_equal(reused.ise, fresh.ise)
+        np.testing.assert_array_equal(reused.diverged, fresh.diverged)
+    assert reused.diverged.any()
+    other = kept.prepare(pidga.Gains.from_vector(x[:3], 6))
+    assert other is not first and other.B == 3  # another batch size: a new rollout
+    recording = Rollouts(ur5, task, controller, pidga.SimConfig(record=True))
+    assert recording.prepare(gains) is not recording.prepare(gains)  # a result keeps its trajectories
+
+
+def test_thread_pool_is_an_executor_that_shuts_down():
+    pool = thread_pool(3)
+    assert pool.submit(pow, 2, 10).result(timeout=10) == 1024
+    failing = pool.submit(int, "x")
+    with pytest.raises(ValueError):
+        failing.result(timeout=10)
+    pool.shutdown()
+    with pytest.raises(RuntimeError, match="shut down"):
+        pool.submit(int, "1")

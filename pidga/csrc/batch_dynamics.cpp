@@ -11,9 +11,11 @@
 #include <pinocchio/algorithm/aba.hpp>
 #include <pinocchio/algorithm/rnea.hpp>
 
+#include <chrono>
 #include <cstdint>
 #include <new>
 #include <string>
+#include <thread>
 
 namespace {
 
@@ -119,6 +121,22 @@ void pidga_batch_gravity(void* handle, int64_t rows, const double* q, double* g)
     const ConstRef zero(b->zeros);
     pin::rnea(m, b->data, ConstRef(qr), zero, zero);
     Eigen::Map<Eigen::VectorXd>(g + r * nv, nv) = b->data.tau;
+  }
+}
+
+// Wait up to `seconds` for the counter at `word` to differ from `seen`, spinning (a helper
+// thread between two generations stays on its core instead of being put to sleep and woken
+// again); 1 when it changed, 0 on time-out. Called through ctypes, without the interpreter's lock.
+int64_t pidga_spin_wait(const int64_t* word, int64_t seen, double seconds) {
+  const auto end = std::chrono::steady_clock::now() + std::chrono::duration<double>(seconds);
+  for (uint64_t i = 0;; ++i) {
+    if (__atomic_load_n(word, __ATOMIC_ACQUIRE) != seen) return 1;
+#if defined(__x86_64__) || defined(__i386__)
+    __builtin_ia32_pause();
+#else
+    std::this_thread::yield();
+#endif
+    if ((i & 255) == 255 && std::chrono::steady_clock::now() >= end) return 0;
   }
 }
 
