@@ -1,10 +1,12 @@
 """Time stepping of a :class:`~pidga.rollout.Rollout`: semi-implicit Euler and RK4.
 
-Each time step is Pinocchio's batched ABA (C++, called from Python) and one compiled pass over
-the batch that calls the laws of the other modules: :func:`pidga.controller.control_sample`
+Each time step is Pinocchio's batched ABA and one compiled pass over the batch that calls the
+laws of the other modules: :func:`pidga.controller.control_sample`
 and :func:`~pidga.controller.pid_law`, :func:`pidga.dynamics.applied_torque`,
 :func:`pidga.accumulators.accumulate`. Nothing here restates a law; this module only orders
-them in time.
+them in time. The loops below call ``pin.abaInParallel`` from Python between the compiled
+passes; :mod:`pidga.native_rollout` runs the same passes in the same order in one compiled call
+on the native batch dynamics (:mod:`pidga.native`), with the same numbers bit for bit.
 
 ``"euler"`` is semi-implicit (symplectic) Euler, kick then drift, on a staggered grid: the
 velocity lives at half steps, so the first kick is a half kick. Without it, kick-then-drift

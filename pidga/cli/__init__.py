@@ -73,10 +73,21 @@ def _in_cli_words(exc: PidgaError, parser: argparse.ArgumentParser) -> str:
     return text
 
 
+class _Version(argparse.Action):
+    """``--version``: pidga's version and whether the native batch dynamics is in use (built on
+    first use, so only asked for here)."""
+
+    def __call__(self, parser: argparse.ArgumentParser, *args: object, **kwargs: object) -> None:
+        from .. import native
+
+        print(f"pidga {__version__}\nnative batch dynamics: {native.status()}")
+        parser.exit()
+
+
 def build_parser() -> argparse.ArgumentParser:
     """The ``pidga`` argument parser with every command."""
     parser = _Parser(prog="pidga", description="Tune robot joint PID gains with a genetic algorithm.")
-    parser.add_argument("--version", action="version", version=f"pidga {__version__}")
+    parser.add_argument("--version", action=_Version, nargs=0, help="show the version and the native dynamics' status")
     parser.add_argument("--debug", action="store_true", help="show tracebacks instead of one-line errors")
     sub = parser.add_subparsers(dest="command", metavar="COMMAND", parser_class=_Parser)
     for command in (simulate, tune, view, reproduce, compare, export, verify, report):
