@@ -5,7 +5,9 @@ For each case (model, batch B), on the same model and the same number of steps:
   (b) pidga:  pidga.simulate of B gain sets (record off, ISE accumulated), as the tuner calls it;
   (c) naive:  one individual at a time, pin.aba per step in Python with a numpy PID.
 Ratios: floor_ratio = b / a (1.0 is the floor), naive_speedup = c / b; both at pidga's
-default thread count for the batch (``--threads N`` to force one). Also the speedup of two
+default thread count for the batch (``--threads N`` to force one). With the native batch
+dynamics (pidga.native) also native_floor_ratio = b / (the native ABA alone, from one compiled
+loop) and native_floor_vs_pin_floor = that floor / a. Also the speedup of two
 local Dask workers over serial evaluation of a UR5 population of 200, the wall time of a GA
 tuning run on the paper's arm against generations x population x the floor's rollout cost,
 and the contention and core-scaling figures of ``benchmarks/contention.py``.
@@ -24,8 +26,10 @@ import time
 import numpy as np
 import pinocchio as pin
 from contention import median_time  # noqa: E402  (one timer for both benchmarks: warm-up, then the median)
+from numba import njit
 
 import pidga
+from pidga import native
 from pidga.dynamics import BatchDynamics, default_threads
 from pidga.presets import PAPER_PID1
 
@@ -41,6 +45,23 @@ def floor_fn(robot: pidga.Robot, B: int, steps: int, threads: int | None = None)
             pin.abaInParallel(dyn.threads, dyn._pool, q.T, v.T, tau.T, a.T)
 
     return run
+
+
+@njit(nogil=True)
+def _native_loop(aba, handle, steps, q, v, tau, a):  # pragma: no cover - compiled
+    B = q.shape[0]
+    for _ in range(steps):
+        aba(handle, B, q.ctypes.data, v.ctypes.data, tau.ctypes.data, a.ctypes.data)
+
+
+def native_floor_fn(robot: pidga.Robot, B: int, steps: int):
+    """The native library's ABA alone, ``steps`` calls from one compiled loop: what a rollout
+    on the native batch dynamics cannot go below."""
+    batch, (aba, _) = native.batch(robot.model), native.functions()
+    rng = np.random.default_rng(0)
+    q = np.ascontiguousarray(robot.to_pin_q(rng.uniform(-1, 1, (B, robot.n))))
+    v, tau, a = rng.normal(size=(B, robot.n)), rng.normal(size=(B, robot.n)), np.empty((B, robot.n))
+    return lambda: _native_loop(aba, batch.handle, steps, q, v, tau, a)
 
 
 def floor(robot: pidga.Robot, B: int, steps: int, repeats: int) -> float:
@@ -215,6 +236,10 @@ def main(argv: list[str] | None = None) -> int:
         out["threads"][key] = args.threads or default_threads(B, robot.model.nv)  # type: ignore[index]
         out[f"floor_ratio_{key}"] = ratio
         out[f"floor_us_per_step_{key}"] = a / args.steps * 1e6
+        if native.enabled() and not args.threads:
+            n_floor, _, n_ratio = paired(native_floor_fn(robot, B, args.steps), pidga_fn(robot, B, args.steps), repeats)
+            out[f"native_floor_ratio_{key}"] = n_ratio
+            out[f"native_floor_vs_pin_floor_{key}"] = n_floor / a
         out[f"pidga_us_per_individual_step_{key}"] = b / args.steps / B * 1e6
         if B == 200:
             out[f"naive_speedup_{key}"] = c / b

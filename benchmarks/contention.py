@@ -14,7 +14,8 @@ started and always stopped by this script and end by themselves after ``--hog-se
 
 Keys: ``contention_slowdown_<case>[_<way>]_<n>hog`` = time(n hogs) / time(idle) of that way
 (no suffix: default), ``cores_speedup_<case>`` = time(default, 1 core) / time(threads, all
-cores), idle, and ``cores_speedup_<case>_processes`` the same with worker processes.
+cores), idle (the median of that ratio over rounds that time the two back to back), and
+``cores_speedup_<case>_processes`` the same with worker processes.
 
 Usage: python benchmarks/contention.py [--json] [--repeats N]
        python benchmarks/contention.py --hogs 3 -- pidga reproduce --quiet   (time a command)
@@ -110,12 +111,29 @@ def measure(repeats: int, steps: int, hog_seconds: float) -> dict[str, float]:
                 out[f"generation_s_{key}{suffix}_idle"] = times[(way, 0)]
                 for n in (1, 3):
                     out[f"contention_slowdown_{key}{suffix}_{n}hog"] = times[(way, n)] / times[(way, 0)]
-            out[f"cores_speedup_{key}"] = times[("default", 0)] / times[("threads", 0)]
-            out[f"cores_speedup_{key}_processes"] = times[("default", 0)] / times[("processes", 0)]
+            # Scaling, idle: serial and parallel timed in alternation and the per-round ratio's
+            # median, so that the shared machine's slow and fast spells hit both alike.
+            serial = ways["default"]()
+            for way, suffix in (("threads", ""), ("processes", "_processes")):
+                out[f"cores_speedup_{key}{suffix}"] = paired_ratio(serial, ways[way](), x, 3 * repeats)
     finally:
         processes.shutdown(wait=True)
         threads.shutdown(wait=True)
     return out
+
+
+def paired_ratio(slow: Callable[[np.ndarray], object], fast: Callable[[np.ndarray], object], x: np.ndarray,
+                 rounds: int) -> float:  # fmt: skip
+    """Median over ``rounds`` of time(slow) / time(fast), the two timed back to back each round."""
+    slow(x), fast(x)
+    ratios = []
+    for _ in range(rounds):
+        t0 = time.perf_counter()
+        slow(x)
+        t1 = time.perf_counter()
+        fast(x)
+        ratios.append((t1 - t0) / (time.perf_counter() - t1))
+    return statistics.median(ratios)
 
 
 def auto_cost(robot: pidga.Robot, task: pidga.Task, cfg: TuneConfig, B: int) -> Callable[[np.ndarray], np.ndarray]:

@@ -129,14 +129,24 @@ class DistributedCost:
             raise WorkerError(f"a worker stopped while evaluating a generation ({kind})") from None
 
     def _threads(self, parts: list[np.ndarray]) -> np.ndarray:
-        """The chunks on this process's threads: prepared and finished on this thread (the
-        interpreter's share, tens of microseconds with reused rollouts), advanced in parallel.
-        Threads that run interpreter code at the same time hand its lock back and forth, which
-        on a virtual machine costs more than the work; so only the compiled loops overlap."""
-        rollouts = [self._rollouts.prepare(Gains.from_vector(p, self.robot.n), slot=i) for i, p in enumerate(parts)]
-        jobs: list[Callable[[], Any]] = [partial(advance, r) for r in rollouts]
-        run_on_threads(self.executor, jobs, self._wait)
-        return np.concatenate([self.objective(finish(r)) for r in rollouts])
+        """The chunks on this process's threads. This thread prepares them (reused rollouts: the
+        interpreter's share is small), the helpers' first; the helpers start on those while it
+        prepares its own. Whichever thread advances a chunk finishes it, mostly while the other
+        is still in its compiled loop: two threads running interpreter code at once hand its
+        lock back and forth, which costs more than the work."""
+        rollouts: list[Any] = [None] * len(parts)
+
+        def prepare(i: int) -> None:
+            rollouts[i] = self._rollouts.prepare(Gains.from_vector(parts[i], self.robot.n), slot=i)
+
+        def chunk(i: int) -> np.ndarray:
+            return self.objective(finish(advance(rollouts[i])))  # type: ignore[no-any-return]
+
+        for i in range(1, len(parts)):
+            prepare(i)
+        jobs: list[Callable[[], Any]] = [partial(chunk, i) for i in range(len(parts))]
+        order = list(range(1, len(parts))) + [0]
+        return np.concatenate(run_on_threads(self.executor, jobs, self._wait, order, then=partial(prepare, 0)))
 
     def _wait(self, futures: list[Any]) -> None:
         """Wait for the chunks, never forever: a stop request (Ctrl-C) abandons the generation,

@@ -117,20 +117,25 @@ def is_thread_pool(executor: Executor | None) -> bool:
 
 
 def run_on_threads(
-    executor: Executor, jobs: list[Callable[[], Any]], wait: Callable[[list[Any]], None] | None = None
+    executor: Executor,
+    jobs: list[Callable[[], Any]],
+    wait: Callable[[list[Any]], None] | None = None,
+    order: list[int] | None = None,
+    then: Callable[[], None] | None = None,
 ) -> list[Any]:
     """The results of ``jobs`` in order, run by a :func:`thread_pool`'s helpers and the calling
-    thread: each takes the next job until none is left (a thread slowed by other work simply
-    takes fewer). ``wait`` waits for the helpers (default: without a time limit); the first
-    exception a job raises is raised here."""
+    thread: each takes the next job (in ``order``, default first to last) until none is left, so
+    a thread slowed by other work simply takes fewer. ``then`` runs on the calling thread after
+    the helpers are started and before it takes a job. ``wait`` waits for the helpers (default:
+    without a time limit); the first exception a job raises is raised here."""
     results: list[Any] = [None] * len(jobs)
-    order = iter(range(len(jobs)))
+    queue_ = iter(order if order is not None else range(len(jobs)))
     lock = threading.Lock()
 
     def drain() -> None:
         while True:
             with lock:
-                i = next(order, None)
+                i = next(queue_, None)
             if i is None:
                 return
             results[i] = jobs[i]()
@@ -138,6 +143,8 @@ def run_on_threads(
     workers = int(getattr(executor, "pidga_workers", 2))
     helpers = [executor.submit(drain) for _ in range(min(workers, len(jobs)) - 1)]
     try:
+        if then is not None:
+            then()
         drain()
     finally:
         if wait is not None:

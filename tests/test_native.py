@@ -157,6 +157,10 @@ def test_run_on_threads_keeps_the_order_and_raises_what_a_job_raises():
     pool = thread_pool(3)
     try:
         assert run_on_threads(pool, [lambda i=i: i * i for i in range(10)]) == [i * i for i in range(10)]
+        seen: list[str] = []
+        order = [3, 1, 0, 2]
+        out = run_on_threads(pool, [lambda i=i: i for i in range(4)], order=order, then=lambda: seen.append("then"))
+        assert out == [0, 1, 2, 3] and seen == ["then"]
 
         def bad() -> int:
             raise ValueError("job 3")
