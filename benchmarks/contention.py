@@ -124,15 +124,22 @@ def measure(repeats: int, steps: int, hog_seconds: float) -> dict[str, float]:
 
 def paired_ratio(slow: Callable[[np.ndarray], object], fast: Callable[[np.ndarray], object], x: np.ndarray,
                  rounds: int) -> float:  # fmt: skip
-    """Median over ``rounds`` of time(slow) / time(fast), the two timed back to back each round."""
-    slow(x), fast(x)
+    """Median over ``rounds`` of time(slow) / time(fast), timed back to back in each round.
+
+    Each way runs twice in a row and the second call is timed: in a tuning run a generation
+    follows the previous one of the same way about a millisecond later (threads still spinning,
+    caches warm), not after the other way's 20 ms.
+    """
     ratios = []
     for _ in range(rounds):
+        slow(x)
         t0 = time.perf_counter()
         slow(x)
         t1 = time.perf_counter()
         fast(x)
-        ratios.append((t1 - t0) / (time.perf_counter() - t1))
+        t2 = time.perf_counter()
+        fast(x)
+        ratios.append((t1 - t0) / (time.perf_counter() - t2))
     return statistics.median(ratios)
 
 

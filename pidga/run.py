@@ -14,9 +14,11 @@ search that a long job needs, the same from Python and from ``pidga tune``:
 
 from __future__ import annotations
 
+import math
 import signal
 import sys
 import threading
+import time
 from collections.abc import Callable, Sequence
 from pathlib import Path
 from typing import TYPE_CHECKING, Any
@@ -24,6 +26,11 @@ from typing import TYPE_CHECKING, Any
 from .checkpoint import FILENAME, check_identity, check_urdf, describe, load_checkpoint, save_checkpoint
 from .exceptions import ConfigError, ResumeError
 from .results import atomic_write_json, jsonable, package_versions, task_dict, tune_result_dict, urdf_hash
+
+#: Seconds between two checkpoint files during a run (a checkpoint of a long run is a large JSON
+#: file; writing one after every generation of a few milliseconds would cost more than the
+#: generation). A kill that gives the run no chance to write loses at most this much.
+CHECKPOINT_EVERY_S = 1.0
 
 if TYPE_CHECKING:
     from .controller import Gains, PIDConfig
@@ -145,6 +152,8 @@ class Run:
         self.robot_name = ""
         self.written: list[Path] = []
         self._last: dict[str, Any] | None = None
+        self._written_at = -math.inf  # when the run's folder last got a checkpoint (monotonic s)
+        self._pending = False  # a recorded state is newer than the file
         self._finished = 0
 
     # --- the run's lifetime -------------------------------------------------------------------
@@ -173,13 +182,20 @@ class Run:
             raise ResumeError(f"{self.out / FILENAME}: the run used optimizer '{stored}', not '{optimizer.name}'")
         optimizer.restore(data["optimizer"]["state"])
 
-    def checkpoint(self, optimizer: Optimizer, directory: Path | None = None) -> Path | None:
+    def checkpoint(self, optimizer: Optimizer, directory: Path | None = None, force: bool = False) -> Path | None:
         """Record the state of ``optimizer`` (between generations) and write it into
-        ``directory`` (default: the run's folder)."""
+        ``directory`` (given: always; default: the run's folder, at most every
+        :data:`CHECKPOINT_EVERY_S` unless ``force``). The run's end, an interruption and a
+        worker fault write the last recorded state whatever the time."""
         self._finished = optimizer.generation
         if (directory or self.out or self.interrupt_out) is None:
             return None  # nowhere to write it: skip the conversion
         self._last = {"name": optimizer.name, "state": optimizer.state()}
+        now = time.monotonic()
+        if directory is None and not force and now - self._written_at < CHECKPOINT_EVERY_S:
+            self._pending = True
+            return None
+        self._written_at, self._pending = now, False
         return self._write_checkpoint(directory or self.out)
 
     def _write_checkpoint(self, directory: Path | None) -> Path | None:
@@ -203,8 +219,9 @@ class Run:
             return "no generation had finished, nothing to resume"
         if directory is None or self._last is None:
             return "no checkpoint was kept (give an output folder to make a run resumable)"
-        if directory != self.out:
+        if directory != self.out or self._pending:
             self._write_checkpoint(check_out_dir(directory))
+            self._pending = False
         return (
             f"the checkpoint after generation {self._last['state'].get('generation', '?')} is in {directory}; "
             f"continue with: pidga tune --resume {directory}"
@@ -242,6 +259,9 @@ class Run:
         if out is None and result.interrupted and self.interrupt_out is not None:
             out = check_out_dir(self.interrupt_out)
             self._write_checkpoint(out)
+        elif out is not None and self._pending:
+            self._write_checkpoint(out)  # the last generation's state, whatever the time
+            self._pending = False
         if out is None:
             return []
         payload = self.payload(result, config, task)

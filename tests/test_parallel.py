@@ -92,7 +92,13 @@ class _Breaking:
         return self.inner.submit(fn, *args)
 
 
-def test_a_dead_worker_is_one_error_naming_the_checkpoint(tmp_path):
+@pytest.mark.parametrize("every", [0.0, 1e9])  # a checkpoint per generation, or only the first so far
+def test_a_dead_worker_is_one_error_naming_the_checkpoint(tmp_path, monkeypatch, every):
+    import json
+
+    import pidga.run as run_module
+
+    monkeypatch.setattr(run_module, "CHECKPOINT_EVERY_S", every)
     preset = pidga.paper_preset()
     preset = pidga.Preset(
         **{**preset.__dict__, "task": pidga.Task.step(preset.task.q0, preset.task.reference.target, 0.3)}
@@ -102,6 +108,7 @@ def test_a_dead_worker_is_one_error_naming_the_checkpoint(tmp_path):
     with pytest.raises(pidga.WorkerError, match=r"after generation 2 .*--resume") as info:
         tune(preset, config, executor=_Breaking(2), chunks=2, out=out)
     assert "BrokenProcessPool" in str(info.value)
+    assert json.loads((out / "checkpoint.json").read_text())["optimizer"]["state"]["generation"] == 2
     resumed = tune(preset, config, out=out, resume=True)
     straight = tune(preset, config)
     np.testing.assert_array_equal(resumed.best.gains.to_vector(), straight.best.gains.to_vector())

@@ -44,6 +44,27 @@ def test_library_run_checkpoints_and_resumes_exactly(tmp_path):
     assert {p.name for p in resumed.written} >= {"results.json", "joint_angles.png", "convergence.png"}
 
 
+def test_checkpoints_are_throttled_but_the_last_state_always_lands(tmp_path, monkeypatch):
+    import pidga.run as run_module
+
+    writes: list[int] = []
+    save = run_module.save_checkpoint
+
+    def counting(directory, data):
+        writes.append(data["optimizer"]["state"]["generation"])
+        return save(directory, data)
+
+    monkeypatch.setattr(run_module, "save_checkpoint", counting)
+    monkeypatch.setattr(run_module, "CHECKPOINT_EVERY_S", 1e9)
+    preset, out = _short_preset(), tmp_path / "run"
+    tune(preset, _config(5), out=out)
+    assert writes == [1, 5]  # the first generation, then the end of the run
+    assert json.loads((out / "checkpoint.json").read_text())["optimizer"]["state"]["generation"] == 5
+    writes.clear()
+    stopped = tune(preset, _config(9), out=tmp_path / "stopped", callback=lambda opt: opt.generation >= 4)
+    assert stopped.ga.generations == 4 and writes == [1, 4]
+
+
 def test_resume_refuses_another_configuration(tmp_path):
     preset = _short_preset()
     out = tmp_path / "run"
