@@ -167,7 +167,11 @@ def test_meshcat_listens_on_loopback_only():
 @pytest.mark.parametrize("delay", [0.3, 0.8])
 def test_ctrl_c_while_starting_is_never_lost(tmp_path, delay):
     cmd = [sys.executable, "-m", "pidga.cli", "tune", "--generations", "30", "--workers", "0", "--out", str(tmp_path)]
-    proc = subprocess.Popen(cmd, stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True)
+    # Ctrl-C as on a terminal, even when the suite runs as a background job (SIGINT ignored).
+    proc = subprocess.Popen(
+        cmd, stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True,
+        preexec_fn=lambda: signal.signal(signal.SIGINT, signal.SIG_DFL),
+    )  # fmt: skip
     time.sleep(delay)
     proc.send_signal(signal.SIGINT)
     _, err = proc.communicate(timeout=120)

@@ -177,29 +177,36 @@ def _tune_cmd(out: Path) -> list[str]:
         "--out",
         str(out),
         "--generations",
-        "30",
+        "200",
         "--population",
         "8",
         "--quiet",
     ]
 
 
+def _terminal_signals() -> None:
+    """In the child: Ctrl-C as on a terminal, even when this suite runs as a background job
+    (whose shell makes SIGINT ignored, which children inherit)."""
+    signal.signal(signal.SIGINT, signal.SIG_DFL)
+
+
 @pytest.mark.parametrize("sig", [signal.SIGINT, signal.SIGTERM])
 def test_interrupt_then_resume_equals_uninterrupted_run(tmp_path, sig):
     interrupted = tmp_path / "interrupted"
-    proc = subprocess.Popen(_tune_cmd(interrupted), stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True)
+    proc = subprocess.Popen(
+        _tune_cmd(interrupted), stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True, preexec_fn=_terminal_signals
+    )
     checkpoint = interrupted / "checkpoint.json"
     deadline = time.monotonic() + 120
-    while time.monotonic() < deadline:
-        if checkpoint.exists() and json.loads(checkpoint.read_text())["optimizer"]["state"]["generation"] >= 3:
-            break
-        time.sleep(0.05)
+    while time.monotonic() < deadline and not checkpoint.exists():  # written after the first generation
+        time.sleep(0.02)
+    time.sleep(0.2)
     proc.send_signal(sig)
     _, err = proc.communicate(timeout=120)
     assert proc.returncode == 128 + sig, err
     assert "Traceback" not in err and "--resume" in err
     partial = json.loads((interrupted / "results.json").read_text())
-    assert partial["interrupted"] is True and partial["generations"] < 30
+    assert partial["interrupted"] is True and partial["generations"] < 200
 
     resumed = subprocess.run(
         [sys.executable, "-m", "pidga.cli", "tune", "--resume", str(interrupted), "--quiet"],
