@@ -296,7 +296,8 @@ def _build() -> Path:
     if target.is_file():
         return target
     if failed.is_file():
-        raise BuildError(f"the build failed before: {failed.read_text(encoding='utf-8').strip()[:300]}")
+        reason = failed.read_text(encoding="utf-8").strip()[:300]
+        raise BuildError(f"the build failed before: {reason}; delete {failed} to try again")
     try:
         folder.mkdir(parents=True, exist_ok=True)
     except OSError as exc:
