@@ -109,5 +109,9 @@ def add_parser(sub: Any) -> None:
     p.add_argument("--generations", help="maximum generations (default 1000, the paper's)")
     p.add_argument("--json", action="store_true", default=None, help="print the result as one JSON object")
     p.add_argument("--quiet", action="store_true", default=None, help="no progress line")
-    p.add_argument("--workers", help="local worker processes: N, 0 (serial) or auto (default)")
+    p.add_argument(
+        "--workers",
+        help="parallel chunks per generation (threads, or processes without the native dynamics): "
+        "N, 0 (serial) or auto (default)",
+    )
     p.set_defaults(func=run)
