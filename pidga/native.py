@@ -63,11 +63,16 @@ _MODELS: dict[int, tuple[pin.Model, tuple[np.ndarray, ...] | None, bytes | None]
 def enabled() -> bool:
     """Whether rollouts use the native dynamics: built (or buildable) here and not switched
     off with ``PIDGA_NATIVE=0`` or :func:`use`."""
+    return _switched_off() is None and _library() is not None
+
+
+def _switched_off() -> str | None:
+    """Why the native dynamics is switched off, or ``None``."""
     if os.environ.get("PIDGA_NATIVE", "1").strip().lower() in ("0", "false", "no", "off"):
-        return False
+        return "PIDGA_NATIVE=0"
     if not _STATE.get("use", True):
-        return False
-    return _library() is not None
+        return "switched off in this process"
+    return None
 
 
 def use(flag: bool) -> bool:
@@ -79,10 +84,9 @@ def use(flag: bool) -> bool:
 
 def status() -> str:
     """One line: whether the native dynamics is in use, and why not."""
-    if os.environ.get("PIDGA_NATIVE", "1").strip().lower() in ("0", "false", "no", "off"):
-        return "off (PIDGA_NATIVE=0)"
-    if not _STATE.get("use", True):
-        return "off (switched off in this process)"
+    off = _switched_off()
+    if off is not None:
+        return f"off ({off})"
     if _library() is None:
         return f"unavailable ({_STATE.get('reason', 'unknown')}); pin.abaInParallel is used instead"
     return f"on ({_STATE['path']})"

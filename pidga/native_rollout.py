@@ -24,18 +24,19 @@ def euler_loop(aba, gravity, handle, steps, feedforward, arrays):  # pragma: no 
     """:func:`pidga.integrators.run_euler`'s loop; ``arrays`` are :func:`~pidga.integrators.euler_step`'s."""
     _, q_pin, v, a, tau, g = arrays[:6]
     B = q_pin.shape[0]
+    pq, pv, pt, pa, pg = q_pin.ctypes.data, v.ctypes.data, tau.ctypes.data, a.ctypes.data, g.ctypes.data
     if feedforward:
-        gravity(handle, B, q_pin.ctypes.data, g.ctypes.data)
+        gravity(handle, B, pq, pg)
         euler_step(False, True, *arrays)
         for _ in range(steps):
-            aba(handle, B, q_pin.ctypes.data, v.ctypes.data, tau.ctypes.data, a.ctypes.data)
+            aba(handle, B, pq, pv, pt, pa)
             euler_step(True, False, *arrays)
-            gravity(handle, B, q_pin.ctypes.data, g.ctypes.data)
+            gravity(handle, B, pq, pg)
             euler_step(False, True, *arrays)
     else:
         euler_step(False, True, *arrays)
         for _ in range(steps):
-            aba(handle, B, q_pin.ctypes.data, v.ctypes.data, tau.ctypes.data, a.ctypes.data)
+            aba(handle, B, pq, pv, pt, pa)
             euler_step(True, True, *arrays)
 
 
@@ -56,10 +57,12 @@ def rk4_loop(
 ):  # fmt: skip  # pragma: no cover - compiled
     """:func:`pidga.integrators.run_rk4`'s loop."""
     B = q_pin.shape[0]
+    pq, ps, pvs, pt, pg = q_pin.ctypes.data, q_pin_s.ctypes.data, v_s.ctypes.data, tau.ctypes.data, g.ctypes.data
+    slope = (slopes[0].ctypes.data, slopes[1].ctypes.data, slopes[2].ctypes.data, slopes[3].ctypes.data)
     for k in range(steps + 1):
         evaluate = on_stages or k % per == 0
         if feedforward and evaluate:
-            gravity(handle, B, q_pin.ctypes.data, g.ctypes.data)
+            gravity(handle, B, pq, pg)
         sample(k, v, tau, g, state, history, individuals, joints, settings, reference, samples, evaluate,
                not on_stages)  # fmt: skip
         if k == steps:
@@ -67,10 +70,10 @@ def rk4_loop(
         for s in range(4):
             rk4_stage_state(s, q_pin_s, v_s, v, slopes, stages, state, joints, settings)
             if feedforward and on_stages:
-                gravity(handle, B, q_pin_s.ctypes.data, g.ctypes.data)
+                gravity(handle, B, ps, pg)
             rk4_stage_law(s, k, v_s, tau, g, stages, state, individuals, joints, settings, reference, midpoint,
                           on_stages)  # fmt: skip
-            aba(handle, B, q_pin_s.ctypes.data, v_s.ctypes.data, tau.ctypes.data, slopes[s].ctypes.data)
+            aba(handle, B, ps, pvs, pt, slope[s])
         rk4_combine(k, q_pin, v, slopes, stages, state, individuals, joints, settings, on_stages)
 
 

@@ -39,9 +39,7 @@ class ThreadPool(Executor):
     def __init__(self, workers: int, spin: float = SPIN_S) -> None:
         self.pidga_workers = max(1, int(workers))
         self.spin = float(spin)
-        self._jobs: queue.SimpleQueue[tuple[Future[Any], Callable[..., Any], tuple[Any, ...]] | None] = (
-            queue.SimpleQueue()
-        )
+        self._jobs: queue.SimpleQueue[tuple[Future[Any], Callable[[], Any]] | None] = queue.SimpleQueue()
         self._posted = np.zeros(1, dtype=np.int64)  # counts the jobs posted; helpers spin on it
         self._lock = threading.Lock()
         self._closed = False
@@ -57,7 +55,7 @@ class ThreadPool(Executor):
         with self._lock:
             if self._closed:
                 raise RuntimeError("cannot submit to a thread pool that was shut down")
-            self._jobs.put((future, (lambda: fn(*args, **kwargs)), ()))
+            self._jobs.put((future, lambda: fn(*args, **kwargs)))
             self._posted[0] += 1
         return future
 
@@ -76,19 +74,16 @@ class ThreadPool(Executor):
     def _helper(self) -> None:
         spin = _spinner()
         while True:
+            seen = int(self._posted[0])  # read first: a job posted after this changes the counter
             try:
                 item = self._jobs.get_nowait()
             except queue.Empty:
-                seen = int(self._posted[0])
-                try:
-                    item = self._jobs.get_nowait()
-                except queue.Empty:
-                    if spin is not None and spin(self._posted.ctypes.data, seen, self.spin):
-                        continue
-                    item = self._jobs.get()  # sleep until the next job
+                if spin is not None and spin(self._posted.ctypes.data, seen, self.spin):
+                    continue
+                item = self._jobs.get()  # sleep until the next job
             if item is None:
                 return
-            future, fn, _ = item
+            future, fn = item
             if not future.set_running_or_notify_cancel():
                 continue
             try:
