@@ -21,11 +21,11 @@ import sys
 import time
 
 import pidga
-from pidga.compare import compare, run_trace
-from pidga.distributed import process_pool
-from pidga.ga import GAConfig
-from pidga.optimizers import CMAESConfig, DEConfig, RandomConfig
-from pidga.tune import TuneConfig
+from pidga.optim.ga import GAConfig
+from pidga.optim.methods import CMAESConfig, DEConfig, RandomConfig
+from pidga.tuning.compare import compare, run_trace
+from pidga.tuning.config import TuneConfig
+from pidga.tuning.distributed import process_pool
 
 OPEN = {"stall_generations": 0, "max_generations": 10**6}
 METHODS = {

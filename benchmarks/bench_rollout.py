@@ -29,9 +29,9 @@ from contention import median_time  # noqa: E402  (one timer for both benchmarks
 from numba import njit
 
 import pidga
-from pidga import native
-from pidga.dynamics import BatchDynamics, default_threads
-from pidga.presets import PAPER_PID1
+from pidga.sim import native
+from pidga.sim.dynamics import BatchDynamics, default_threads
+from pidga.tuning.presets import PAPER_PID1
 
 
 def floor_fn(robot: pidga.Robot, B: int, steps: int, threads: int | None = None):
@@ -142,7 +142,9 @@ def dask_speedup(B: int, steps: int, repeats: int) -> dict[str, float]:
     """Two local Dask workers against serial evaluation of one UR5 generation."""
     from distributed import Client, LocalCluster
 
-    from pidga.tune import Objective, TuneConfig, make_cost
+    from pidga.tuning.config import TuneConfig
+    from pidga.tuning.objective import Objective
+    from pidga.tuning.tune import make_cost
 
     robot = pidga.load_robot("ur5")
     preset = pidga.robot_preset(robot)
@@ -174,9 +176,9 @@ def scenario_case(steps: int, repeats: int, variants: int = 16, B: int = 20) -> 
     """A scenario batch against the bare ABA cost of its rows: ``variants`` UR5 models (payload
     0-3 kg, masses 0.9-1.1) x B individuals, pidga's robust cost (each variant's rows with its
     own model pool) against ``abaInParallel`` on each variant's B rows, per step."""
-    from pidga.robust import RobustConfig, RobustCost
-    from pidga.scenarios import ScenarioSpace, draw, variant_robot
-    from pidga.tune import Objective
+    from pidga.tuning.objective import Objective
+    from pidga.tuning.robust import RobustConfig, RobustCost
+    from pidga.tuning.scenarios import ScenarioSpace, draw, variant_robot
 
     ur5 = pidga.load_robot("ur5")
     task = task_for(ur5, steps, 1e-3)
@@ -197,8 +199,9 @@ def scenario_case(steps: int, repeats: int, variants: int = 16, B: int = 20) -> 
 
 def reproduce_time(generations: int) -> dict[str, float]:
     """Wall time of a paper tuning run against generations x population x floor rollout cost."""
-    from pidga.ga import GAConfig
-    from pidga.tune import TuneConfig, tune
+    from pidga.optim.ga import GAConfig
+    from pidga.tuning.config import TuneConfig
+    from pidga.tuning.tune import tune
 
     preset = pidga.paper_preset()
     cfg = TuneConfig(preset.lower, preset.upper, ga=GAConfig(max_generations=generations, stall_generations=0))

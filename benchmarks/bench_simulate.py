@@ -11,7 +11,7 @@ import time
 import numpy as np
 
 import pidga
-from pidga.presets import PAPER_PID1
+from pidga.tuning.presets import PAPER_PID1
 
 
 def main() -> None:

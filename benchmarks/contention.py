@@ -35,10 +35,11 @@ from collections.abc import Callable, Iterator
 import numpy as np
 
 import pidga
-from pidga.distributed import auto_workers, local_pool, process_pool
-from pidga.presets import PAPER_PID1
-from pidga.threads import thread_pool
-from pidga.tune import TuneConfig, make_cost
+from pidga.sim.threads import thread_pool
+from pidga.tuning.config import TuneConfig
+from pidga.tuning.distributed import auto_workers, local_pool, process_pool
+from pidga.tuning.presets import PAPER_PID1
+from pidga.tuning.tune import make_cost
 
 HOG = "import time\nend = time.monotonic() + {seconds}\nwhile time.monotonic() < end:\n    pass\n"
 
@@ -145,7 +146,7 @@ def paired_ratio(slow: Callable[[np.ndarray], object], fast: Callable[[np.ndarra
 
 def auto_cost(robot: pidga.Robot, task: pidga.Task, cfg: TuneConfig, B: int) -> Callable[[np.ndarray], np.ndarray]:
     """The cost function ``pidga tune --workers auto`` would use now (idle cores measured now)."""
-    from pidga.dynamics import _IDLE_CACHE
+    from pidga.sim.dynamics import _IDLE_CACHE
 
     _IDLE_CACHE.clear()
     workers = auto_workers(robot, task, cfg.sim, B)

@@ -19,8 +19,8 @@ import time
 from contention import generation, median_time
 
 import pidga
-from pidga.distributed import evaluate_chunk, process_pool
-from pidga.tune import _quiet, make_cost
+from pidga.tuning.distributed import evaluate_chunk, process_pool
+from pidga.tuning.tune import _quiet, make_cost
 
 
 def timed(*args: object) -> float:

@@ -18,9 +18,10 @@ HERE = Path(__file__).resolve().parent
 
 def main() -> None:
     import pidga
-    from pidga.plots import Run, plot_joints, save_figure
-    from pidga.tune import TuneConfig, tune
-    from pidga.viewer import Rollout, export_html
+    from pidga.outputs.plots import Run, plot_joints, save_figure
+    from pidga.outputs.viewer import Rollout, export_html
+    from pidga.tuning.config import TuneConfig
+    from pidga.tuning.tune import tune
 
     preset = pidga.paper_preset()
     config = TuneConfig(preset.lower, preset.upper, ga=pidga.GAConfig(max_generations=150), seed=0)

@@ -13,7 +13,8 @@ import time
 import warnings
 
 import pidga
-from pidga.tune import TuneConfig, tune
+from pidga.tuning.config import TuneConfig
+from pidga.tuning.tune import tune
 
 ARMS = ["ur3", "ur5", "ur10", "panda", "kinova", "z1", "xarm7", "bravo7_no_ee", "talos_arm", "so100", "so101", "baxter"]
 

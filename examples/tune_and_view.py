@@ -9,9 +9,10 @@ from __future__ import annotations
 import sys
 
 import pidga
-from pidga.ga import GAConfig
-from pidga.tune import TuneConfig, tune
-from pidga.viewer import Rollout, export_html, serve
+from pidga.optim.ga import GAConfig
+from pidga.outputs.viewer import Rollout, export_html, serve
+from pidga.tuning.config import TuneConfig
+from pidga.tuning.tune import tune
 
 preset = pidga.paper_preset()
 result = tune(preset, TuneConfig(preset.lower, preset.upper, ga=GAConfig(max_generations=60), seed=0))

@@ -8,9 +8,10 @@ from __future__ import annotations
 import sys
 
 import pidga
-from pidga.ga import GAConfig
-from pidga.presets import PAPER_GA
-from pidga.tune import TuneConfig, tune
+from pidga.optim.ga import GAConfig
+from pidga.tuning.config import TuneConfig
+from pidga.tuning.presets import PAPER_GA
+from pidga.tuning.tune import tune
 
 generations = int(sys.argv[1]) if len(sys.argv) > 1 else 200
 preset = pidga.paper_preset()

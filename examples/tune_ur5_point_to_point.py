@@ -14,8 +14,10 @@ import sys
 import numpy as np
 
 import pidga
-from pidga.ga import GAConfig
-from pidga.tune import Objective, TuneConfig, tune
+from pidga.optim.ga import GAConfig
+from pidga.tuning.config import TuneConfig
+from pidga.tuning.objective import Objective
+from pidga.tuning.tune import tune
 
 generations = int(sys.argv[1]) if len(sys.argv) > 1 else 60
 robot = pidga.load_robot("ur5")

@@ -9,10 +9,11 @@ from __future__ import annotations
 import sys
 
 import pidga
-from pidga.constraints import Constraints
-from pidga.robust import RobustConfig
-from pidga.scenarios import ScenarioSpace
-from pidga.tune import TuneConfig, tune
+from pidga.tuning.config import TuneConfig
+from pidga.tuning.constraints import Constraints
+from pidga.tuning.robust import RobustConfig
+from pidga.tuning.scenarios import ScenarioSpace
+from pidga.tuning.tune import tune
 
 
 def main() -> None:

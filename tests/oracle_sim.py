@@ -1,7 +1,7 @@
 """The numpy simulator pidga shipped before the restructure, kept as a test oracle only.
 
 Array operations over the whole batch, one numpy call per operation: slow (every call costs
-Python overhead), but written independently of the compiled step in :mod:`pidga.integrators`,
+Python overhead), but written independently of the compiled step in :mod:`pidga.sim.integrators`,
 so the two can be held to each other on any input. ``oracle_simulate`` takes the arguments of
 :func:`pidga.simulate` and returns the same :class:`pidga.SimResult`.
 """
@@ -11,8 +11,8 @@ from __future__ import annotations
 import numpy as np
 
 from pidga import Gains, PIDConfig, Robot, SimConfig, SimResult, Task
-from pidga.dynamics import BatchDynamics
-from pidga.metrics import INTEGRALS
+from pidga.sim.config import INTEGRALS
+from pidga.sim.dynamics import BatchDynamics
 
 
 def oracle_simulate(

@@ -10,6 +10,54 @@ import pytest
 
 import pidga
 
+#: The public names, pinned: a restructure of the modules behind them must not change this list.
+PUBLIC = [
+    "ActuatorConfig",
+    "ConfigError",
+    "GAConfig",
+    "GAResult",
+    "Gains",
+    "GeneticAlgorithm",
+    "JointError",
+    "Metrics",
+    "Objective",
+    "Optimizer",
+    "OptimizerResult",
+    "PIDConfig",
+    "PidgaError",
+    "PidgaWarning",
+    "Preset",
+    "QuinticMove",
+    "ResumeError",
+    "Robot",
+    "RobotError",
+    "RobotSpec",
+    "Run",
+    "Sampled",
+    "SensorConfig",
+    "Setpoint",
+    "SimConfig",
+    "SimResult",
+    "Sinusoid",
+    "Task",
+    "TuneConfig",
+    "TuneResult",
+    "WorkerError",
+    "__version__",
+    "compute_metrics",
+    "default_bounds",
+    "default_gains",
+    "default_task",
+    "load_robot",
+    "minimize",
+    "paper_preset",
+    "paper_robot",
+    "paper_task",
+    "robot_preset",
+    "scale_link_mass",
+    "simulate",
+]
+
 
 @pytest.mark.parametrize("name", pidga.__all__)
 def test_public_names_exist_and_are_documented(name):
@@ -35,3 +83,8 @@ def test_every_config_field_is_documented(cls):
     doc = inspect.getdoc(cls) or ""
     for f in dataclasses.fields(cls):
         assert f.name in doc, f"{cls.__name__}.{f.name} is not documented"
+
+
+def test_the_public_names_are_pinned():
+    assert sorted(pidga.__all__) == sorted(PUBLIC)
+    assert len(set(pidga.__all__)) == len(pidga.__all__)

@@ -2,10 +2,12 @@
 
 Every user mistake becomes one line on stderr, ``pidga: error: ...``, and exit code 2;
 ``--debug`` shows the traceback instead. Exit code 1 is ``pidga verify``'s FAIL; 3
-(:data:`NOTHING_STABLE`) a run in which no gain set stayed stable (the tuned gains diverged,
+(:data:`pidga.cli.codes.NOTHING_STABLE`) a run in which no gain set stayed stable (the tuned gains diverged,
 or the simulated ones did); 130/143 an interrupted run. Shared option parsing lives in
 :mod:`pidga.cli.options`; each command (``simulate``, ``tune``, ``reproduce``, ``view``) has
 its module with an ``add_parser`` and a ``run``.
+
+Layer 7, the top: may import every other part of pidga; nothing imports it.
 """
 
 from __future__ import annotations
@@ -15,13 +17,8 @@ import sys
 from collections.abc import Sequence
 from typing import NoReturn
 
-from .. import __version__
-from ..exceptions import PidgaError
-
-#: Exit code of a run in which nothing stayed stable.
-NOTHING_STABLE = 3
-
-from . import compare, export, report, reproduce, simulate, tune, verify, view  # noqa: E402
+from pidga.cli import compare, export, report, reproduce, simulate, tune, verify, view
+from pidga.exceptions import PidgaError
 
 __all__ = ["build_parser", "main"]
 
@@ -58,7 +55,7 @@ OPTION_OF_FIELD = {
 
 def _in_cli_words(exc: PidgaError, parser: argparse.ArgumentParser) -> str:
     """The error as the user typed it: a configuration field named by its option."""
-    from ..exceptions import ConfigError
+    from pidga.exceptions import ConfigError
 
     text = str(exc)
     if isinstance(exc, ConfigError) and not exc.field.startswith(("-", "/")):
@@ -78,9 +75,10 @@ class _Version(argparse.Action):
     first use, so only asked for here)."""
 
     def __call__(self, parser: argparse.ArgumentParser, *args: object, **kwargs: object) -> None:
-        from .. import native
+        from pidga.outputs.results import package_versions
+        from pidga.sim import native
 
-        print(f"pidga {__version__}\nnative batch dynamics: {native.status()}")
+        print(f"pidga {package_versions()['pidga']}\nnative batch dynamics: {native.status()}")
         parser.exit()
 
 
@@ -99,8 +97,8 @@ def main(argv: Sequence[str] | None = None) -> int:
     """Run the CLI; returns the exit code (0 ok, 2 user error)."""
     import warnings
 
-    from .. import startup
-    from ..exceptions import PidgaWarning
+    from pidga import startup
+    from pidga.exceptions import PidgaWarning
 
     early = startup.pending()
     if early is not None:

@@ -8,12 +8,13 @@ import sys
 from dataclasses import replace
 from typing import Any
 
-from ..compare import Comparison, compare
-from ..exceptions import ConfigError
-from ..results import atomic_write_json, jsonable
-from ..run import check_out_dir
-from .options import add_problem_options, apply_config_file, option, parse_int, resolve_problem
-from .search import OPTIMIZER_NAMES, TUNE_DEFAULTS, add_ga_options, optimizer_config_from, tune_config_from
+from pidga.cli.options import add_problem_options, apply_config_file, option, parse_int, resolve_problem
+from pidga.cli.search import OPTIMIZER_NAMES, TUNE_DEFAULTS, add_ga_options, optimizer_config_from, tune_config_from
+from pidga.exceptions import ConfigError
+from pidga.optim.comparison import Comparison
+from pidga.outputs.results import atomic_write_json, jsonable
+from pidga.tuning.compare import compare
+from pidga.tuning.run import check_out_dir
 
 DEFAULTS = {"optimizers": "ga,cmaes,de,random", "seeds": "5", "budget": "2000", "out": None, "json": False}
 
@@ -66,7 +67,7 @@ def run(args: argparse.Namespace, parser: argparse.ArgumentParser) -> int:
     summary = {"reference": result.reference, "reference_source": result.reference_source, "budget": budget}
     summary["methods"] = result.summary((budget,))
     if out is not None:
-        from ..plots import plot_comparison, save_figure
+        from pidga.outputs.plots import plot_comparison, save_figure
 
         paths = [atomic_write_json(check_out_dir(out) / "comparison.json", summary)]
         paths.append(

@@ -3,7 +3,7 @@
 ``pidga export --results DIR --format ros2-jtc`` reads a run's ``results.json`` (its gains,
 the law they were tuned for, the URDF effort limits); ``--gains`` with the robot and
 controller options exports gains given on the command line. The writing itself is the
-library's :mod:`pidga.export`.
+library's :mod:`pidga.deploy.export`.
 """
 
 from __future__ import annotations
@@ -13,10 +13,10 @@ import sys
 from pathlib import Path
 from typing import Any
 
-from ..exceptions import ConfigError
-from ..export import FILENAME, FORMATS, GainSet, export_gains, gain_set, gain_set_from_results
-from ..results import atomic_write_text
-from .options import PROBLEM_DEFAULTS, add_problem_options, parse_gains, resolve_problem
+from pidga.cli.options import PROBLEM_DEFAULTS, add_problem_options, parse_gains, resolve_problem
+from pidga.deploy.export import FILENAME, FORMATS, GainSet, export_gains, gain_set, gain_set_from_results
+from pidga.exceptions import ConfigError
+from pidga.outputs.results import atomic_write_text
 
 
 def write_export(fmt: str, source: GainSet, out: Path, distro: str | None, force: bool, dt: float | None) -> Path:
@@ -28,7 +28,7 @@ def write_export(fmt: str, source: GainSet, out: Path, distro: str | None, force
 
 
 def parse_formats(text: str, field: str = "--export") -> list[str]:
-    """Comma-separated export formats, each one of :data:`pidga.export.FORMATS`."""
+    """Comma-separated export formats, each one of :data:`pidga.deploy.export.FORMATS`."""
     names = [t.strip() for t in str(text).split(",") if t.strip()]
     bad = [n for n in names if n not in FORMATS]
     if bad or not names:

@@ -19,15 +19,15 @@ from typing import Any
 
 import numpy as np
 
-from ..actuators import ActuatorConfig
-from ..controller import Gains, PIDConfig
-from ..exceptions import ConfigError
-from ..laws import DISTROS, LAWS
-from ..presets import PAPER_URDF, Preset, paper_preset, robot_preset
-from ..robot import load_robot
-from ..sensors import SensorConfig
-from ..simulate import INTEGRATORS, SimConfig
-from ..task import Task, retarget
+from pidga.control.actuators import ActuatorConfig
+from pidga.control.controller import Gains, PIDConfig
+from pidga.control.laws import DISTROS, LAWS
+from pidga.control.sensors import SensorConfig
+from pidga.exceptions import ConfigError
+from pidga.model.robot import load_robot
+from pidga.sim.config import INTEGRATORS, SimConfig
+from pidga.sim.task import Task, retarget
+from pidga.tuning.presets import PAPER_URDF, Preset, paper_preset, robot_preset
 
 _OPS = {ast.Add: operator.add, ast.Sub: operator.sub, ast.Mult: operator.mul, ast.Div: operator.truediv}
 
@@ -313,7 +313,7 @@ def resolve_problem(args: argparse.Namespace) -> Problem:
     threads_text = option(args, "threads", d)
     threads = None if threads_text is None else parse_int(threads_text, "--threads", 1)
     sim = SimConfig(dt=dt, integrator=str(option(args, "integrator", d)), threads=threads)
-    from .. import startup
+    from pidga import startup
 
     startup.release()  # the robot is loaded: a Ctrl-C from now on is handled as usual
     return Problem(preset=preset, task=task, sim=sim, controller=controller)

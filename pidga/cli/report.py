@@ -7,7 +7,7 @@ from typing import Any
 
 
 def run(args: argparse.Namespace) -> int:
-    from ..report import write_report
+    from pidga.outputs.report import write_report
 
     print(f"wrote {write_report(args.folder)}")
     return 0

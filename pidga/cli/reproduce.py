@@ -7,23 +7,16 @@ import json
 import sys
 from typing import Any
 
-from ..checkpoint import describe
-from ..controller import Gains
-from ..presets import PAPER_GA
-from ..results import (
-    atomic_write_text,
-    evaluation_dict,
-    jsonable,
-    package_versions,
-    task_dict,
-    tune_result_dict,
-    urdf_hash,
-)
-from ..run import Run, check_out_dir, write_results
-from ..tune import evaluate, tune
-from .options import PROBLEM_DEFAULTS, effective_options, option, resolve_problem
-from .tables import format_rows
-from .tune import TUNE_DEFAULTS, Progress, make_executor, tune_config_from
+from pidga.cli.options import PROBLEM_DEFAULTS, effective_options, option, resolve_problem
+from pidga.cli.tables import format_rows
+from pidga.cli.tune import TUNE_DEFAULTS, Progress, make_executor, tune_config_from
+from pidga.control.controller import Gains
+from pidga.outputs.results import atomic_write_text, jsonable, package_versions, task_dict, urdf_hash
+from pidga.tuning.checkpoint import describe
+from pidga.tuning.presets import PAPER_GA
+from pidga.tuning.record import evaluation_dict, tune_result_dict
+from pidga.tuning.run import Run, check_out_dir, write_results
+from pidga.tuning.tune import evaluate, tune
 
 
 def run(args: argparse.Namespace) -> int:

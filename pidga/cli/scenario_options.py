@@ -14,13 +14,13 @@ from typing import Any
 
 import numpy as np
 
-from ..constraints import Constraints
-from ..exceptions import ConfigError
-from ..reference import QuinticMove, Sinusoid
-from ..robust import AGGREGATES, RobustConfig
-from ..scenarios import ModelVariant, ScenarioSpace
-from ..task import Task, retarget
-from .options import Problem, option, parse_int, parse_list, parse_number
+from pidga.cli.options import Problem, option, parse_int, parse_list, parse_number
+from pidga.exceptions import ConfigError
+from pidga.sim.reference import QuinticMove, Sinusoid
+from pidga.sim.task import Task, retarget
+from pidga.tuning.constraints import Constraints
+from pidga.tuning.robust import AGGREGATES, RobustConfig
+from pidga.tuning.scenarios import ModelVariant, ScenarioSpace
 
 SCENARIO_DEFAULTS: dict[str, Any] = {
     "scenarios": None,

@@ -1,5 +1,5 @@
 """Options of the search: the GA's (the paper's defaults), the other methods', the objective
-and the gain bounds, turned into a :class:`pidga.tune.TuneConfig`."""
+and the gain bounds, turned into a :class:`pidga.tuning.config.TuneConfig`."""
 
 from __future__ import annotations
 
@@ -8,8 +8,10 @@ from typing import Any
 
 import numpy as np
 
-from ..exceptions import ConfigError
-from ..ga import (
+from pidga.cli.options import Problem, option, parse_bounds, parse_int, parse_number
+from pidga.cli.scenario_options import SCENARIO_DEFAULTS, robust_config_from
+from pidga.exceptions import ConfigError
+from pidga.optim.ga import (
     BlendCrossover,
     Crossover,
     GAConfig,
@@ -22,9 +24,8 @@ from ..ga import (
     Selection,
     Tournament,
 )
-from ..tune import METRICS, Objective, TuneConfig
-from .options import Problem, option, parse_bounds, parse_int, parse_number
-from .scenario_options import SCENARIO_DEFAULTS, robust_config_from
+from pidga.tuning.config import TuneConfig
+from pidga.tuning.objective import METRICS, Objective
 
 OPTIMIZER_NAMES = ("ga", "cmaes", "de", "random")
 
@@ -203,7 +204,7 @@ def ga_config_from(args: argparse.Namespace, defaults: dict[str, Any] = TUNE_DEF
 def optimizer_config_from(args: argparse.Namespace, ga: GAConfig, defaults: dict[str, Any] = TUNE_DEFAULTS) -> Any:
     """The settings of ``--optimizer`` (``None`` for the GA), sharing the GA's stopping options
     and, where given, its ``--population``."""
-    from ..optimizers import CMAESConfig, DEConfig, RandomConfig
+    from pidga.optim.methods import CMAESConfig, DEConfig, RandomConfig
 
     name = str(option(args, "optimizer", defaults))
     if name == "ga":

@@ -7,14 +7,14 @@ import json
 import sys
 from typing import Any
 
-from ..diagnostics import run_warnings
-from ..metrics import compute_metrics
-from ..results import jsonable, task_dict
-from ..simulate import simulate
-from . import NOTHING_STABLE
-from .options import add_problem_options, parse_gains, resolve_problem
-from .scenario_options import add_scenario_options, robust_config_from
-from .tables import format_table
+from pidga.cli.codes import NOTHING_STABLE
+from pidga.cli.options import add_problem_options, parse_gains, resolve_problem
+from pidga.cli.scenario_options import add_scenario_options, robust_config_from
+from pidga.cli.tables import format_table
+from pidga.outputs.results import jsonable, task_dict
+from pidga.sim.metrics import compute_metrics
+from pidga.sim.simulate import simulate
+from pidga.tuning.diagnostics import run_warnings
 
 
 def run(args: argparse.Namespace) -> int:
@@ -55,8 +55,8 @@ def run(args: argparse.Namespace) -> int:
 
 def scenarios_of(problem: Any, robust: Any, gains: Any, label: str) -> dict[str, Any]:
     """The per-scenario table of one gain set (JSON-ready)."""
-    from ..robust import run_report
-    from ..tune import Objective
+    from pidga.tuning.objective import Objective
+    from pidga.tuning.robust import run_report
 
     notes: list[str] = []
     args = (problem.controller, problem.sim, Objective(), [(label, gains)], notes)

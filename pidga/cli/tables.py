@@ -6,7 +6,7 @@ import math
 from collections.abc import Sequence
 from typing import Any
 
-from ..metrics import Metrics
+from pidga.sim.metrics import Metrics
 
 
 def format_table(metrics: Metrics, index: int, title: str) -> str:

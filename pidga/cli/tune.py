@@ -1,7 +1,7 @@
 """``pidga tune``: tune the gains and compare them with a baseline; its GA and output options.
 
 The run itself (checkpoints, resume, interrupts, output files) is the library's
-:class:`pidga.run.Run`; this module only turns options into a configuration and prints.
+:class:`pidga.tuning.run.Run`; this module only turns options into a configuration and prints.
 """
 
 from __future__ import annotations
@@ -16,11 +16,8 @@ from typing import Any
 
 import numpy as np
 
-from ..checkpoint import RUN_ONLY, load_checkpoint
-from ..exceptions import ConfigError
-from ..run import Run
-from . import NOTHING_STABLE
-from .options import (
+from pidga.cli.codes import NOTHING_STABLE
+from pidga.cli.options import (
     PROBLEM_DEFAULTS,
     Problem,
     add_problem_options,
@@ -31,9 +28,12 @@ from .options import (
     parse_int,
     resolve_problem,
 )
-from .scenario_options import add_scenario_options
-from .search import TUNE_DEFAULTS, add_ga_options, tune_config_from
-from .tables import format_rows
+from pidga.cli.scenario_options import add_scenario_options
+from pidga.cli.search import TUNE_DEFAULTS, add_ga_options, tune_config_from
+from pidga.cli.tables import format_rows
+from pidga.exceptions import ConfigError
+from pidga.tuning.checkpoint import RUN_ONLY, load_checkpoint
+from pidga.tuning.run import Run
 
 
 def add_output_options(p: argparse.ArgumentParser) -> None:
@@ -118,19 +118,19 @@ def make_executor(
     """(executor, dask client, chunks) from ``--workers`` / ``--scheduler``; Nones for serial.
 
     ``--workers auto`` (the default) uses one chunk runner per idle core when a generation is
-    long enough to pay for it (:func:`pidga.distributed.auto_workers`): threads of this process
+    long enough to pay for it (:func:`pidga.tuning.distributed.auto_workers`): threads of this process
     with the native batch dynamics, else persistent worker processes; ``0`` is serial."""
     workers = option(args, "workers", TUNE_DEFAULTS)
     scheduler = option(args, "scheduler", TUNE_DEFAULTS)
     if scheduler is not None:
         if str(workers).strip().lower() != "auto":
             raise ConfigError("--workers", "give either --workers or --scheduler, not both")
-        from ..distributed import dask_executor
+        from pidga.tuning.distributed import dask_executor
 
         executor, client = dask_executor(str(scheduler))
         n = max(1, len(client.scheduler_info().get("workers", {})))  # type: ignore[attr-defined]
         return executor, client, n
-    from ..distributed import auto_workers, local_pool
+    from pidga.tuning.distributed import auto_workers, local_pool
 
     if str(workers).strip().lower() == "auto":
         n = auto_workers(problem.preset.robot, problem.task, problem.sim, population, generations)
@@ -142,7 +142,7 @@ def make_executor(
 
 
 def run(args: argparse.Namespace, parser: argparse.ArgumentParser) -> int:
-    from ..tune import tune
+    from pidga.tuning.tune import tune
 
     apply_config_file(args, parser)
     resume = getattr(args, "resume", None)
@@ -168,7 +168,7 @@ def run(args: argparse.Namespace, parser: argparse.ArgumentParser) -> int:
     if baseline_file is not None:
         if baseline_text is not None:
             raise ConfigError("--baseline-from", "give either --baseline or --baseline-from, not both")
-        from ..importer import read_gains
+        from pidga.deploy.importer import read_gains
 
         baseline = read_gains(baseline_file, problem.preset.robot.joint_names)
         label = f"from {Path(baseline_file).name}"
@@ -184,7 +184,7 @@ def run(args: argparse.Namespace, parser: argparse.ArgumentParser) -> int:
     exports = option(args, "export", TUNE_DEFAULTS)
     formats = []
     if exports is not None:
-        from .export import parse_formats
+        from pidga.cli.export import parse_formats
 
         formats = parse_formats(exports)
         if option(args, "out", TUNE_DEFAULTS) is None:
@@ -194,7 +194,7 @@ def run(args: argparse.Namespace, parser: argparse.ArgumentParser) -> int:
     out = option(args, "out", TUNE_DEFAULTS)
     html = getattr(args, "html", None)
     if html:
-        from .view import check_html_path
+        from pidga.cli.view import check_html_path
 
         check_html_path(html)
     tuning = Run(
@@ -237,7 +237,7 @@ def run(args: argparse.Namespace, parser: argparse.ArgumentParser) -> int:
     for note in result.warnings:
         print(f"pidga: warning: {note}", file=sys.stderr)
     if (getattr(args, "view", None) or html) and not result.interrupted:
-        from .view import show
+        from pidga.cli.view import show
 
         labelled = [("tuned", result.best.gains)] + [(b.label, b.gains) for b in result.baselines]
         show(args, problem, labelled, html, serve_live=bool(getattr(args, "view", None)))
@@ -265,7 +265,7 @@ NOMINAL_LABEL = "tuned on nominal"
 
 def _tune_nominal(problem: Problem, config: Any, executor: Any, chunks: Any, progress: Progress) -> Any:
     """The gains the same search finds on the nominal task and model alone (same budget and seed)."""
-    from ..tune import tune
+    from pidga.tuning.tune import tune
 
     if config.robust is None:
         raise ConfigError("--compare-nominal", "compares robust with nominal tuning: give scenarios (--payload, ...)")
@@ -282,7 +282,7 @@ WIDEN = 4.0
 def widened_bounds(args: argparse.Namespace, problem: Problem, config: Any, x: np.ndarray) -> str | None:
     """The ``--bounds`` text of a re-run with every bound the gains ``x`` hit moved
     :data:`WIDEN` times out (an upper bound of 0 to 1), or ``None`` when none was hit."""
-    from ..diagnostics import TERMS, on_bounds
+    from pidga.tuning.diagnostics import TERMS, on_bounds
 
     hits = on_bounds(x, config.lower, config.upper)
     if not hits:
@@ -324,7 +324,7 @@ def _check_in_bounds(gains: Any, config: Any, joint_names: Any) -> None:
 
 def _check_exports(formats: list[str], problem: Problem, baseline: Any) -> None:
     """Refuse a law mismatch before the run, not after it."""
-    from ..export import export_gains, gain_set
+    from pidga.deploy.export import export_gains, gain_set
 
     for fmt in formats:
         try:
@@ -338,8 +338,8 @@ def _check_exports(formats: list[str], problem: Problem, baseline: Any) -> None:
 
 
 def _write_exports(formats: list[str], result: Any, problem: Problem, out: Path) -> list[Path]:
-    from ..export import FILENAME, gain_set
-    from .export import write_export
+    from pidga.cli.export import write_export
+    from pidga.deploy.export import FILENAME, gain_set
 
     source = gain_set(problem.preset.robot, result.best.gains, problem.controller, integrator=problem.sim.integrator)
     return [write_export(f, source, out / FILENAME[f], None, False, problem.sim.dt) for f in formats]
@@ -379,7 +379,7 @@ def print_tune_report(result: Any, problem: Problem, written: list[Path]) -> Non
     if result.robust is not None:
         print(robust_summary(result.robust))
     if result.baselines:
-        from ..report import verdict
+        from pidga.outputs.report import verdict
 
         base = result.baselines[0]
         print(verdict({"metrics": result.best.metrics}, {"metrics": base.metrics}, base.label))
@@ -394,7 +394,7 @@ def add_parser(sub: Any) -> None:
     add_scenario_options(p)
     add_output_options(p)
     p.add_argument("--resume", help="continue the interrupted run whose checkpoint is in this folder")
-    from .view import add_view_options
+    from pidga.cli.view import add_view_options
 
     add_view_options(p, standalone=False)
     p.set_defaults(func=lambda a: run(a, p))

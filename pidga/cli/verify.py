@@ -13,9 +13,9 @@ import math
 from pathlib import Path
 from typing import Any
 
-from ..exceptions import ConfigError
-from ..results import jsonable, read_results
-from .options import PROBLEM_DEFAULTS, Problem, add_problem_options, parse_gains, parse_number, resolve_problem
+from pidga.cli.options import PROBLEM_DEFAULTS, Problem, add_problem_options, parse_gains, parse_number, resolve_problem
+from pidga.exceptions import ConfigError
+from pidga.outputs.results import jsonable, read_results
 
 
 def options_from_results(args: argparse.Namespace, path: str) -> dict[str, Any]:
@@ -39,13 +39,13 @@ def options_from_results(args: argparse.Namespace, path: str) -> dict[str, Any]:
 def _gains(args: argparse.Namespace, problem: Problem, data: dict[str, Any] | None) -> tuple[str, Any]:
     robot = problem.preset.robot
     if args.gains_from is not None:
-        from ..importer import read_gains
+        from pidga.deploy.importer import read_gains
 
         return Path(args.gains_from).name, read_gains(args.gains_from, robot.joint_names, "gains_from")
     if args.gains is not None or data is None:
         label = "given gains" if args.gains is not None else problem.preset.baseline_label
         return label, parse_gains(args.gains, problem)
-    from ..controller import Gains
+    from pidga.control.controller import Gains
 
     vector = data["best"].get("vector") or []
     if len(vector) != 3 * robot.n:
@@ -58,7 +58,7 @@ def _fmt(x: float | None) -> str:
 
 
 def report(v: Any, label: str, robot: str) -> str:
-    """The side-by-side table of a :class:`pidga.verify.Verification`."""
+    """The side-by-side table of a :class:`pidga.deploy.verify.Verification`."""
     rows = [f"{robot}: {label}, law {v.law}; pidga against {v.engine}"]
     rows.append(f"{'joint':<22} {'metric':<14} {'pidga':>12} {v.engine:>12} {'rel diff':>10}")
     units = {"ise": "rad^2*s", "overshoot": "%", "settling_time": "s", "peak_torque": "N*m"}
@@ -77,7 +77,7 @@ def report(v: Any, label: str, robot: str) -> str:
 
 
 def run(args: argparse.Namespace) -> int:
-    from ..verify import DEFAULT_TOLERANCE, verify
+    from pidga.deploy.verify import DEFAULT_TOLERANCE, verify
 
     data = options_from_results(args, args.results) if args.results is not None else None
     tolerance = DEFAULT_TOLERANCE if args.tolerance is None else parse_number(args.tolerance, "--tolerance")

@@ -8,10 +8,10 @@ from typing import Any
 
 import numpy as np
 
-from ..controller import Gains
-from ..exceptions import ConfigError
-from ..simulate import simulate
-from .options import Problem, add_problem_options, parse_gains, parse_int, parse_number, resolve_problem
+from pidga.cli.options import Problem, add_problem_options, parse_gains, parse_int, parse_number, resolve_problem
+from pidga.control.controller import Gains
+from pidga.exceptions import ConfigError
+from pidga.sim.simulate import simulate
 
 
 def parse_port(text: str) -> int:
@@ -24,7 +24,7 @@ def parse_port(text: str) -> int:
 
 def check_html_path(path: str, field: str = "--html") -> Path:
     """An HTML output file that can be written, checked before any work is done."""
-    from ..run import check_out_dir
+    from pidga.tuning.run import check_out_dir
 
     p = Path(path)
     if p.is_dir() or str(path).endswith(("/", "\\")):
@@ -35,7 +35,7 @@ def check_html_path(path: str, field: str = "--html") -> Path:
 
 def gains_from_results(path: str, problem: Problem) -> Gains:
     """The tuned gains of a ``results.json`` written by ``pidga tune --out``."""
-    from ..results import read_results
+    from pidga.outputs.results import read_results
 
     p, data = read_results(path)
     vector = data["best"].get("vector") if isinstance(data["best"], dict) else None
@@ -51,7 +51,7 @@ def show(
     args: argparse.Namespace, problem: Problem, labelled: list[tuple[str, Gains]], html: str | None, serve_live: bool
 ) -> list[Path]:
     """Simulate the labelled gain sets and show them (live server) or export them (HTML)."""
-    from ..viewer import Rollout, ViewConfig, export_html, serve
+    from pidga.outputs.viewer import Rollout, ViewConfig, export_html, serve
 
     robot = problem.preset.robot
     gains = Gains.stack([g for _, g in labelled])
@@ -127,7 +127,7 @@ def run(args: argparse.Namespace) -> int:
         labelled.append((problem.preset.baseline_label, problem.preset.baseline))
     if args.html:
         check_html_path(args.html)
-    from .scenario_options import robust_config_from
+    from pidga.cli.scenario_options import robust_config_from
 
     robust = robust_config_from(args, problem)
     if robust is not None:
@@ -138,10 +138,10 @@ def run(args: argparse.Namespace) -> int:
 
 def show_spread(args: argparse.Namespace, problem: Problem, robust: Any, labelled: tuple[str, Gains]) -> int:
     """One gain set on the nominal scenario beside its worst scenario (highest cost)."""
-    from ..robust import scenario_table
-    from ..scenarios import draw, variant_robot
-    from ..tune import Objective
-    from ..viewer import Rollout, ViewConfig, export_html
+    from pidga.outputs.viewer import Rollout, ViewConfig, export_html
+    from pidga.tuning.objective import Objective
+    from pidga.tuning.robust import scenario_table
+    from pidga.tuning.scenarios import draw, variant_robot
 
     label, gains = labelled
     scenarios = draw(problem.preset.robot, problem.task, robust.space)
@@ -163,7 +163,7 @@ def show_spread(args: argparse.Namespace, problem: Problem, robust: Any, labelle
     if args.html:
         print(f"wrote {export_html(args.html, problem.preset.robot, rollouts, target, view)}")
         return 0
-    from ..viewer import serve
+    from pidga.outputs.viewer import serve
 
     serve(problem.preset.robot, rollouts, target, view, on_ready=lambda url: print(f"meshcat: {url}", flush=True))
     return 0
@@ -173,7 +173,7 @@ def add_parser(sub: Any) -> None:
     p = sub.add_parser("view", help="watch gains move the robot in Meshcat, or export an HTML replay")
     add_problem_options(p)
     add_view_options(p, standalone=True)
-    from .scenario_options import add_scenario_options
+    from pidga.cli.scenario_options import add_scenario_options
 
     add_scenario_options(p)
     p.set_defaults(func=run)

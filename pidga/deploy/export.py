@@ -1,0 +1,282 @@
+"""Tuned gains in the format of the controller that will run them.
+
+====================  ==============================================  =================
+format                what is written                                 law it runs
+====================  ==============================================  =================
+``ros2-jtc``          ``joint_trajectory_controller`` parameters YAML ``"ros2-jtc"``
+``ros2-pid``          ``pid_controller`` parameters YAML              ``"ros2-jtc"``
+``mjcf``              MuJoCo ``<position>`` actuators (includable)    ``"mjcf-position"``
+``drake``             a Python snippet building ``PidController``     ``"paper"``
+====================  ==============================================  =================
+
+Gains tuned for one law and exported to a controller running another would behave otherwise
+on the robot, so :func:`export_gains` refuses that (``force=True`` writes it anyway, with a
+warning saying what differs). One pair is the same law: pidga's ``"paper"`` PID as simulated
+with semi-implicit Euler or a control period (error derivative, no filter, no gravity
+feed-forward) is, step for step, Jazzy's and Kilted's control_toolbox PID with no integral
+clamp (the command uses the integral of the previous periods, clamping anti-windup is
+``conditional_integration``; equal to round-off in ``tests/test_export.py``), so such gains
+export to ``ros2-jtc`` and ``ros2-pid`` for those distributions with ``i_clamp`` left open.
+
+The ROS 2 files use the parameter names of the chosen
+distribution (:data:`pidga.control.laws.DISTROS`): Humble's ``i_clamp``; Jazzy's and Kilted's
+``i_clamp_max``/``i_clamp_min``, ``u_clamp_max``/``u_clamp_min`` and ``antiwindup_strategy``.
+Clamps come from the URDF effort limits and the tuned controller's options; a joint with no
+effort limit gets :data:`NO_LIMIT` (a finite stand-in for "none", said in a comment). The
+upstream parameter definitions are linked in :data:`pidga.control.laws.UPSTREAM`.
+"""
+
+from __future__ import annotations
+
+import math
+from collections.abc import Sequence
+
+import numpy as np
+
+from pidga.control.laws import DISTROS
+from pidga.deploy.gainset import GainSet, gain_set, gain_set_from_results, header
+from pidga.deploy.mjcf import actuator_xml
+from pidga.exceptions import ConfigError
+
+__all__ = [
+    "FILENAME",
+    "FORMATS",
+    "LAW_OF_FORMAT",
+    "NO_LIMIT",
+    "GainSet",
+    "export_gains",
+    "gain_set",
+    "gain_set_from_results",
+    "same_law",
+]
+
+FORMATS = ("ros2-jtc", "ros2-pid", "mjcf", "drake")
+#: The control law each format's controller runs.
+LAW_OF_FORMAT = {"ros2-jtc": "ros2-jtc", "ros2-pid": "ros2-jtc", "mjcf": "mjcf-position", "drake": "paper"}
+#: File name ``pidga tune --export`` writes each format to.
+FILENAME = {
+    "ros2-jtc": "joint_trajectory_controller.yaml",
+    "ros2-pid": "pid_controller.yaml",
+    "mjcf": "pidga_actuators.xml",
+    "drake": "drake_pid.py",
+}
+#: Clamp written for a joint whose URDF gives no effort limit (ROS 2 parameters must be finite).
+NO_LIMIT = 1.0e9
+
+
+def export_gains(
+    fmt: str,
+    source: GainSet,
+    *,
+    distro: str | None = None,
+    force: bool = False,
+    name: str | None = None,
+    dt: float | None = None,
+) -> tuple[str, list[str]]:
+    """The text of ``source`` in format ``fmt``, and warnings about what it cannot carry.
+
+    Args:
+        fmt: One of :data:`FORMATS`.
+        source: The gains and the controller they were tuned for.
+        distro: ROS 2 distribution of the keys (default: the one the gains were tuned for).
+        force: Write even when the format's law is not the one the gains were tuned for.
+        name: Controller name in a ROS 2 file (default: the controller's type name).
+        dt: The simulation step, the controller period when none was set (ROS 2 update rate).
+
+    Raises:
+        ConfigError: Unknown format or distribution, or a law mismatch without ``force``.
+    """
+    if fmt not in FORMATS:
+        raise ConfigError("format", f"must be one of {', '.join(FORMATS)}, got '{fmt}'")
+    distro = distro or source.distro
+    if distro not in DISTROS:
+        raise ConfigError("distro", f"must be one of {', '.join(DISTROS)}, got '{distro}'")
+    warnings: list[str] = []
+    target = LAW_OF_FORMAT[fmt]
+    if not same_law(source, target, distro):
+        tuned = source.law + (f" ({source.distro})" if source.law == "ros2-jtc" else "")
+        runs = target + (f" ({distro})" if target == "ros2-jtc" else "")
+        problem = f"the gains were tuned for law '{tuned}', but {fmt} runs '{runs}'"
+        if not force:
+            hint = f"--law {target}" + (f" --distro {distro}" if target == "ros2-jtc" else "")
+            raise ConfigError("format", f"{problem}; tune with {hint}, or pass --force to write them anyway")
+        warnings.append(problem + ": the controller will not behave as simulated")
+    writer = {"ros2-jtc": _ros2_jtc, "ros2-pid": _ros2_pid, "mjcf": _mjcf, "drake": _drake}[fmt]
+    return writer(source, distro, name, dt, warnings), warnings
+
+
+def same_law(source: GainSet, target: str, distro: str) -> bool:
+    """The controller running ``target`` (in ``distro``) computes what pidga simulated."""
+    if source.law == target:
+        return target != "ros2-jtc" or distro == source.distro
+    # The paper's discrete PID is Jazzy's/Kilted's with no integral clamp (see the module docstring).
+    sampled = source.integrator == "euler" or source.control_period is not None
+    return source.law == "paper" and target == "ros2-jtc" and distro != "humble" and source.plain and sampled
+
+
+def _yaml_number(x: float) -> str:
+    return repr(float(x))
+
+
+def _clamp(value: float) -> float:
+    return value if math.isfinite(value) else NO_LIMIT
+
+
+def _update_rate(source: GainSet, dt: float | None, warnings: list[str]) -> int | None:
+    period = source.control_period or dt or source.dt
+    if period is None:
+        return None
+    rate = 1.0 / period
+    if abs(rate - round(rate)) > 1e-6 * rate:
+        warnings.append(f"controller period {period:g} s is not a whole number of Hz: update_rate {round(rate)}")
+    return max(1, round(rate))
+
+
+def _pid_terms(source: GainSet, j: int, distro: str) -> list[tuple[str, float | str | bool]]:
+    """The control_toolbox PID parameters of joint ``j`` in ``distro``'s names."""
+    g = source.gains
+    limit = float(source.limits[j])
+    assert source.effort_limit is not None
+    effort = float(source.effort_limit[j])  # the i-clamp scales with the URDF limit, clipped or not
+    i_clamp = source.i_clamp * effort if math.isfinite(effort) and source.law == "ros2-jtc" else math.inf
+    terms: list[tuple[str, float | str | bool]] = [("p", g.kp[0, j]), ("i", g.ki[0, j]), ("d", g.kd[0, j])]
+    if distro == "humble":
+        return terms + [("i_clamp", _clamp(i_clamp))]
+    conditional = source.anti_windup and source.saturate and math.isfinite(limit)
+    return terms + [
+        ("i_clamp_max", _clamp(i_clamp)),
+        ("i_clamp_min", -_clamp(i_clamp)),
+        ("u_clamp_max", _clamp(limit)),
+        ("u_clamp_min", -_clamp(limit)),
+        ("antiwindup_strategy", "conditional_integration" if conditional else "none"),
+    ]
+
+
+def _yaml_value(value: float | str | bool) -> str:
+    if isinstance(value, bool):
+        return "true" if value else "false"
+    if isinstance(value, str):
+        return f'"{value}"'
+    return _yaml_number(value)
+
+
+def _ros2_file(
+    source: GainSet, fmt: str, distro: str, name: str, kind: str, body: list[str], dt: float | None, warnings: list[str]
+) -> str:
+    lines = header(source, fmt, "# ")
+    lines.append(f"# ROS 2 {distro}: the keys its control_toolbox PID reads.")
+    unlimited = [n for n, x in zip(source.joint_names, source.limits, strict=True) if not math.isfinite(x)]
+    if unlimited:
+        lines.append(f"# No effort clamp for {', '.join(unlimited)}: {NO_LIMIT:g} stands for none.")
+    if source.law == "paper":
+        lines.append(f"# pidga's paper law is this PID with no integral clamp: i_clamp {NO_LIMIT:g} stands for none.")
+    rate = _update_rate(source, dt, warnings)
+    lines += ["controller_manager:", "  ros__parameters:"]
+    if rate is not None:
+        lines.append(f"    update_rate: {rate}  # Hz: the controller period the gains were tuned at")
+    lines += [f"    {name}:", f"      type: {kind}", "", f"{name}:", "  ros__parameters:", f"    type: {kind}"]
+    return "\n".join(lines + body) + "\n"
+
+
+def _gains_block(source: GainSet, distro: str, extra: Sequence[tuple[str, float | str | bool]]) -> list[str]:
+    lines = ["    gains:"]
+    for j, joint in enumerate(source.joint_names):
+        terms = _pid_terms(source, j, distro) + list(extra)
+        lines.append(f"      {joint}:")
+        lines += [f"        {key}: {_yaml_value(value)}" for key, value in terms]
+    return lines
+
+
+def _ros2_jtc(source: GainSet, distro: str, name: str | None, dt: float | None, warnings: list[str]) -> str:
+    name = name or "joint_trajectory_controller"
+    body = ["    joints:"] + [f"      - {j}" for j in source.joint_names]
+    body += [
+        "    command_interfaces:",
+        "      - effort",
+        "    state_interfaces:",
+        "      - position",
+        "      - velocity",
+    ]
+    body += _gains_block(source, distro, [("ff_velocity_scale", float(source.ff_velocity_scale))])
+    kind = "joint_trajectory_controller/JointTrajectoryController"
+    return _ros2_file(source, "ros2-jtc", distro, name, kind, body, dt, warnings)
+
+
+def _ros2_pid(source: GainSet, distro: str, name: str | None, dt: float | None, warnings: list[str]) -> str:
+    name = name or "pid_controller"
+    if source.ff_velocity_scale != 0.0:
+        warnings.append(
+            f"pid_controller has no velocity feed-forward: ff_velocity_scale {source.ff_velocity_scale:g} is dropped"
+        )
+    body = ["    dof_names:"] + [f"      - {j}" for j in source.joint_names]
+    body += [
+        "    command_interface: effort",
+        "    reference_and_state_interfaces:",
+        "      - position",
+        "      - velocity",
+    ]
+    extra: list[tuple[str, float | str | bool]] = [("feedforward_gain", 0.0)]
+    if distro == "humble":
+        # Humble's pid_controller: antiwindup false keeps the i-term unbounded and clamps its
+        # contribution, as Humble's joint_trajectory_controller does (the law simulated).
+        extra.append(("antiwindup", False))
+    body += _gains_block(source, distro, extra)
+    return _ros2_file(source, "ros2-pid", distro, name, "pid_controller/PidController", body, dt, warnings)
+
+
+def _mjcf(source: GainSet, distro: str, name: str | None, dt: float | None, warnings: list[str]) -> str:
+    g = source.gains
+    dropped = [f"{n} Ki={g.ki[0, j]:g}" for j, n in enumerate(source.joint_names) if g.ki[0, j] != 0.0]
+    if dropped:
+        warnings.append("MJCF position actuators have no integral term: dropped " + ", ".join(dropped))
+    comment = "\n".join(header(source, "mjcf", ""))
+    comment += "\nkp = Kp [N*m/rad], kv = Kd [N*m*s/rad], forcerange = the URDF effort limit."
+    comment += "\nPosition actuators have no integral term: Ki is dropped."
+    comment += '\nInclude in a model made from the same URDF: <include file="pidga_actuators.xml"/>'
+    limits = source.limits
+    return actuator_xml(source.joint_names, g.kp[0], g.kd[0], limits, model=name or "pidga", comment=comment)
+
+
+def _drake(source: GainSet, distro: str, name: str | None, dt: float | None, warnings: list[str]) -> str:
+    g = source.gains
+
+    def vector(values: np.ndarray) -> str:
+        return "np.array([" + ", ".join(repr(float(v)) for v in values) + "])"
+
+    limits = ", ".join("math.inf" if not math.isfinite(x) else repr(float(x)) for x in source.limits)
+    lines = ['"""' + header(source, "drake", "")[0], "", header(source, "drake", "")[1]]
+    lines += [
+        "u = kp (q_d - q) + kd (v_d - v) + ki int(q_d - q) dt, per joint; clip u at EFFORT_LIMIT",
+        '(a Saturation system) to run the law the gains were tuned with."""',
+        "",
+        "import math",
+        "",
+        "import numpy as np",
+        "",
+        f"JOINTS = {list(source.joint_names)!r}",
+        f"KP = {vector(g.kp[0])}",
+        f"KI = {vector(g.ki[0])}",
+        f"KD = {vector(g.kd[0])}",
+        f"EFFORT_LIMIT = np.array([{limits}])",
+        "",
+        "",
+        "def gains_in_actuator_order(plant):",
+        '    """(kp, ki, kd) ordered as `plant`\'s joint actuators, matched by joint name."""',
+        "    index = {name: k for k, name in enumerate(JOINTS)}",
+        "    names = [plant.get_joint_actuator(i).joint().name() for i in plant.GetJointActuatorIndices()]",
+        "    missing = [n for n in names if n not in index]",
+        "    if missing:",
+        '        raise ValueError(f"no pidga gains for actuated joints {missing}")',
+        "    order = [index[n] for n in names]",
+        "    return KP[order], KI[order], KD[order]",
+        "",
+        "",
+        "def make_pid_controller(plant=None):",
+        '    """A pydrake PidController with these gains (in `plant`\'s actuator order when given)."""',
+        "    from pydrake.systems.controllers import PidController",
+        "",
+        "    kp, ki, kd = (KP, KI, KD) if plant is None else gains_in_actuator_order(plant)",
+        "    return PidController(kp=kp, ki=ki, kd=kd)",
+        "",
+    ]
+    return "\n".join(lines)

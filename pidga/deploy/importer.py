@@ -1,0 +1,124 @@
+"""The gains a user already has, read from their controller's own file.
+
+:func:`read_gains` takes a ros2_control parameters YAML (a ``joint_trajectory_controller``'s
+``joints`` + ``gains.<joint>``, or a ``pid_controller``'s ``dof_names`` + ``gains.<dof>``) or
+an MJCF file (``<position kp kv>`` actuators, or position-servo ``<general>`` ones) and maps
+the gains to the robot's controlled joints by name. Every controlled joint must have gains
+and every gain entry must be a controlled joint: a missing or extra joint is an error naming
+it, never a silently reordered or zero-filled gain set.
+"""
+
+from __future__ import annotations
+
+from collections.abc import Sequence
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+
+from pidga.control.controller import Gains
+from pidga.exceptions import ConfigError
+
+FIELD = "baseline_from"
+
+
+def read_gains(path: str | Path, joint_names: Sequence[str], field: str = FIELD) -> Gains:
+    """Gains ``(1, n)`` for ``joint_names`` from a ros2_control YAML or an MJCF file.
+
+    MJCF position actuators have no integral term: their ``Ki`` is 0; ``kv`` is ``Kd``.
+    ``field`` names the option in errors (``baseline_from``).
+
+    Raises:
+        ConfigError: The file is missing or unreadable, holds no gains, names a joint the
+            robot does not control, or lacks one it does.
+    """
+    try:
+        return _read(Path(path), joint_names)
+    except ConfigError as exc:
+        if field == FIELD:
+            raise
+        raise ConfigError(field, exc.problem) from None
+
+
+def _read(p: Path, joint_names: Sequence[str]) -> Gains:
+    if not p.is_file():
+        raise ConfigError(FIELD, f"{p}: no such file")
+    try:
+        text = p.read_text(encoding="utf-8")
+    except (OSError, UnicodeDecodeError) as exc:
+        raise ConfigError(FIELD, f"{p}: cannot be read ({exc})") from None
+    if p.suffix.lower() in (".xml", ".mjcf") or text.lstrip().startswith("<"):
+        from pidga.deploy.mjcf import read_actuators
+
+        table = {j: (kp, 0.0, kv) for j, (kp, kv) in read_actuators(text, str(p)).items()}
+        what = "position actuators"
+    else:
+        table = _ros2_gains(text, p)
+        what = "gains"
+    return _by_name(table, joint_names, p, what)
+
+
+def _ros2_gains(text: str, path: Path) -> dict[str, tuple[float, float, float]]:
+    import yaml
+
+    try:
+        data = yaml.safe_load(text)
+    except yaml.YAMLError as exc:
+        where = getattr(exc, "problem_mark", None)
+        line = f" (line {where.line + 1})" if where is not None else ""
+        raise ConfigError(FIELD, f"{path} is not valid YAML{line}") from None
+    blocks = _controllers(data)
+    if not blocks:
+        raise ConfigError(
+            FIELD,
+            f"{path}: no controller with 'gains' (expected <name>: ros__parameters: gains: ...)",
+        )
+    if len(blocks) > 1:
+        raise ConfigError(FIELD, f"{path}: several controllers have gains ({', '.join(blocks)}); keep one in the file")
+    ((name, params),) = blocks.items()
+    gains = params["gains"]
+    declared = params.get("joints") or params.get("dof_names")
+    table: dict[str, tuple[float, float, float]] = {}
+    for joint, terms in gains.items():
+        if not isinstance(terms, dict):
+            raise ConfigError(FIELD, f"{path}: {name}.gains.{joint} must be a table of p, i, d")
+        values = []
+        for key in ("p", "i", "d"):
+            value = terms.get(key, 0.0)  # ros2_control's default for an absent gain
+            if isinstance(value, bool) or not isinstance(value, (int, float)) or not np.isfinite(value):
+                raise ConfigError(FIELD, f"{path}: {name}.gains.{joint}.{key} must be a finite number, got {value!r}")
+            values.append(float(value))
+        table[str(joint)] = (values[0], values[1], values[2])
+    if declared is not None:
+        without = [j for j in declared if j not in table]
+        if without:
+            raise ConfigError(FIELD, f"{path}: {name} lists joint '{without[0]}' but gives it no gains")
+    return table
+
+
+def _controllers(data: Any) -> dict[str, dict[str, Any]]:
+    """``{controller name: parameters}`` of every block with a ``gains`` table."""
+    found: dict[str, dict[str, Any]] = {}
+    if not isinstance(data, dict):
+        return found
+    for name, block in data.items():
+        if not isinstance(block, dict):
+            continue
+        params = block.get("ros__parameters", block)
+        if isinstance(params, dict) and isinstance(params.get("gains"), dict):
+            found[str(name)] = params
+    return found
+
+
+def _by_name(table: dict[str, tuple[float, float, float]], joint_names: Sequence[str], path: Path, what: str) -> Gains:
+    controlled = list(joint_names)
+    extra = [j for j in table if j not in controlled]
+    if extra:
+        raise ConfigError(
+            FIELD, f"{path}: {what} for joint '{extra[0]}', which is not a controlled joint ({', '.join(controlled)})"
+        )
+    missing = [j for j in controlled if j not in table]
+    if missing:
+        raise ConfigError(FIELD, f"{path}: no {what} for joint '{missing[0]}' (the file has: {', '.join(table)})")
+    rows = np.array([table[j] for j in controlled], dtype=float)
+    return Gains(rows[None, :, 0], rows[None, :, 1], rows[None, :, 2])

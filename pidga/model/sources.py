@@ -1,0 +1,159 @@
+"""Where a robot description comes from: a URDF file, URDF text, or example-robot-data.
+
+:func:`resolve_source` turns what a user passes as ``--robot`` (or to
+:func:`pidga.load_robot`) into the URDF text, the folders its ``package://`` meshes resolve in,
+and the robot's reference posture when example-robot-data ships an SRDF.
+"""
+
+from __future__ import annotations
+
+import difflib
+import math
+import os
+from collections.abc import Sequence
+from pathlib import Path
+
+import numpy as np
+import pinocchio as pin
+
+from pidga.exceptions import RobotError
+from pidga.model.urdf import read_urdf_file
+
+#: The label of a robot given as URDF text rather than a file or a name.
+URDF_LABEL = "<urdf string>"
+
+
+def example_robot_names() -> list[str]:
+    """Names of the robots example-robot-data ships with a URDF."""
+    import example_robot_data as erd
+
+    return sorted(name for name, loader in erd.ROBOTS.items() if getattr(loader, "urdf_filename", ""))
+
+
+def is_floating_base(name: str) -> bool:
+    """Whether ``name`` is an example-robot-data robot that it loads with a free-flyer base."""
+    try:
+        import example_robot_data as erd
+    except ImportError:
+        return False
+    loader = erd.ROBOTS.get(name)
+    return bool(getattr(loader, "free_flyer", False))
+
+
+def example_robot(name: str) -> tuple[str, str, tuple[str, ...], dict[str, float]]:
+    """Return URDF path, text, package dirs and reference posture of an example-robot-data robot."""
+    import example_robot_data as erd
+
+    loader = erd.ROBOTS.get(name)
+    if loader is None or not getattr(loader, "urdf_filename", ""):
+        names = example_robot_names()
+        close = difflib.get_close_matches(name, names, n=5, cutoff=0.5)
+        hint = f"; did you mean {', '.join(close)}?" if close else f"; known: {', '.join(names)}"
+        raise RobotError(name, f"no such file and not an example-robot-data robot{hint}")
+    sub = os.path.join(loader.path, loader.urdf_subpath, loader.urdf_filename)
+    model_path = erd.getModelPath(sub)
+    path = os.path.normpath(os.path.join(model_path, sub))
+    xml = read_urdf_file(path)
+    path, xml = _named_robot(name, path, xml, set(erd.ROBOTS))
+    posture: dict[str, float] = {}
+    if getattr(loader, "srdf_filename", ""):
+        srdf = os.path.join(model_path, loader.path, loader.srdf_subpath, loader.srdf_filename)
+        try:
+            full = pin.buildModelFromXML(xml)
+            pin.loadReferenceConfigurations(full, srdf)
+            if loader.ref_posture in full.referenceConfigurations:
+                q = np.array(full.referenceConfigurations[loader.ref_posture])
+                posture = joint_positions(full, q)
+        except Exception:  # a broken SRDF only loses the home pose, never the robot
+            posture = {}
+    package_dirs = (os.path.normpath(model_path), os.path.normpath(os.path.join(model_path, "..", "..")))
+    return path, xml, package_dirs, posture
+
+
+def joint_positions(model: pin.Model, q: np.ndarray) -> dict[str, float]:
+    """Joint coordinates of the 1-DoF joints of ``model`` at Pinocchio configuration ``q``."""
+    out: dict[str, float] = {}
+    for jid in range(1, model.njoints):
+        joint = model.joints[jid]
+        if joint.nv != 1:
+            continue
+        iq = joint.idx_q
+        if joint.nq == 2:
+            out[model.names[jid]] = float(math.atan2(q[iq + 1], q[iq]))
+        else:
+            out[model.names[jid]] = float(q[iq])
+    return out
+
+
+def resolve_source(source: str | os.PathLike[str]) -> tuple[str, str, tuple[str, ...], dict[str, float]]:
+    """Turn a path, URDF text or example-robot-data name into (label, xml, package dirs, posture)."""
+    if isinstance(source, os.PathLike):
+        path = Path(source)
+        return str(path), read_urdf_file(path), (str(path.parent.resolve()),), {}
+    if not isinstance(source, str) or not source.strip():
+        raise RobotError(str(source), "robot must be a URDF path, URDF text or example-robot-data name")
+    text = source.strip()
+    if text.startswith("<"):
+        return URDF_LABEL, source, (), {}
+    path = Path(text).expanduser()
+    looks_like_path = os.sep in text or text.lower().endswith((".urdf", ".xml")) or text.startswith(".")
+    if path.exists() or looks_like_path:
+        return str(path), read_urdf_file(path), (str(path.parent.resolve()),), {}
+    label, xml, dirs, posture = example_robot(text)
+    return text, xml, dirs, posture
+
+
+#: example-robot-data names whose loader gave another robot, and what pidga loaded instead.
+SUBSTITUTED: dict[str, str] = {}
+
+
+def _named_robot(name: str, path: str, xml: str, known: set[str]) -> tuple[str, str]:
+    """The URDF of the robot ``name`` asks for. example-robot-data 5.0.0's ``ur3`` loader
+    reads ``ur5_robot.urdf``: when the file's ``<robot name>`` is another known robot that
+    ``name`` is no variant of, a sibling ``<name>_robot.urdf`` or ``<name>.urdf`` holding the
+    named robot is loaded instead (said as a warning); with none, the load is refused."""
+    import re
+
+    found = re.search(r"<robot\b[^>]*\bname\s*=\s*[\"']([^\"']+)", xml)
+    inside = found.group(1) if found else ""
+    if not inside or inside == name or inside not in known or name.startswith(inside):
+        return path, xml
+    for candidate in (f"{name}_robot.urdf", f"{name}.urdf"):
+        sibling = os.path.join(os.path.dirname(path), candidate)
+        if os.path.isfile(sibling):
+            text = read_urdf_file(sibling)
+            again = re.search(r"<robot\b[^>]*\bname\s*=\s*[\"']([^\"']+)", text)
+            if again and again.group(1) == name:
+                SUBSTITUTED[name] = (
+                    f"{name}: example-robot-data's loader reads {os.path.basename(path)}, a '{inside}'; "
+                    f"pidga loads {candidate}, the '{name}' itself"
+                )
+                return sibling, text
+    raise RobotError(name, f"example-robot-data's loader gives a '{inside}' ({os.path.basename(path)}), not a '{name}'")
+
+
+def modelling_notes(xml: str, label: str, controlled: Sequence[str], name: str) -> tuple[str, ...]:
+    """Where pidga's model departs from the robot's description, one sentence each: a floating
+    base (example-robot-data's free flyer, or a URDF ``floating`` joint) held fixed, and mimic
+    joints controlled as independent joints."""
+    import xml.etree.ElementTree as ET
+
+    notes = [SUBSTITUTED[name]] if name in SUBSTITUTED else []
+    root = ET.fromstring(xml)
+    children = {child.get("link") for j in root.findall("joint") if (child := j.find("child")) is not None}
+    base = next((link.get("name") for link in root.findall("link") if link.get("name") not in children), "?")
+    if is_floating_base(name):
+        notes.append(
+            f"{label}: has a floating base; pidga welds its root link '{base}' to the world "
+            "(the results are those of the robot held in place)"
+        )
+    for joint in root.findall("joint"):
+        if joint.get("type") == "floating":
+            notes.append(f"{label}: joint '{joint.get('name')}' is floating; pidga holds it fixed")
+        mimic = joint.find("mimic")
+        if mimic is not None and joint.get("name") in controlled:
+            notes.append(
+                f"{label}: joint '{joint.get('name')}' mimics '{mimic.get('joint')}' in the URDF; pidga controls "
+                "it as an independent joint (leave it out of --joints to lock it)"
+            )
+    return tuple(notes)

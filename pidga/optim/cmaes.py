@@ -1,0 +1,149 @@
+"""CMA-ES from pycma (the ``cma`` package) behind pidga's ask/tell interface, with IPOP restarts.
+
+pycma searches the unit cube (its own bound handling keeps candidates in ``[0, 1]``), draws
+its normal samples from a generator seeded by pidga, never from numpy's global state, and
+uses its own population rule (``4 + 3 ln d``) unless told otherwise. When pycma's own
+termination criteria fire and restarts remain, a new run starts from a random point with twice
+the population (IPOP-CMA-ES, Auger and Hansen 2005).
+
+Checkpoints hold no pickled objects: the state is the seed, start point and population of each
+run plus every cost told to it. Restoring replays those costs through fresh pycma instances,
+which rebuilds the identical internal state (pycma is deterministic given its samples).
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass
+from typing import Any
+
+import numpy as np
+
+from pidga.exceptions import ConfigError
+from pidga.optim.optimizer import Searcher, Stopping, fail
+from pidga.optim.space import UnitSpace, finite_costs
+
+
+@dataclass(frozen=True)
+class CMAESConfig(Stopping):
+    """Settings of CMA-ES; stopping options as in :class:`pidga.GAConfig`.
+
+    Attributes:
+        population: Candidates per generation; ``None``: CMA-ES's rule ``4 + 3 ln d``.
+        sigma0: Initial step size in the unit cube (0.3: about a third of each range).
+        restarts: IPOP restarts after pycma's own termination, each doubling the population.
+        log_scale: Search the gains on a log scale (see :mod:`pidga.optim.space`).
+        max_generations, max_evaluations, stall_generations, tolerance, target_cost, max_time:
+            Stopping (:class:`pidga.optim.optimizer.Stopping`), as for the GA.
+    """
+
+    population: int | None = None
+    sigma0: float = 0.3
+    restarts: int = 0
+    log_scale: bool = False
+
+    def __post_init__(self) -> None:
+        super().__post_init__()
+        if self.population is not None and not (isinstance(self.population, int) and self.population >= 2):
+            raise ConfigError("population", f"must be an integer >= 2 or None, got {self.population}")
+        if not (math.isfinite(self.sigma0) and 0 < self.sigma0 <= 1):
+            raise ConfigError("sigma0", f"must be in (0, 1] (a fraction of each range), got {self.sigma0}")
+        if not (isinstance(self.restarts, int) and self.restarts >= 0):
+            raise ConfigError("restarts", f"must be an integer >= 0, got {self.restarts}")
+
+    def make(self, lower: np.ndarray, upper: np.ndarray, rng: np.random.Generator) -> CMAES:
+        return CMAES(lower, upper, self, rng)
+
+
+def _cma() -> Any:
+    try:
+        import cma
+    except ImportError:
+        raise ConfigError("optimizer", "CMA-ES needs pycma: pip install cma") from None
+    return cma
+
+
+class CMAES(Searcher):
+    """Ask/tell CMA-ES over ``[lower, upper]``; reports the best candidate of all runs."""
+
+    name = "cmaes"
+
+    def __init__(self, lower: np.ndarray, upper: np.ndarray, config: CMAESConfig, rng: np.random.Generator) -> None:
+        super().__init__(lower, upper, config, rng)
+        self.config = config
+        self.space = UnitSpace(self.lower, self.upper, config.log_scale)
+        d = self.dimension
+        self.base_population = config.population or 4 + int(3 * math.log(d))
+        self.runs: list[dict[str, Any]] = []
+        self._pending: np.ndarray | None = None
+        self._es = self._new_run()
+
+    def _new_run(self) -> Any:
+        run = {
+            "seed": int(self.rng.integers(0, 2**62)),
+            "x0": self.rng.random(self.dimension).tolist(),
+            "population": self.base_population * 2 ** len(self.runs),
+            "costs": [],
+        }
+        self.runs.append(run)
+        return self._es_for(run)
+
+    def _es_for(self, run: dict[str, Any]) -> Any:
+        cma = _cma()
+        normal = np.random.default_rng(run["seed"])
+        opts = {
+            "bounds": [0.0, 1.0],
+            "seed": np.nan,  # leave numpy's global random state alone
+            "randn": lambda *shape: normal.standard_normal(shape),
+            "popsize": run["population"],
+            "verbose": -9,
+        }
+        return cma.CMAEvolutionStrategy(run["x0"], self.config.sigma0, opts)
+
+    def ask(self) -> np.ndarray:
+        if self._pending is None:
+            self._pending = np.array(self._es.ask(), dtype=float)
+        return self.space.to_box(self._pending)
+
+    def tell(self, x: np.ndarray, costs: np.ndarray) -> None:
+        if self._pending is None:
+            raise ConfigError("tell", "call ask() before tell()")
+        costs = finite_costs(costs)
+        if costs.shape != (self._pending.shape[0],):
+            raise ConfigError("tell", f"need {self._pending.shape[0]} costs, got {costs.size}")
+        samples, self._pending = self._pending, None
+        self._es.tell(list(samples), costs.tolist())
+        self.runs[-1]["costs"].append(costs.tolist())
+        self.evaluations += len(samples)
+        self._record_best_so_far(costs, self.space.to_box(samples))
+        if self._es.stop() and len(self.runs) <= self.config.restarts:
+            self._es = self._new_run()
+
+    def _own_stop(self) -> str | None:
+        return "converged" if self._es.stop() else None
+
+    def state(self) -> dict[str, Any]:
+        return {**self._record_state(), "runs": self.runs, "rng": self.rng.bit_generator.state}
+
+    def restore(self, state: dict[str, Any]) -> None:
+        st = self._restore_record(state)
+        for key in ("runs", "rng"):
+            if key not in st:
+                raise fail(key, "is missing")
+        runs = st["runs"]
+        if not isinstance(runs, list) or not runs or len(runs) > self.config.restarts + 1:
+            raise fail("runs", f"must list 1 to {self.config.restarts + 1} CMA-ES runs")
+        told = 0
+        try:
+            for run in runs:
+                es = self._es_for(run)
+                for costs in run["costs"]:
+                    es.tell(es.ask(), [float(c) for c in costs])
+                    told += len(costs)
+        except (KeyError, TypeError, ValueError) as exc:
+            raise fail("runs", f"cannot be replayed ({exc})") from None
+        if told != self.evaluations:
+            raise fail("runs", f"hold {told} costs but the run made {self.evaluations} evaluations")
+        self.runs, self._es = runs, es
+        self._restore_rng(st)
+        self._pending = None

@@ -1,0 +1,215 @@
+"""Figures from results (matplotlib, in the ``plot`` extra). Plots only read results.
+
+The paper's figures: joint angles against the reference (its Fig. 5), errors (Fig. 6), control
+torques (Fig. 7), and the GA's convergence curve.
+"""
+
+from __future__ import annotations
+
+import io
+import math
+from collections.abc import Sequence
+from dataclasses import dataclass
+from pathlib import Path
+from typing import TYPE_CHECKING, Any
+
+import numpy as np
+
+from pidga.exceptions import PidgaError
+from pidga.optim.ga import GAResult
+from pidga.outputs.results import atomic_write
+from pidga.sim.result import SimResult
+
+if TYPE_CHECKING:
+    from matplotlib.figure import Figure
+
+    from pidga.optim.comparison import Comparison
+
+
+@dataclass(frozen=True)
+class Run:
+    """One labelled individual of a simulation, for plotting.
+
+    Attributes:
+        label: Legend text.
+        result: A recorded simulation.
+        index: Which individual of ``result``.
+    """
+
+    label: str
+    result: SimResult
+    index: int = 0
+
+
+def _pyplot() -> Any:
+    try:
+        import matplotlib
+
+        matplotlib.use("Agg")
+        import matplotlib.pyplot as plt
+    except ImportError:
+        raise PidgaError("plots need matplotlib: pip install 'pidga[plot]'") from None
+    return plt
+
+
+_KINDS = {
+    "q": ("Joint position", "q [rad]"),
+    "v": ("Joint velocity", "v [rad/s]"),
+    "e": ("Tracking error", "e = q_ref - q [rad]"),
+    "tau": ("Control torque", "tau [N m]"),
+}
+#: The URDF limit drawn on each kind of panel (both signs).
+_LIMITS = {"v": "velocity_limit", "tau": "effort_limit"}
+
+
+def plot_joints(runs: Sequence[Run], kind: str, title: str | None = None) -> Figure:
+    """One panel per joint of ``q`` or ``v`` (with the reference), ``e`` or ``tau`` over time;
+    velocity and torque panels draw the URDF limits. Many joints are laid out in a grid (up
+    to three columns), so a 15-joint robot stays a readable page."""
+    if kind not in _KINDS:
+        raise PidgaError(f"plot kind must be one of {', '.join(_KINDS)}, got '{kind}'")
+    plt = _pyplot()
+    first = runs[0].result
+    n = len(first.joint_names)
+    cols = 1 if n <= 4 else 2 if n <= 8 else 3
+    rows = math.ceil(n / cols)
+    fig, grid = plt.subplots(
+        rows, cols, figsize=(8 if cols == 1 else 5 * cols, 2.0 * rows + 0.9), sharex=True, squeeze=False
+    )
+    axes = grid.reshape(-1, 1)
+    for k in range(n, rows * cols):  # an empty slot: the panel above it carries the time axis
+        axes[k, 0].set_visible(False)
+        axes[k - cols, 0].xaxis.set_tick_params(labelbottom=True)
+        axes[k - cols, 0].set_xlabel("t [s]")
+    name, ylabel = _KINDS[kind]
+    limits = getattr(first, _LIMITS.get(kind, ""), None)
+    for j in range(n):
+        ax = axes[j, 0]
+        if kind in ("q", "v"):
+            ax.plot(first.t, (first.q_ref if kind == "q" else first.v_ref)[:, j], "k--", lw=1.2, label="reference")
+        if limits is not None and np.isfinite(limits[j]):
+            peak = max(float(np.abs(getattr(run.result, kind)[run.index, :, j]).max()) for run in runs)
+            if limits[j] <= 2.0 * peak:
+                for sign in (1.0, -1.0):
+                    ax.axhline(sign * limits[j], color="r", ls=":", lw=1.0, label="URDF limit" if sign > 0 else None)
+            else:  # far off the data: say it instead of squashing the curves
+                ax.text(0.99, 0.03, f"URDF limit +-{limits[j]:.3g}, off scale", transform=ax.transAxes,
+                        ha="right", va="bottom", fontsize=7, color="r")  # fmt: skip
+        for run in runs:
+            data = getattr(run.result, kind)
+            if data is None:
+                raise PidgaError(f"run '{run.label}' was simulated without recording; nothing to plot")
+            ax.plot(run.result.t, data[run.index, :, j], lw=1.4, label=run.label)
+        ax.set_ylabel(f"{first.joint_names[j]}\n{ylabel}", fontsize=8)
+        ax.grid(True, alpha=0.3)
+    axes[0, 0].legend(loc="best", fontsize=8)
+    for ax in grid[-1, :]:
+        ax.set_xlabel("t [s]")
+    fig.suptitle(title or name)
+    fig.tight_layout()
+    return fig
+
+
+def plot_scenario_band(
+    results: Sequence[SimResult], names: Sequence[str], worst: int, title: str = "Tuned gains over the model variants"
+) -> Figure:
+    """One panel per joint: the tuned gains' position on every model variant of the nominal task
+    as a band (min to max over variants), the nominal model's line, and the worst variant's."""
+    plt = _pyplot()
+    first = results[0]
+    n = len(first.joint_names)
+    cols = 1 if n <= 4 else 2 if n <= 8 else 3
+    rows = math.ceil(n / cols)
+    fig, grid = plt.subplots(
+        rows, cols, figsize=(8 if cols == 1 else 5 * cols, 2.0 * rows + 0.9), sharex=True, squeeze=False
+    )
+    axes = grid.reshape(-1)
+    for k in range(n, rows * cols):
+        axes[k].set_visible(False)
+    stack = [r.q[0] for r in results if r.q is not None]
+    t = first.t
+    length = min(len(q) for q in stack)
+    band = np.stack([q[:length] for q in stack])
+    for j in range(n):
+        ax = axes[j]
+        ax.plot(t, first.q_ref[:, j], "k--", lw=1.0, label="reference")
+        ax.fill_between(t[:length], band[:, :, j].min(axis=0), band[:, :, j].max(axis=0), alpha=0.3,
+                        label=f"spread over {len(stack)} models")  # fmt: skip
+        ax.plot(t[:length], band[0, :, j], lw=1.3, label="nominal model")
+        ax.plot(t[:length], band[worst, :, j], lw=1.3, color="C3", label=f"worst: {names[worst]}")
+        ax.set_ylabel(f"{first.joint_names[j]}\nq [rad]", fontsize=8)
+        ax.grid(True, alpha=0.3)
+    axes[0].legend(loc="best", fontsize=7)
+    for ax in grid[-1, :]:
+        ax.set_xlabel("t [s]")
+    fig.suptitle(title)
+    fig.tight_layout()
+    return fig
+
+
+def plot_convergence(
+    ga: GAResult, title: str = "GA convergence", ylabel: str = "cost: ISE summed over joints [rad^2 s]"
+) -> Figure:
+    """Best, mean and worst cost per generation (log scale), with the convergence generation."""
+    plt = _pyplot()
+    fig, ax = plt.subplots(figsize=(8, 4))
+    gens = np.arange(1, ga.best.size + 1)
+    ax.semilogy(gens, ga.best, lw=1.8, label="best")
+    ax.semilogy(gens, ga.mean, lw=1.0, label="mean")
+    ax.semilogy(gens, ga.worst, lw=0.8, alpha=0.6, label="worst")
+    what = "converged" if ga.converged else f"stopped: {ga.stop_reason}; last improvement"
+    ax.axvline(ga.converged_generation, color="k", ls=":", lw=1, label=f"{what} (gen {ga.converged_generation})")
+    ax.set_xlabel("generation")
+    ax.set_ylabel(ylabel)
+    ax.grid(True, which="both", alpha=0.3)
+    ax.legend(fontsize=8)
+    ax.set_title(title)
+    fig.tight_layout()
+    return fig
+
+
+def plot_comparison(comparison: Comparison, title: str = "Optimizers on one task") -> Figure:
+    """Best cost against evaluations, per method: the median over seeds and its min-max band,
+    with the reference cost dashed."""
+    plt = _pyplot()
+    fig, ax = plt.subplots(figsize=(8, 4.5))
+    grid = np.unique(np.linspace(1, comparison.budget, 200).astype(int))
+    for name in comparison.optimizers:
+        curves = np.array([[t.cost_at(int(b)) for b in grid] for t in comparison.of(name)])
+        ok = np.isfinite(curves).all(axis=0)
+        (line,) = ax.semilogy(grid[ok], np.median(curves[:, ok], axis=0), lw=1.8, label=name)
+        ax.fill_between(
+            grid[ok], curves[:, ok].min(axis=0), curves[:, ok].max(axis=0), color=line.get_color(), alpha=0.2
+        )
+    ax.axhline(comparison.reference, color="k", ls="--", lw=1, label=f"reference ({comparison.reference_source})")
+    ax.set_xlabel("evaluations")
+    ax.set_ylabel("best cost (median, min-max over seeds)")
+    ax.grid(True, which="both", alpha=0.3)
+    ax.legend(fontsize=8)
+    ax.set_title(title)
+    fig.tight_layout()
+    return fig
+
+
+def save_figure(fig: Figure, path: str | Path) -> Path:
+    """Save a figure as PNG atomically and close it."""
+    plt = _pyplot()
+    buf = io.BytesIO()
+    fig.savefig(buf, format="png", dpi=110)
+    plt.close(fig)
+    return atomic_write(path, lambda h: h.write(buf.getvalue()))
+
+
+def save_report_figures(out_dir: str | Path, runs: Sequence[Run], ga: GAResult | None = None) -> list[Path]:
+    """Write ``joint_angles.png``, ``velocities.png``, ``errors.png``, ``torques.png`` and
+    ``convergence.png``."""
+    out = Path(out_dir)
+    paths = [
+        save_figure(plot_joints(runs, "q", "Joint angles and reference"), out / "joint_angles.png"),
+        save_figure(plot_joints(runs, "v", "Joint velocities and URDF limits"), out / "velocities.png"),
+        save_figure(plot_joints(runs, "e", "Tracking errors"), out / "errors.png"),
+        save_figure(plot_joints(runs, "tau", "Control torques and effort limits"), out / "torques.png"),
+    ]
+    if ga is not None:
+        paths.append(save_figure(plot_convergence(ga), out / "convergence.png"))
+    return paths

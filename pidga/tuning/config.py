@@ -1,0 +1,73 @@
+"""Everything a tuning run needs besides the robot and task: :class:`TuneConfig`."""
+
+from __future__ import annotations
+
+from dataclasses import dataclass, field
+from typing import Any
+
+import numpy as np
+
+from pidga.control.controller import PIDConfig
+from pidga.exceptions import ConfigError, whole
+from pidga.optim.ga import GAConfig
+from pidga.sim.config import SimConfig
+from pidga.tuning.objective import Objective
+
+
+@dataclass(frozen=True)
+class TuneConfig:
+    """Everything a tuning run needs besides the robot and task.
+
+    Attributes:
+        ga: GA settings (paper defaults).
+        optimizer: Another search method's settings (:class:`pidga.optim.methods.CMAESConfig`,
+            ``DEConfig``, ``RandomConfig``); ``None`` uses the GA of ``ga``.
+        objective: What to minimise.
+        sim: Simulation settings; recording is turned off while tuning.
+        controller: PID options, shared by tuned and baseline gains.
+        lower: Lower gain bounds ``(n, 3)`` for (Kp, Ki, Kd) per joint.
+        upper: Upper gain bounds ``(n, 3)``. Under the ``"mjcf-position"`` law the Ki bounds
+            are set to 0 (a position actuator has no integral term).
+        seed: Seed of the random generator (``None``: fresh entropy).
+        seed_population: Gain vectors ``(k, 3n)`` put into the GA's first generation (a warm
+            start from known gains, reported as such); ``None``: a random first generation.
+        robust: Tune over scenarios with constraints (:class:`pidga.tuning.robust.RobustConfig`);
+            ``None``: the one task on the nominal model.
+    """
+
+    lower: np.ndarray
+    upper: np.ndarray
+    ga: GAConfig = field(default_factory=GAConfig)
+    optimizer: Any = None
+    objective: Objective = field(default_factory=Objective)
+    sim: SimConfig = field(default_factory=SimConfig)
+    controller: PIDConfig = field(default_factory=PIDConfig)
+    seed: int | None = 0
+    seed_population: np.ndarray | None = None
+    robust: Any = None
+
+    def __post_init__(self) -> None:
+        whole(self, "seed", low=0, allow_none=True)
+        if self.seed_population is not None and self.optimizer is not None:
+            raise ConfigError("seed_population", "only the GA takes a seed population (optimizer is not None)")
+        try:
+            lower = np.asarray(self.lower, dtype=float)
+            upper = np.asarray(self.upper, dtype=float)
+        except (TypeError, ValueError):
+            raise ConfigError("bounds", "must be arrays of numbers") from None
+        if lower.ndim != 2 or lower.shape[1] != 3 or lower.shape != upper.shape:
+            raise ConfigError("bounds", f"need (joints, 3) arrays for Kp, Ki, Kd; got {lower.shape} and {upper.shape}")
+        if not (np.all(np.isfinite(lower)) and np.all(np.isfinite(upper))):
+            raise ConfigError("bounds", "must be finite numbers")
+        bad = np.argwhere(lower > upper)
+        if bad.size:
+            j, t = bad[0]
+            raise ConfigError(
+                "bounds", f"joint {j} {('kp', 'ki', 'kd')[t]}: low {lower[j, t]:g} > high {upper[j, t]:g}"
+            )
+        if self.controller.law == "mjcf-position":
+            # A MuJoCo position actuator has no integral term: Ki is not searched, and is 0.
+            lower, upper = lower.copy(), upper.copy()
+            lower[:, 1] = upper[:, 1] = 0.0
+        object.__setattr__(self, "lower", lower)
+        object.__setattr__(self, "upper", upper)

@@ -1,0 +1,324 @@
+"""Spreading a generation over workers: any ``concurrent.futures.Executor``.
+
+Threads of this process (:func:`thread_pool`: the native rollout releases the interpreter's
+lock, so chunks run truly in parallel with nothing to send), a ``ProcessPoolExecutor`` on one
+machine (:func:`process_pool`), or a Dask distributed client's ``client.get_executor()`` for a
+cluster (``pip install 'pidga[dist]'``). The population is split into chunks; each chunk is
+simulated batched by a worker, whole rollouts with no synchronisation until the generation
+ends. With threads the calling thread takes chunks too. To processes what travels is plain data
+(the URDF text in a :class:`~pidga.model.robot.RobotSpec`, frozen config dataclasses, the gain
+array), never a pickled closure, and each worker process builds its model once per robot and
+keeps it. Rows are simulated independently, so any split gives the same costs as one batch:
+same seed, same result, serial or distributed.
+"""
+
+from __future__ import annotations
+
+import hashlib
+import re
+import threading
+import time
+from collections.abc import Callable
+from concurrent.futures import Executor
+from dataclasses import replace
+from functools import partial
+from typing import TYPE_CHECKING, Any
+
+import numpy as np
+
+from pidga.control.controller import Gains, PIDConfig
+from pidga.exceptions import ConfigError, WorkerError
+from pidga.model.robot import Robot, RobotSpec, load_robot
+from pidga.sim.config import SimConfig
+from pidga.sim.simulate import Rollouts, advance, finish, simulate
+from pidga.sim.task import Task
+from pidga.sim.threads import is_thread_pool, run_on_threads, thread_pool
+
+if TYPE_CHECKING:
+    from pidga.tuning.objective import Objective
+
+_ROBOTS: dict[str, Robot] = {}
+
+
+def _spec_key(spec: RobotSpec) -> str:
+    text = repr((spec.urdf_xml, spec.joints, spec.locked, spec.home))
+    return hashlib.sha256(text.encode("utf-8")).hexdigest()
+
+
+def worker_robot(spec: RobotSpec) -> Robot:
+    """The robot for ``spec``, built once per worker process and then reused."""
+    key = _spec_key(spec)
+    robot = _ROBOTS.get(key)
+    if robot is None:
+        robot = load_robot(spec)
+        _ROBOTS[key] = robot
+    return robot
+
+
+def builds_in_this_process() -> int:
+    """How many robot models this process has built for chunks (for tests and benchmarks)."""
+    return len(_ROBOTS)
+
+
+def evaluate_chunk(
+    spec: RobotSpec, task: Task, controller: PIDConfig, sim: SimConfig, objective: Objective, x: np.ndarray
+) -> np.ndarray:
+    """Costs ``(m,)`` of gain vectors ``x (m, 3n)``: what a worker runs for one chunk."""
+    robot = worker_robot(spec)
+    result = simulate(robot, Gains.from_vector(x, robot.n), task, controller, sim)
+    return objective(result)
+
+
+class DistributedCost:
+    """A GA cost function that splits each generation over an executor's workers.
+
+    Args:
+        robot: The robot (only its :class:`RobotSpec` is sent).
+        task, controller, sim, objective: As for a serial evaluation.
+        executor: Where the chunks run.
+        should_stop: Polled while waiting; ``True`` abandons the generation (:class:`Abandoned`).
+        live_workers: How many workers the cluster has now (Dask); none for
+            ``worker_wait`` seconds is a :class:`~pidga.WorkerError`.
+        chunks: Number of chunks per generation; default: the executor's worker count
+            (``_max_workers`` of a process pool, else 2), or twice that for generations of at
+            least 64 individuals per worker, so that a worker slowed by other work on its core
+            takes fewer chunks (the others pull the rest from the queue).
+    """
+
+    def __init__(
+        self,
+        robot: Robot,
+        task: Task,
+        controller: PIDConfig,
+        sim: SimConfig,
+        objective: Objective,
+        executor: Executor,
+        chunks: int | None = None,
+        should_stop: Callable[[], bool] | None = None,
+        live_workers: Callable[[], int] | None = None,
+        worker_wait: float | None = None,
+    ) -> None:
+        self.robot = robot
+        self.spec = robot.spec()
+        self.local = is_thread_pool(executor)
+        # One thread per worker: the workers already fill the cores.
+        sim = replace(sim, threads=sim.threads or 1)
+        self.task, self.controller, self.sim, self.objective = task, controller, sim, objective
+        self._rollouts = Rollouts(robot, task, controller, sim)
+        self.executor = executor
+        self.workers = int(getattr(executor, "pidga_workers", 0) or getattr(executor, "_max_workers", 0) or 2)
+        self.chunks = chunks
+        self.should_stop = should_stop
+        self.live_workers = live_workers or getattr(executor, "pidga_live_workers", None)
+        self.worker_wait = WORKER_WAIT_S if worker_wait is None else worker_wait
+
+    def __call__(self, x: np.ndarray) -> np.ndarray:
+        from concurrent.futures import BrokenExecutor, CancelledError
+
+        x = np.asarray(x, dtype=float)
+        chunks = self.chunks or (2 * self.workers if len(x) >= 64 * self.workers else self.workers)
+        parts = [p for p in np.array_split(x, chunks) if len(p)]
+        if self.local:
+            return self._threads(parts)
+        try:
+            futures = [
+                self.executor.submit(evaluate_chunk, self.spec, self.task, self.controller, self.sim, self.objective, p)
+                for p in parts
+            ]
+            self._wait(futures)
+            return np.concatenate([f.result() for f in futures])
+        except (BrokenExecutor, CancelledError, EOFError, ConnectionError, OSError) as exc:
+            kind = type(exc).__name__
+            raise WorkerError(f"a worker stopped while evaluating a generation ({kind})") from None
+
+    def _threads(self, parts: list[np.ndarray]) -> np.ndarray:
+        """The chunks on this process's threads. This thread prepares them (reused rollouts: the
+        interpreter's share is small), the helpers' first; the helpers start on those while it
+        prepares its own. Whichever thread advances a chunk finishes it, mostly while the other
+        is still in its compiled loop: two threads running interpreter code at once hand its
+        lock back and forth, which costs more than the work."""
+        rollouts: list[Any] = [None] * len(parts)
+        # A helper that is done with its own chunks may take this thread's last one while this
+        # thread is still preparing it: it waits for the preparation (set even if it failed).
+        prepared = [threading.Event() for _ in parts]
+
+        def prepare(i: int) -> None:
+            try:
+                rollouts[i] = self._rollouts.prepare(Gains.from_vector(parts[i], self.robot.n), slot=i)
+            finally:
+                prepared[i].set()
+
+        def chunk(i: int) -> np.ndarray:
+            prepared[i].wait()
+            if rollouts[i] is None:
+                raise RuntimeError(f"chunk {i} of the generation could not be prepared")
+            return self.objective(finish(advance(rollouts[i])))  # type: ignore[no-any-return]
+
+        for i in range(1, len(parts)):
+            prepare(i)
+        jobs: list[Callable[[], Any]] = [partial(chunk, i) for i in range(len(parts))]
+        order = list(range(1, len(parts))) + [0]
+        return np.concatenate(run_on_threads(self.executor, jobs, self._wait, order, then=partial(prepare, 0)))
+
+    def _wait(self, futures: list[Any]) -> None:
+        """Wait for the chunks, never forever: a stop request (Ctrl-C) abandons the generation,
+        and a cluster without a live worker for ``worker_wait`` seconds is a fault."""
+        from concurrent.futures import wait
+
+        lonely_since: float | None = None
+        while True:
+            _, pending = wait(futures, timeout=POLL_S)
+            if not pending:
+                return
+            if self.should_stop is not None and self.should_stop():
+                for f in pending:
+                    f.cancel()
+                raise Abandoned("the generation was abandoned on request")
+            if self.live_workers is None:
+                continue
+            if self.live_workers() > 0:
+                lonely_since = None
+            elif lonely_since is None:
+                lonely_since = time.monotonic()
+            elif time.monotonic() - lonely_since > self.worker_wait:
+                raise WorkerError(f"the cluster has had no live worker for {self.worker_wait:g} s")
+
+
+def _ignore_interrupts() -> None:
+    """Worker start-up: Ctrl-C goes to the whole terminal's process group; only the parent
+    decides what it means (stop after this generation), so the workers ignore it."""
+    import signal
+
+    signal.signal(signal.SIGINT, signal.SIG_IGN)
+
+
+def process_pool(workers: int) -> Executor:
+    """A local pool of ``workers`` persistent processes (spawned: no state forked from the
+    parent), each building the robot model once and keeping it for the whole run."""
+    import multiprocessing
+    from concurrent.futures import ProcessPoolExecutor
+
+    return ProcessPoolExecutor(
+        max_workers=workers, mp_context=multiprocessing.get_context("spawn"), initializer=_ignore_interrupts
+    )
+
+
+#: Serial work per generation [s] from which local worker processes pay off (sending a
+#: generation to them costs about 1 ms) ...
+AUTO_WORKERS_MIN_GENERATION_S = 0.03
+#: ... and for the whole run [s] (starting them costs about 1-2 s once).
+AUTO_WORKERS_MIN_RUN_S = 5.0
+#: Serial work per generation [s] from which threads pay off (waking one costs about 0.1 ms;
+#: nothing is started or sent).
+AUTO_THREADS_MIN_GENERATION_S = 0.005
+
+
+def auto_workers(robot: Robot, task: Task, sim: SimConfig, population: int, generations: int = 1000) -> int:
+    """Parallel chunk runners for ``--workers auto``: one per idle core (at least two) when a
+    generation's serial rollouts are estimated to take at least
+    :data:`AUTO_THREADS_MIN_GENERATION_S` on threads (:func:`uses_threads`), or
+    :data:`AUTO_WORKERS_MIN_GENERATION_S` and the run :data:`AUTO_WORKERS_MIN_RUN_S` on worker
+    processes; 0 (serial) otherwise."""
+    from pidga.sim.dynamics import ABA_US_PER_DOF, idle_cores
+
+    steps = task.duration / sim.dt
+    estimate = population * steps * (robot.model.nv * ABA_US_PER_DOF + 0.1) * 1e-6
+    if uses_threads(robot, sim):
+        enough = estimate >= AUTO_THREADS_MIN_GENERATION_S
+    else:
+        enough = estimate >= AUTO_WORKERS_MIN_GENERATION_S and estimate * generations >= AUTO_WORKERS_MIN_RUN_S
+    if not enough or population < 2:
+        return 0
+    idle = idle_cores()
+    return min(idle, population) if idle >= 2 else 0
+
+
+def uses_threads(robot: Robot, sim: SimConfig) -> bool:
+    """Whether local workers are threads (the native batch dynamics holds this robot and the
+    rollouts run one thread each) rather than processes."""
+    from pidga.sim import native
+
+    return (sim.threads or 1) == 1 and native.enabled() and native.batch(robot.model) is not None
+
+
+def local_pool(robot: Robot, sim: SimConfig, workers: int) -> Executor:
+    """``workers`` local chunk runners: :func:`thread_pool` where :func:`uses_threads`, else
+    :func:`process_pool`."""
+    return thread_pool(workers) if uses_threads(robot, sim) else process_pool(workers)
+
+
+def dask_executor(address: str, timeout: float = 15.0) -> tuple[Executor, object]:
+    """An executor on the Dask scheduler at ``address``; returns (executor, client).
+
+    The connection is bounded by ``timeout`` seconds whatever answers on the port (a web
+    server, garbage, nothing), and every failure is one :class:`~pidga.ConfigError`. The
+    executor reports the cluster's live workers, so that a generation never waits forever on
+    a cluster that lost them. Dask's own log lines are kept off the terminal.
+    """
+    import logging
+
+    try:
+        from distributed import Client
+    except ImportError:
+        raise ConfigError("--scheduler", "needs Dask: pip install 'pidga[dist]'") from None
+    text = str(address).strip()
+    if not re.fullmatch(r"(tcp|tls|inproc|ws|wss|ucx)://\S+|[A-Za-z0-9_.\-]+:\d+", text):
+        raise ConfigError("--scheduler", f"'{address}' is not a scheduler address (like tcp://host:8786)")
+    _refuse_closed_port(text)
+    for name in ("distributed", "tornado", "asyncio"):
+        logging.getLogger(name).setLevel(logging.CRITICAL)
+    box: dict[str, Any] = {}
+
+    def connect() -> None:
+        try:
+            box["client"] = Client(text, timeout=timeout, set_as_default=False)
+        except BaseException as exc:  # noqa: BLE001 - anything the other end provokes is reported
+            box["error"] = exc
+
+    thread = threading.Thread(target=connect, daemon=True, name="pidga-dask-connect")
+    thread.start()
+    thread.join(timeout + 5.0)
+    if thread.is_alive():
+        raise ConfigError("--scheduler", f"no Dask scheduler answered at {text} within {timeout:g} s")
+    if "error" in box:
+        exc = box["error"]
+        detail = f"{type(exc).__name__}: {str(exc)[:200]}"
+        raise ConfigError("--scheduler", f"cannot reach a Dask scheduler at {text} ({detail})") from None
+    client = box["client"]
+    executor = client.get_executor(pure=False)  # every generation is new work; never reuse a cached result
+
+    def live() -> int:
+        try:
+            return len(client.scheduler_info().get("workers", {}))
+        except Exception:  # noqa: BLE001 - a lost scheduler has no workers
+            return 0
+
+    executor.pidga_live_workers = live
+    return executor, client
+
+
+def _refuse_closed_port(address: str) -> None:
+    """A TCP address whose port refuses the connection is said at once (Dask itself would retry
+    for the whole timeout); anything that answers, or does not answer, goes on to Dask."""
+    import socket
+
+    match = re.fullmatch(r"(?:tcp://)?\[?([^\]/]+?)\]?:(\d+)/?", address)
+    if not match:
+        return
+    try:
+        with socket.create_connection((match[1], int(match[2])), timeout=2.0):
+            pass
+    except ConnectionRefusedError:
+        raise ConfigError("--scheduler", f"cannot reach a Dask scheduler at {address} (connection refused)") from None
+    except OSError:
+        return
+
+
+class Abandoned(WorkerError):
+    """A generation was abandoned before its costs came back (a stop request)."""
+
+
+#: Seconds between two looks at a generation's chunks and the cluster while waiting.
+POLL_S = 0.5
+#: Seconds a generation waits on a cluster without a live worker before it is a fault.
+WORKER_WAIT_S = 60.0

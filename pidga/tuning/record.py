@@ -1,0 +1,107 @@
+"""The outcome of a tuning run as plain data: :class:`Evaluation`, :class:`TuneResult`, and
+their JSON form (what ``results.json`` holds)."""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+from pathlib import Path
+from typing import Any
+
+from pidga.control.controller import Gains
+from pidga.optim.optimizer import OptimizerResult
+from pidga.outputs.results import jsonable
+
+
+@dataclass(frozen=True)
+class Evaluation:
+    """One gain set judged on the task: its cost and all its metrics (JSON-ready)."""
+
+    label: str
+    gains: Gains
+    cost: float
+    metrics: dict[str, object]
+
+
+@dataclass(frozen=True)
+class TuneResult:
+    """Outcome of :func:`tune`.
+
+    Attributes:
+        best: The tuned gains, evaluated on the task with all metrics.
+        baselines: The baseline gains evaluated the same way.
+        ga: The optimizer's own result (history, generations, convergence).
+        robot: Robot source.
+        joint_names: Joints, in gain order.
+        elapsed: Wall time of the whole run [s].
+        interrupted: Stopped by SIGINT/SIGTERM: ``best`` is the best so far.
+        optimizer: Name of the optimizer (``"ga"``).
+        written: Files the run wrote (results, figures).
+        warnings: What the user must know before trusting the gains, one line each
+            (:mod:`pidga.tuning.diagnostics`).
+        robust: With scenarios: the per-scenario table of every gain set, and the held-out check
+            (:mod:`pidga.tuning.robust`), JSON-ready; else ``None``.
+    """
+
+    best: Evaluation
+    baselines: tuple[Evaluation, ...]
+    ga: OptimizerResult
+    robot: str
+    joint_names: tuple[str, ...]
+    elapsed: float
+    interrupted: bool = False
+    optimizer: str = "ga"
+    written: tuple[Path, ...] = ()
+    warnings: tuple[str, ...] = ()
+    robust: dict[str, Any] | None = None
+
+    @property
+    def gains(self) -> Gains:
+        return self.best.gains
+
+
+def evaluation_dict(ev: Evaluation) -> dict[str, Any]:
+    """An evaluated gain set as JSON-ready data."""
+    g = ev.gains
+    return {
+        "label": ev.label,
+        "gains": {"kp": g.kp[0].tolist(), "ki": g.ki[0].tolist(), "kd": g.kd[0].tolist()},
+        "vector": g.to_vector()[0].tolist(),
+        "fitness": ev.cost,
+        "metrics": ev.metrics,
+    }
+
+
+def tune_result_dict(result: TuneResult) -> dict[str, Any]:
+    """The whole tuning result as JSON-ready data (``best``, ``baselines``, ``history``, ...)."""
+    ga = result.ga
+    return jsonable(
+        {
+            "robot": result.robot,
+            "joint_names": list(result.joint_names),
+            "best": evaluation_dict(result.best),
+            "baselines": [evaluation_dict(b) for b in result.baselines],
+            "generations": ga.generations,
+            "evaluations": ga.evaluations,
+            "converged": ga.converged,
+            "converged_generation": ga.converged_generation,
+            "stop_reason": "interrupted" if result.interrupted else ga.stop_reason,
+            "interrupted": result.interrupted,
+            "optimizer": result.optimizer,
+            "elapsed": result.elapsed,
+            "warnings": list(result.warnings),
+            "robust": result.robust,
+            # The robust run's headline figures, also at the top level (the full table is in "robust").
+            "scenarios": None if result.robust is None else result.robust["scenarios"],
+            "scenario_costs": None
+            if result.robust is None
+            else [r["cost"] for r in result.robust["per_scenario"]["tuned"]],
+            "holdout": None if result.robust is None else result.robust["holdout"],
+            "constraints": None if result.robust is None else result.robust["constraints"],
+            "history": {
+                "best": ga.best,
+                "mean": ga.mean,
+                "worst": ga.worst,
+                "best_gains": ga.best_x,
+            },
+        }
+    )

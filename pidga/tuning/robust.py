@@ -1,0 +1,219 @@
+"""Tuning over scenarios: every individual on every scenario, costs aggregated, constraints first.
+
+Each generation simulates the population once per scenario (each call batched over the whole
+population; on an executor the scenarios run in parallel, one per worker), aggregates the
+per-scenario costs (``mean``, ``worst``, or ``cvar``: the mean of the worst ``alpha`` share),
+sums the constraint violations over scenarios, and hands the optimizer Deb's feasibility-first
+order (:func:`pidga.tuning.constraints.feasibility_key`). After the run :func:`scenario_table` says,
+per gain set, scenario and constraint, what was met and by what margin, and :func:`holdout`
+judges the gains on a fresh draw of scenarios (another seed): the honest figure of how well
+they generalise.
+"""
+
+from __future__ import annotations
+
+import math
+from concurrent.futures import Executor
+from dataclasses import dataclass, field, replace
+from functools import partial
+from typing import Any
+
+import numpy as np
+
+from pidga.control.controller import Gains, PIDConfig
+from pidga.exceptions import ConfigError, WorkerError
+from pidga.model.robot import Robot, RobotSpec
+from pidga.sim.config import SimConfig
+from pidga.sim.metrics import compute_metrics
+from pidga.sim.simulate import simulate
+from pidga.sim.task import Task
+from pidga.tuning.constraints import Constraints, feasibility_key, margins, violation
+from pidga.tuning.scenarios import Scenario, ScenarioSpace, draw, variant_robot
+
+AGGREGATES = ("mean", "worst", "cvar")
+#: Seed offset of the held-out draw.
+HOLDOUT_SEED = 1_000_003
+
+
+@dataclass(frozen=True)
+class RobustConfig:
+    """Scenarios, how their costs combine, and the constraints every one must meet.
+
+    Attributes:
+        space: What to draw scenarios from.
+        aggregate: ``"mean"``, ``"worst"`` or ``"cvar"`` (with ``alpha``).
+        alpha: Share of the worst scenarios ``cvar`` averages, in (0, 1].
+        constraints: Hard bounds, checked on every scenario.
+        holdout: Model variants of the held-out check (0: none); it draws the same tasks kinds.
+    """
+
+    space: ScenarioSpace = field(default_factory=ScenarioSpace)
+    aggregate: str = "mean"
+    alpha: float = 0.2
+    constraints: Constraints = field(default_factory=Constraints)
+    holdout: int = 0
+
+    def __post_init__(self) -> None:
+        if self.aggregate not in AGGREGATES:
+            raise ConfigError("aggregate", f"must be one of {', '.join(AGGREGATES)}, got '{self.aggregate}'")
+        if not (0 < float(self.alpha) <= 1):
+            raise ConfigError("aggregate", f"cvar's alpha must be in (0, 1], got {self.alpha}")
+        if int(self.holdout) < 0:
+            raise ConfigError("holdout", f"must be >= 0, got {self.holdout}")
+
+    @property
+    def active(self) -> bool:
+        return self.space.active or self.constraints.active
+
+
+def combine(costs: np.ndarray, how: str, alpha: float = 0.2) -> np.ndarray:
+    """Per-individual aggregate ``(B,)`` of per-scenario costs ``(B, S)``."""
+    if how == "mean":
+        return costs.mean(axis=1)
+    if how == "worst":
+        return costs.max(axis=1)
+    k = max(1, math.ceil(alpha * costs.shape[1]))
+    return np.sort(costs, axis=1)[:, -k:].mean(axis=1)
+
+
+def scenario_rows(
+    robot: Robot,
+    task: Task,
+    controller: PIDConfig,
+    sim: SimConfig,
+    objective: Any,
+    constraints: Constraints,
+    x: np.ndarray,
+) -> tuple[np.ndarray, np.ndarray]:
+    """``(costs (B,), violations (B,))`` of gain vectors ``x`` on one scenario's robot and task."""
+    record = sim.record or constraints.needs_trajectories
+    result = simulate(robot, Gains.from_vector(x, robot.n), task, controller, replace(sim, record=record))
+    costs = objective(result)
+    if not constraints.active:
+        return costs, np.zeros(len(costs))
+    return costs, violation(constraints, robot, margins(constraints, robot, compute_metrics(result)))
+
+
+def _remote_rows(spec: RobotSpec, *args: Any) -> tuple[np.ndarray, np.ndarray]:
+    from pidga.tuning.distributed import worker_robot
+
+    return scenario_rows(worker_robot(spec), *args)
+
+
+class RobustCost:
+    """The optimizer's cost over scenarios: aggregated costs, feasibility first."""
+
+    def __init__(
+        self,
+        robot: Robot,
+        scenarios: list[Scenario],
+        config: RobustConfig,
+        controller: PIDConfig,
+        sim: SimConfig,
+        objective: Any,
+        executor: Executor | None = None,
+    ) -> None:
+        self.robots = [variant_robot(robot, s.variant) for s in scenarios]
+        self.scenarios, self.config = scenarios, config
+        self.controller, self.sim, self.objective, self.executor = controller, sim, objective, executor
+
+    def rows(self, x: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+        """Per-scenario costs and violations ``(B, S)``."""
+        args = [(s.task, self.controller, self.sim, self.objective, self.config.constraints, x) for s in self.scenarios]
+        from pidga.tuning.distributed import is_thread_pool, run_on_threads
+
+        pairs = list(zip(self.robots, args, strict=True))
+        if self.executor is None:
+            out = [scenario_rows(r, *a) for r, a in pairs]
+        elif is_thread_pool(self.executor):  # this process's threads: the robots themselves
+            out = run_on_threads(self.executor, [partial(scenario_rows, r, *a) for r, a in pairs])
+        else:
+            from concurrent.futures.process import BrokenProcessPool
+
+            futures = [self.executor.submit(_remote_rows, r.spec(), *a) for r, a in pairs]
+            try:
+                out = [f.result() for f in futures]
+            except BrokenProcessPool:
+                raise WorkerError("a worker process died while simulating the scenarios") from None
+        return np.stack([c for c, _ in out], axis=1), np.stack([v for _, v in out], axis=1)
+
+    def __call__(self, x: np.ndarray) -> np.ndarray:
+        costs, violations = self.rows(x)
+        return feasibility_key(combine(costs, self.config.aggregate, self.config.alpha), violations.sum(axis=1))
+
+
+def scenario_table(
+    robot: Robot, scenarios: list[Scenario], config: RobustConfig, controller: PIDConfig, sim: SimConfig,
+    objective: Any, labelled: list[tuple[str, Gains]],
+) -> dict[str, Any]:  # fmt: skip
+    """Per gain set and scenario: cost, ISE, and each constraint's worst margin (JSON-ready)."""
+    gains = Gains.stack([g for _, g in labelled])
+    rows: dict[str, list[dict[str, Any]]] = {label: [] for label, _ in labelled}
+    costs = np.zeros((len(labelled), len(scenarios)))
+    violations = np.zeros_like(costs)
+    for s_index, scenario in enumerate(scenarios):
+        model = variant_robot(robot, scenario.variant)
+        result = simulate(model, gains, scenario.task, controller, replace(sim, record=True))
+        metrics = compute_metrics(result)
+        cost = objective(result)
+        margin = margins(config.constraints, model, metrics) if config.constraints.active else {}
+        v = violation(config.constraints, model, margin) if margin else np.zeros(len(labelled))
+        costs[:, s_index], violations[:, s_index] = cost, v
+        for i, (label, _) in enumerate(labelled):
+            checks = {
+                name: {"met": bool(np.all(m[i] >= 0)), "margin": float(np.min(m[i]))} for name, m in margin.items()
+            }
+            entry = {"scenario": scenario.name, "cost": float(cost[i]), "ise": float(result.ise[i])}
+            entry.update(diverged=bool(result.diverged[i]), feasible=bool(v[i] == 0), constraints=checks)
+            rows[label].append(entry)
+    summary = {
+        label: {
+            "aggregate": float(combine(costs[i : i + 1], config.aggregate, config.alpha)[0]),
+            "nominal": float(costs[i, 0]),
+            "mean": float(costs[i].mean()),
+            "worst": float(costs[i].max()),
+            "feasible": bool(np.all(violations[i] == 0)),
+            "violation": float(violations[i].sum()),
+        }
+        for i, (label, _) in enumerate(labelled)
+    }
+    return {"scenarios": [s.name for s in scenarios], "per_scenario": rows, "summary": summary}
+
+
+def holdout(
+    robot: Robot, nominal: Task, config: RobustConfig, controller: PIDConfig, sim: SimConfig, objective: Any,
+    labelled: list[tuple[str, Gains]],
+) -> dict[str, Any] | None:  # fmt: skip
+    """The gains on a fresh draw (``config.holdout`` model variants, another seed): nominal, mean,
+    worst and whether every held-out scenario met the constraints; ``None`` when not asked."""
+    if not config.holdout:
+        return None
+    space = config.space
+    ranged = any(getattr(space, k) is not None for k in ("payload", "mass_scale", "damping_scale", "friction_scale"))
+    fresh = replace(space, samples=config.holdout if ranged else 0, seed=space.seed + HOLDOUT_SEED)
+    scenarios = draw(robot, nominal, fresh)
+    table = scenario_table(robot, scenarios, config, controller, sim, objective, labelled)
+    return {"seed": fresh.seed, "scenarios": table["scenarios"], **table["summary"]}
+
+
+def run_report(
+    robot: Robot, task: Task, config: RobustConfig, controller: PIDConfig, sim: SimConfig, objective: Any,
+    labelled: list[tuple[str, Gains]], notes: list[str],
+) -> dict[str, Any]:  # fmt: skip
+    """What a robust run reports: the per-scenario table of every gain set, the constraints, the
+    aggregate and the held-out check; adds a warning to ``notes`` when nothing is feasible."""
+    scenarios = draw(robot, task, config.space)
+    table = scenario_table(robot, scenarios, config, controller, sim, objective, labelled)
+    best = table["summary"][labelled[0][0]]
+    if config.constraints.active and not best["feasible"]:
+        notes.append(
+            "no gains met every constraint on every scenario: the least-violating gains are reported "
+            f"(total relative violation {best['violation']:.3g}); loosen the constraints or widen the bounds"
+        )
+    table["constraints"] = {
+        name: [float(x) if np.isfinite(x) else None for x in bound]
+        for name, bound in config.constraints.limits(robot).items()
+    }
+    table["aggregate"] = config.aggregate + (f":{config.alpha:g}" if config.aggregate == "cvar" else "")
+    table["holdout"] = holdout(robot, task, config, controller, sim, objective, labelled)
+    return table

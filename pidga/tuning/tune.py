@@ -1,0 +1,216 @@
+"""Tuning: an optimizer searching PID gains of any robot, one batched simulation per generation.
+
+The chromosome is the paper's: ``Kp1, Ki1, Kd1, Kp2, Ki2, Kd2, ...``. Each generation's
+candidates are simulated together (optionally split over an executor's workers); the result
+reports the tuned gains beside the baseline on every metric. The optimizer is anything with
+the :class:`~pidga.optim.optimizer.Optimizer` interface (the paper's GA by default); a
+:class:`~pidga.tuning.run.Run` adds checkpoints, resume, interrupts and the output files.
+"""
+
+from __future__ import annotations
+
+import time
+from collections.abc import Callable
+from concurrent.futures import Executor
+from dataclasses import replace
+from pathlib import Path
+
+import numpy as np
+
+from pidga.control.controller import Gains
+from pidga.exceptions import ConfigError, WorkerError
+from pidga.model.robot import Robot
+from pidga.optim.ga import GeneticAlgorithm
+from pidga.optim.optimizer import Optimizer, OptimizerResult
+from pidga.sim.config import SimConfig
+from pidga.sim.metrics import compute_metrics
+from pidga.sim.resources import check_memory
+from pidga.sim.simulate import Rollouts, advance, finish, simulate
+from pidga.sim.task import Task
+from pidga.tuning.config import TuneConfig
+from pidga.tuning.distributed import Abandoned
+from pidga.tuning.objective import Objective
+from pidga.tuning.presets import Preset
+from pidga.tuning.record import Evaluation, TuneResult
+from pidga.tuning.run import Run
+
+__all__ = ["Evaluation", "Objective", "TuneConfig", "TuneResult", "evaluate", "make_cost", "new_ga", "tune"]
+
+CostFunction = Callable[[np.ndarray], np.ndarray]
+
+
+def make_cost(
+    robot: Robot,
+    task: Task,
+    config: TuneConfig,
+    executor: Executor | None = None,
+    chunks: int | None = None,
+    should_stop: Callable[[], bool] | None = None,
+) -> CostFunction:
+    """The GA's cost function: gain vectors ``(m, 3n)`` to costs ``(m,)``, one batched simulation.
+
+    With an ``executor``, the batch is split into ``chunks`` parts (default: one per worker)
+    simulated in parallel by :mod:`pidga.tuning.distributed`.
+    """
+    sim = _quiet(config.sim, config.objective)
+    if config.robust is not None and config.robust.active:
+        from pidga.tuning.robust import RobustCost
+        from pidga.tuning.scenarios import draw
+
+        scenarios = draw(robot, task, config.robust.space)
+        return RobustCost(robot, scenarios, config.robust, config.controller, sim, config.objective, executor)
+    if executor is not None:
+        from pidga.tuning.distributed import DistributedCost
+
+        return DistributedCost(
+            robot, task, config.controller, sim, config.objective, executor, chunks, should_stop=should_stop
+        )
+
+    rollouts = Rollouts(robot, task, config.controller, sim)
+
+    def cost(x: np.ndarray) -> np.ndarray:
+        return config.objective(finish(advance(rollouts.prepare(Gains.from_vector(x, robot.n)))))
+
+    return cost
+
+
+def _quiet(sim: SimConfig, objective: Objective) -> SimConfig:
+    return replace(sim, record=False, integrals=objective.integrals)
+
+
+def evaluate(
+    robot: Robot, task: Task, gains: Gains, config: TuneConfig, labels: list[str] | None = None
+) -> list[Evaluation]:
+    """Simulate gain sets with recording and report cost and every metric of each."""
+    result = simulate(robot, gains, task, config.controller, config.sim)
+    costs = config.objective(result)
+    metrics = compute_metrics(result)
+    labels = labels or [f"#{i}" for i in range(gains.batch)]
+    return [Evaluation(labels[i], gains.row(i), float(costs[i]), metrics.row(i)) for i in range(gains.batch)]
+
+
+def tune(
+    preset: Preset,
+    config: TuneConfig | None = None,
+    *,
+    task: Task | None = None,
+    baselines: dict[str, Gains] | None = None,
+    callback: Callable[[Optimizer], object] | None = None,
+    executor: Executor | None = None,
+    chunks: int | None = None,
+    optimizer: Optimizer | None = None,
+    out: str | Path | None = None,
+    resume: bool = False,
+    run: Run | None = None,
+) -> TuneResult:
+    """Tune the PID gains of ``preset.robot`` on a task.
+
+    Args:
+        preset: Robot, default task, baseline and bounds (:func:`pidga.paper_preset`,
+            :func:`pidga.robot_preset`).
+        config: Settings; default: the preset's bounds and the paper's GA.
+        task: Task to tune on; default the preset's.
+        baselines: Gains to report beside the tuned ones; default the preset's baseline.
+        callback: Called with the optimizer after each generation; returning ``True`` stops.
+        executor: Optional :class:`concurrent.futures.Executor` to spread each generation.
+        chunks: Chunks per generation with an executor (default: its worker count).
+        optimizer: The search method (default: the GA of ``config``, seeded from ``config.seed``).
+        out: Folder for checkpoints, ``results.json`` and figures (a :class:`~pidga.tuning.run.Run`);
+            SIGINT/SIGTERM then stop the run cleanly after the current generation.
+        resume: Continue the run whose checkpoint is in ``out``, to exactly the result of an
+            uninterrupted run.
+        run: A :class:`~pidga.tuning.run.Run` to use instead of one made from ``out``.
+    """
+    start = time.monotonic()
+    robot = preset.robot
+    task = task or preset.task
+    config = config or TuneConfig(lower=preset.lower, upper=preset.upper)
+    if config.lower.shape != (robot.n, 3):
+        raise ConfigError(
+            "bounds", f"need one (Kp, Ki, Kd) row for each of {robot.n} joints, got {config.lower.shape[0]}"
+        )
+    task.check(robot)
+    population = getattr(config.optimizer or config.ga, "population", None) or 0
+    check_memory(64.0 * population * 3 * robot.n * 4, f"a population of {population:,}", "population")
+    run = run or Run(out)
+    opt = optimizer or new_optimizer(config)
+    run.begin(opt, robot, config, task, resume)
+    cost = make_cost(robot, task, config, executor, chunks, should_stop=lambda: run.interrupts.requested)
+    with run:
+        try:
+            while not opt.stop():
+                x = opt.ask()
+                opt.tell(x, cost(x))
+                if run.after_generation(opt) or (callback is not None and callback(opt) is True):
+                    break
+        except Abandoned:
+            # Stopped while a generation was out: the last finished one stands (and is the
+            # checkpoint), exactly as if the signal had come between two generations.
+            if opt.generation == 0:
+                raise KeyboardInterrupt from None
+        except WorkerError as exc:
+            raise WorkerError(f"{exc}; {run.fault(opt)}") from None
+    interrupted = run.interrupts.requested
+    history = opt.result
+    finishing = time.monotonic()
+    best_gains = Gains.from_vector(history.x, robot.n)
+    baselines = {preset.baseline_label: preset.baseline} if baselines is None else baselines
+    labels = ["tuned", *baselines]
+    evaluated = evaluate(robot, task, Gains.stack([best_gains, *baselines.values()]), config, labels)
+    notes = _diagnose(robot, task, config, history, evaluated) if opt.generation else []
+    robust = None
+    if config.robust is not None and config.robust.active:
+        from pidga.tuning.robust import run_report
+
+        labelled = list(zip(labels, [e.gains for e in evaluated], strict=True))
+        robust = run_report(
+            robot, task, config.robust, config.controller, config.sim, config.objective, labelled, notes
+        )
+    result = TuneResult(
+        best=evaluated[0],
+        baselines=tuple(evaluated[1:]),
+        ga=history,
+        robot=robot.source,
+        joint_names=robot.joint_names,
+        # The run's whole wall time: the search's (across resumes) and this call's evaluation.
+        elapsed=history.elapsed + (time.monotonic() - finishing) if opt.generation else time.monotonic() - start,
+        interrupted=interrupted,
+        optimizer=opt.name,
+        warnings=tuple(notes),
+        robust=robust,
+    )
+    written = run.finish(result, opt, robot, config, task)
+    return replace(result, written=tuple(written)) if written else result
+
+
+def _diagnose(
+    robot: Robot, task: Task, config: TuneConfig, history: OptimizerResult, evaluated: list[Evaluation]
+) -> list[str]:
+    """The run's warnings: a first generation that all diverged, gains on their bounds, and
+    what each evaluated gain set does wrong."""
+    from pidga.tuning import diagnostics
+
+    steps = task.reference.sample(np.array([task.duration]))[0][0] - task.q0
+    notes = diagnostics.first_generation(
+        float(history.best[0]), config.objective.divergence_penalty, robot, task.q0, config.upper, config.sim.dt
+    )
+    notes += diagnostics.bound_warnings(robot.joint_names, history.x, config.lower, config.upper)
+    for ev in evaluated:
+        notes += diagnostics.run_warnings(ev.label, ev.metrics, steps)
+    return notes
+
+
+def new_ga(config: TuneConfig) -> Optimizer:
+    """A fresh optimizer over the configured gain box (the GA unless ``config.optimizer`` names
+    another method), seeded from ``config.seed``."""
+    rng = np.random.default_rng(config.seed)
+    if config.optimizer is None:
+        return GeneticAlgorithm(
+            config.lower.ravel(), config.upper.ravel(), config.ga, rng=rng, initial=config.seed_population
+        )
+    from pidga.optim.methods import make_optimizer
+
+    return make_optimizer(config.optimizer, config.lower.ravel(), config.upper.ravel(), rng)
+
+
+new_optimizer = new_ga

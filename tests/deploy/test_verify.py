@@ -1,0 +1,152 @@
+"""pidga's simulation checked in MuJoCo, and the export/verify/import commands end to end."""
+
+from __future__ import annotations
+
+import json
+
+import numpy as np
+import pytest
+import yaml
+
+import pidga
+from pidga.cli import main
+from pidga.control.controller import PIDConfig
+from pidga.deploy.verify import verify
+from pidga.optim.ga import GeneticAlgorithm
+
+pytest.importorskip("mujoco")
+
+PAPER_GA = pidga.Gains.from_vector([97.47, 98.05, 13.46, 98.52, 70.24, 12.15], 2)
+
+
+def run(capsys, *argv):
+    code = main([str(a) for a in argv])
+    out, err = capsys.readouterr()
+    return code, out, err
+
+
+@pytest.mark.parametrize("integrator", ["euler", "rk4"])
+@pytest.mark.parametrize("which", ["pid1", "paper-ga"])
+def test_mujoco_agrees_on_the_paper_arm(arm, integrator, which):
+    gains = pidga.paper_preset().baseline if which == "pid1" else PAPER_GA
+    v = verify(arm, gains, pidga.paper_task(), sim=pidga.SimConfig(integrator=integrator))
+    # Euler: two first-order schemes (pidga's staggered start) differ by O(dt); RK4 with the
+    # torque held over a step is the same computation in both engines.
+    assert v.ok and v.rel_diff < (1e-2 if integrator == "euler" else 1e-9)
+    assert v.model_check["mass_matrix"] < 1e-12 and v.model_check["gravity"] < 1e-12
+    summary = v.as_dict()
+    assert summary["rel_diff"] == v.rel_diff and summary["ok"] is True
+    assert abs(summary["engine_ise"] - summary["pidga_ise"]) == pytest.approx(v.rel_diff * summary["pidga_ise"])
+
+
+@pytest.mark.parametrize("law", ["ros2-jtc", "mjcf-position"])
+def test_sampled_and_actuator_laws_agree_exactly_under_rk4(arm, law):
+    """RK4 with the torque held over a step is what both engines do: only round-off differs."""
+    v = verify(arm, PAPER_GA, pidga.paper_task(), PIDConfig(law=law), pidga.SimConfig(integrator="rk4"))
+    assert v.rel_diff < 1e-6
+    if law == "mjcf-position":
+        assert any("<position> actuators" in n for n in v.notes)
+
+
+def test_mujoco_agrees_on_a_ur5(ur5):
+    preset = pidga.robot_preset(ur5)
+    v = verify(ur5, preset.baseline, preset.task, sim=pidga.SimConfig(integrator="rk4"))
+    assert v.ok and v.rel_diff < 1e-6 and v.model_check["mass_matrix"] < 1e-12
+
+
+def test_verify_refuses_what_it_does_not_cover(arm):
+    with pytest.raises(pidga.ConfigError, match="gravity"):
+        verify(arm, PAPER_GA, pidga.paper_task(), PIDConfig(gravity_feedforward=True))
+    with pytest.raises(pidga.ConfigError, match="engine"):
+        verify(arm, PAPER_GA, pidga.paper_task(), engine="bullet")
+
+
+def test_ga_seed_population_is_in_the_first_generation():
+    seeds = np.array([[0.25, 0.5], [0.75, 0.125]])
+    ga = GeneticAlgorithm(np.zeros(2), np.ones(2), rng=np.random.default_rng(0), initial=seeds)
+    np.testing.assert_array_equal(ga.ask()[:2], seeds)
+    plain = GeneticAlgorithm(np.zeros(2), np.ones(2), rng=np.random.default_rng(0))
+    np.testing.assert_array_equal(
+        plain.ask()[2:],
+        GeneticAlgorithm(np.zeros(2), np.ones(2), rng=np.random.default_rng(0), initial=seeds).ask()[2:],
+    )
+    with pytest.raises(pidga.ConfigError, match="outside the bounds"):
+        GeneticAlgorithm(np.zeros(2), np.ones(2), initial=[[2.0, 0.0]])
+
+
+def test_tune_for_ros2_export_and_verify_the_run(tmp_path, capsys):
+    out = tmp_path / "run"
+    code, _, err = run(
+        capsys,
+        "tune",
+        "--law",
+        "ros2-jtc",
+        "--distro",
+        "humble",
+        "--generations",
+        "3",
+        "--out",
+        out,
+        "--export",
+        "ros2-jtc,ros2-pid",
+        "--quiet",
+    )
+    assert code == 0, err
+    data = json.loads((out / "results.json").read_text())
+    assert data["controller"]["law"] == "ros2-jtc" and data["controller"]["distro"] == "humble"
+    assert data["limits"]["effort"] == [1000.0, 1000.0]
+    jtc = yaml.safe_load((out / "joint_trajectory_controller.yaml").read_text())
+    gains = jtc["joint_trajectory_controller"]["ros__parameters"]["gains"]
+    assert gains["joint1"]["p"] == data["best"]["gains"]["kp"][0] and "i_clamp" in gains["joint1"]
+    # export from the run: its law is known, so another distro is refused and the same one written
+    code, _, err = run(capsys, "export", "--results", out, "--format", "ros2-jtc", "--distro", "jazzy")
+    assert code == 2 and "humble" in err and len(err.strip().splitlines()) == 1
+    code, text, _ = run(capsys, "export", "--results", out, "--format", "ros2-pid")
+    assert code == 0 and "dof_names" in text
+    code, _, err = run(capsys, "export", "--results", out, "--format", "ros2-jtc", "--robot", "ur5")
+    assert code == 2 and "--robot" in err
+    # verify the run in MuJoCo: its law and task are taken from results.json
+    code, text, _ = run(capsys, "verify", "--results", out, "--json")
+    report = json.loads(text)
+    assert code == 0 and report["ok"] and report["law"] == "ros2-jtc"
+    assert report["pidga_ise"] == pytest.approx(data["best"]["metrics"]["ise"], rel=1e-9)
+    code, text, _ = run(capsys, "verify", "--results", out, "--tolerance", "0")
+    assert code == 1 and "FAIL" in text
+
+
+def test_default_run_exports_to_jazzy_and_verifies(tmp_path, capsys):
+    out = tmp_path / "d"
+    assert run(capsys, "tune", "--out", out, "--generations", "2", "--quiet")[0] == 0
+    code, text, err = run(capsys, "export", "--results", out, "--format", "ros2-jtc", "--distro", "jazzy")
+    assert code == 0, err
+    params = yaml.safe_load(text)["joint_trajectory_controller"]["ros__parameters"]
+    assert sorted(params["gains"]) == ["joint1", "joint2"] == params["joints"]
+    code, text, _ = run(capsys, "verify", "--engine", "mujoco", "--json")
+    report = json.loads(text)
+    assert code == 0 and report["ok"] and report["rel_diff"] < 0.005
+    assert {"pidga_ise", "engine_ise", "rel_diff", "ok"} <= set(report)
+
+
+def test_baseline_from_a_file_is_the_baseline_and_the_warm_start(tmp_path, capsys):
+    path = tmp_path / "mine.yaml"
+    path.write_text(
+        "c:\n  ros__parameters:\n    gains:\n      joint1: {p: 60, i: 20, d: 10}\n      joint2: {p: 50, i: 10, d: 8}\n"
+    )
+    code, out, err = run(
+        capsys, "tune", "--baseline-from", path, "--seed-population", "--generations", "1", "--json", "--seed", "3"
+    )
+    assert code == 0, err
+    assert "warm start" in err
+    data = json.loads(out)
+    base = data["baselines"][0]
+    assert base["label"] == "from mine.yaml" and base["gains"]["kp"] == [60.0, 50.0]
+    assert data["best"]["fitness"] <= base["fitness"]  # the seed was in the evaluated generation
+    code, _, err = run(capsys, "tune", "--baseline-from", path, "--seed-population", "--bounds", "kp=0:40")
+    assert code == 2 and "joint joint1 kp = 60" in err
+
+
+def test_verify_cli_bad_input_is_one_line(capsys):
+    code, _, err = run(capsys, "verify", "--gains", "1,2,3")
+    assert code == 2 and "needs 6 values" in err and len(err.strip().splitlines()) == 1
+    code, _, err = run(capsys, "verify", "--tolerance", "-1")
+    assert code == 2 and "--tolerance" in err

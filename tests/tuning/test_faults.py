@@ -1,0 +1,111 @@
+"""Faults never hang a run: lost Dask workers, ports that are no scheduler, Ctrl-C while a
+generation is out. Every server here listens on loopback, is started by the test and stopped."""
+
+from __future__ import annotations
+
+import signal
+import socket
+import subprocess
+import sys
+import threading
+import time
+from concurrent.futures import Future, ThreadPoolExecutor
+from dataclasses import replace
+
+import numpy as np
+import pytest
+
+import pidga
+from pidga.optim.ga import GAConfig
+from pidga.tuning import distributed
+from pidga.tuning.config import TuneConfig
+from pidga.tuning.run import Run
+from pidga.tuning.tune import tune
+
+dask = pytest.importorskip("distributed")
+
+
+def _preset() -> pidga.Preset:
+    preset = pidga.paper_preset()
+    return replace(preset, task=pidga.Task.step(preset.task.q0, preset.task.reference.target, 0.3))
+
+
+def _config(generations: int = 5) -> TuneConfig:
+    preset = _preset()
+    return TuneConfig(preset.lower, preset.upper, ga=GAConfig(population=6, max_generations=generations))
+
+
+def _free_port() -> int:
+    with socket.socket() as s:
+        s.bind(("127.0.0.1", 0))
+        return int(s.getsockname()[1])
+
+
+def test_cluster_without_workers_is_a_fault_not_a_hang(monkeypatch, tmp_path):
+    monkeypatch.setattr(distributed, "WORKER_WAIT_S", 2.0)
+    with dask.LocalCluster(n_workers=0, processes=False, dashboard_address=":0") as cluster:
+        executor, client = distributed.dask_executor(cluster.scheduler_address)
+        try:
+            start = time.monotonic()
+            with pytest.raises(pidga.WorkerError, match="no live worker for 2 s"):
+                tune(_preset(), _config(), executor=executor, chunks=2, out=tmp_path / "run")
+            assert time.monotonic() - start < 20
+        finally:
+            client.close()
+
+
+@pytest.mark.parametrize("kind", ["http", "garbage"])
+def test_a_port_that_is_not_a_scheduler_is_one_error(kind):
+    port = _free_port()
+    if kind == "http":
+        server = subprocess.Popen([sys.executable, "-m", "http.server", str(port), "--bind", "127.0.0.1"],
+                                  stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL)  # fmt: skip
+    else:
+        code = (
+            "import socket,os\ns=socket.socket();s.setsockopt(socket.SOL_SOCKET,socket.SO_REUSEADDR,1)\n"
+            f"s.bind(('127.0.0.1',{port}));s.listen()\n"
+            "while True:\n c,_=s.accept()\n try:\n  c.sendall(b'\\xff'*64+os.urandom(4096))\n except OSError: pass\n"
+        )
+        server = subprocess.Popen([sys.executable, "-c", code])
+    try:
+        time.sleep(0.8)
+        start = time.monotonic()
+        with pytest.raises(pidga.ConfigError, match="--scheduler"):
+            distributed.dask_executor(f"tcp://127.0.0.1:{port}", timeout=3.0)
+        assert time.monotonic() - start < 15
+    finally:
+        server.kill()
+        server.wait(timeout=10)
+
+
+def test_scheduler_address_must_look_like_one(capsys):
+    from pidga.cli import main
+
+    assert main(["tune", "--generations", "1", "--scheduler", "not a url"]) == 2
+    err = capsys.readouterr().err
+    assert "not a scheduler address" in err and err.count("\n") == 1
+
+
+class _HangsAfter:
+    """An executor whose futures stop completing after ``good`` generations (a cluster that
+    went silent)."""
+
+    def __init__(self, good: int) -> None:
+        self.good, self.calls, self.inner = good, 0, ThreadPoolExecutor(1)
+
+    def submit(self, fn, *args):
+        self.calls += 1
+        return self.inner.submit(fn, *args) if self.calls <= 2 * self.good else Future()
+
+
+def test_stop_request_while_a_generation_hangs_stops_the_run(tmp_path):
+    run = Run(tmp_path / "run", handle_signals=False)
+    timer = threading.Timer(2.0, lambda: setattr(run.interrupts, "signal", signal.SIGINT))
+    timer.start()
+    start = time.monotonic()
+    result = tune(_preset(), _config(50), executor=_HangsAfter(2), chunks=2, run=run)
+    assert time.monotonic() - start < 10
+    assert result.interrupted and result.ga.generations == 2
+    resumed = tune(_preset(), _config(50), out=tmp_path / "run", resume=True)
+    straight = tune(_preset(), _config(50))
+    np.testing.assert_array_equal(resumed.best.gains.to_vector(), straight.best.gains.to_vector())
