@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import importlib
 from concurrent.futures import ThreadPoolExecutor
 
 import numpy as np
@@ -46,7 +47,7 @@ def test_dask_local_cluster_tuning_equals_serial():
         with distributed.Client(cluster) as client:
             spread = tune(preset, _config(preset, 3), executor=client.get_executor(pure=False), chunks=2)
             # Each worker built the UR5 model once, not once per chunk.
-            builds = client.run(lambda: __import__("pidga.tuning.distributed").tuning.distributed.builds_in_this_process())
+            builds = client.run(lambda: importlib.import_module("pidga.tuning.distributed").builds_in_this_process())
     np.testing.assert_array_equal(serial.gains.to_vector(), spread.gains.to_vector())
     assert set(builds.values()) == {1}
 
