@@ -18,7 +18,17 @@ MAX_LINES = 400
 
 #: Each subpackage's floor: a module may import its own layer and the floors below it, never
 #: a higher one nor another layer of the same floor (sim and optim are independent).
-LAYERS = {"model": 1, "control": 2, "sim": 3, "optim": 3, "outputs": 4, "tuning": 5, "deploy": 6, "cli": 7}
+LAYERS = {
+    "model": 1,
+    "control": 2,
+    "sim": 3,
+    "optim": 3,
+    "analysis": 4,
+    "outputs": 4,
+    "tuning": 5,
+    "deploy": 6,
+    "cli": 7,
+}
 #: Modules directly in ``pidga/``: the errors and the start-up guard (floor 0, importable from
 #: anywhere) and the package itself (above everything: nothing inside may import it).
 TOP_LEVEL = {"pidga.exceptions": 0, "pidga.startup": 0, "pidga": 8}

@@ -8,6 +8,7 @@ from typing import Any
 
 import numpy as np
 
+from pidga.cli.analyze import requirements_from
 from pidga.cli.options import Problem, option, parse_bounds, parse_int, parse_number
 from pidga.cli.scenario_options import SCENARIO_DEFAULTS, robust_config_from
 from pidga.exceptions import ConfigError
@@ -64,6 +65,9 @@ TUNE_DEFAULTS: dict[str, Any] = {
     "effort_weight": "0",
     "overshoot_weight": "0",
     "velocity_weight": "100",
+    "min_phase_margin": None,
+    "min_gain_margin": None,
+    "min_damping": None,
     "baseline": None,
     "baseline_from": None,
     "seed_population": False,
@@ -269,4 +273,5 @@ def tune_config_from(
         controller=problem.controller,
         seed=parse_int(option(args, "seed", defaults), "--seed"),
         robust=robust_config_from(args, problem),
+        requirements=requirements_from(args),
     )

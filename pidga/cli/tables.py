@@ -21,8 +21,9 @@ def _fmt(x: Any, col: str = "") -> str:
     return f"{x:.4g}"
 
 
-def format_rows(rows: Sequence[tuple[str, dict[str, Any]]], title: str) -> str:
-    """Per-joint metrics of several labelled gain sets, one table."""
+def format_rows(rows: Sequence[tuple[str, dict[str, Any]]], title: str, verdicts: dict[str, str] | None = None) -> str:
+    """Per-joint metrics of several labelled gain sets, one table; ``verdicts`` (by label: ok,
+    marginal, unstable) turn a gain set's closing "ok" into MARGINAL or UNSTABLE."""
     cols = (
         "ise", "iae", "overshoot", "rise_time", "settling_time", "steady_state_error", "peak_torque", "effort_limit",
         "peak_velocity", "velocity_limit",
@@ -47,6 +48,10 @@ def format_rows(rows: Sequence[tuple[str, dict[str, Any]]], title: str) -> str:
             lines.append(prefix + f"DIVERGED (stopped; ISE until then {_fmt(until)}, not a cost to compare)")
         else:
             loose = [name for name, entry in row["joints"].items() if entry.get("settled") is False]
-            state = "ok" if not loose else "NOT SETTLED: " + ", ".join(loose)
+            stable = (verdicts or {}).get(label, "ok")
+            states = ([] if stable == "ok" else [stable.upper()]) + (
+                ["NOT SETTLED: " + ", ".join(loose)] if loose else []
+            )
+            state = "; ".join(states) or "ok"
             lines.append(prefix + f"total ISE {_fmt(row['ise'])}   IAE {_fmt(row['iae'])}   {state}")
     return "\n".join(lines)

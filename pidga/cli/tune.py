@@ -16,7 +16,8 @@ from typing import Any
 
 import numpy as np
 
-from pidga.cli.codes import NOTHING_STABLE
+from pidga.cli.analyze import add_margin_options
+from pidga.cli.codes import NOT_SHIPPABLE, NOTHING_STABLE
 from pidga.cli.options import (
     PROBLEM_DEFAULTS,
     Problem,
@@ -30,7 +31,7 @@ from pidga.cli.options import (
 )
 from pidga.cli.scenario_options import add_scenario_options
 from pidga.cli.search import TUNE_DEFAULTS, add_ga_options, tune_config_from
-from pidga.cli.tables import format_rows
+from pidga.cli.tune_report import print_tune_report
 from pidga.exceptions import ConfigError
 from pidga.tuning.checkpoint import RUN_ONLY, load_checkpoint
 from pidga.tuning.run import Run
@@ -256,6 +257,13 @@ def run(args: argparse.Namespace, parser: argparse.ArgumentParser) -> int:
     if result.best.metrics.get("diverged"):
         print("pidga: error: no gain set stayed stable: the tuned gains diverged too", file=sys.stderr)
         return NOTHING_STABLE
+    # Gains that are unstable, or whose oscillation does not die out over the long horizon, fail
+    # the run; gains that only miss a margin are MARGINAL in the table and the warnings.
+    entry = (result.stability or {}).get("tuned")
+    if entry and (entry["linear"]["verdict"] == "unstable" or entry["growth"]["verdict"] != "ok"):
+        print(f"pidga: error: the tuned gains are {entry['verdict'].upper()} (results written; see the warnings)",
+              file=sys.stderr)  # fmt: skip
+        return NOT_SHIPPABLE
     return 0
 
 
@@ -345,53 +353,12 @@ def _write_exports(formats: list[str], result: Any, problem: Problem, out: Path)
     return [write_export(f, source, out / FILENAME[f], None, False, problem.sim.dt) for f in formats]
 
 
-def robust_summary(robust: dict[str, Any]) -> str:
-    """The scenarios' and held-out figures of a robust run, a few lines."""
-
-    def line(label: str, row: dict[str, Any]) -> str:
-        state = "feasible" if row["feasible"] else f"INFEASIBLE (violation {row['violation']:.3g})"
-        return (f"  {label:<12} nominal {row['nominal']:.4g}  mean {row['mean']:.4g}  worst {row['worst']:.4g}"
-                f"  -> {robust['aggregate']} {row.get('aggregate', row['worst']):.4g}  {state}")  # fmt: skip
-
-    lines = [f"scenarios ({len(robust['scenarios'])}), cost aggregated as {robust['aggregate']}:"]
-    lines += [line(label, row) for label, row in robust["summary"].items()]
-    held = robust.get("holdout")
-    if held:
-        lines.append(f"held-out check ({len(held['scenarios'])} fresh scenarios, seed {held['seed']}):")
-        lines += [line(label, held[label]) for label in robust["summary"]]
-    return "\n".join(lines)
-
-
-def print_tune_report(result: Any, problem: Problem, written: list[Path]) -> None:
-    rows = [("tuned", result.best.metrics)] + [(b.label, b.metrics) for b in result.baselines]
-    ga = result.ga
-    state = f"converged at generation {ga.converged_generation}" if ga.converged else f"stopped ({ga.stop_reason})"
-    print(
-        f"{problem.preset.robot.name}: {ga.generations} generations, {ga.evaluations} evaluations, "
-        f"{state}, {result.elapsed:.1f} s"
-    )
-    g = result.best.gains
-    print("tuned gains (Kp, Ki, Kd per joint):")
-    for j, name in enumerate(result.joint_names):
-        print(f"  {name}: {g.kp[0, j]:.6g}, {g.ki[0, j]:.6g}, {g.kd[0, j]:.6g}")
-    print("gains vector: " + ",".join(f"{x:.6g}" for x in g.to_vector()[0]))
-    print(format_rows(rows, "metrics on the task:"))
-    if result.robust is not None:
-        print(robust_summary(result.robust))
-    if result.baselines:
-        from pidga.outputs.report import verdict
-
-        base = result.baselines[0]
-        print(verdict({"metrics": result.best.metrics}, {"metrics": base.metrics}, base.label))
-    for path in written:
-        print(f"wrote {path}")
-
-
 def add_parser(sub: Any) -> None:
     p = sub.add_parser("tune", help="tune the gains with the GA and compare them with a baseline")
     add_problem_options(p)
     add_ga_options(p)
     add_scenario_options(p)
+    add_margin_options(p)
     add_output_options(p)
     p.add_argument("--resume", help="continue the interrupted run whose checkpoint is in this folder")
     from pidga.cli.view import add_view_options

@@ -36,7 +36,8 @@ def options_from_results(args: argparse.Namespace, path: str) -> dict[str, Any]:
     return data
 
 
-def _gains(args: argparse.Namespace, problem: Problem, data: dict[str, Any] | None) -> tuple[str, Any]:
+def gains_to_check(args: argparse.Namespace, problem: Problem, data: dict[str, Any] | None) -> tuple[str, Any]:
+    """The gains a check runs on: --gains-from, --gains, the run's tuned gains, or the baseline."""
     robot = problem.preset.robot
     if args.gains_from is not None:
         from pidga.deploy.importer import read_gains
@@ -84,7 +85,7 @@ def run(args: argparse.Namespace) -> int:
     if tolerance < 0:
         raise ConfigError("--tolerance", f"must be >= 0 (a fraction: 0.02 is 2 %), got {tolerance:g}")
     problem = resolve_problem(args)
-    label, gains = _gains(args, problem, data)
+    label, gains = gains_to_check(args, problem, data)
     result = verify(
         problem.preset.robot,
         gains,

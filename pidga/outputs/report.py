@@ -44,6 +44,7 @@ color:#1b1f24;padding:0 16px}h1{font-size:22px;margin:0 0 4px}h2{font-size:17px;
 border-bottom:1px solid #ddd;padding-bottom:3px}table{border-collapse:collapse;margin:6px 0 10px;font-size:13px}
 th,td{border:1px solid #ccc;padding:3px 7px;text-align:right}th{background:#f2f4f7}td.l,th.l{text-align:left}
 .verdict{background:#eef6ee;border-left:4px solid #3a8f3a;padding:8px 12px;margin:12px 0}
+.bad-verdict{background:#fdecee;border-left-color:#b00020}
 .warn{background:#fff6e5;border-left:4px solid #d08a00;padding:6px 12px;margin:4px 0}
 .bad{color:#b00020;font-weight:bold}figure{margin:14px 0}figure img{max-width:100%;border:1px solid #ddd}
 figcaption{color:#555;font-size:12px}code{background:#f2f4f7;padding:1px 4px;border-radius:3px}
@@ -69,29 +70,82 @@ def load(folder: str | Path) -> tuple[Path, dict[str, Any]]:
     return path.parent, data
 
 
-def verdict(tuned: dict[str, Any], base: dict[str, Any], label: str) -> str:
-    """One sentence: which gains win on ISE, and whether they overshoot more or settle later."""
+def verdict(tuned: dict[str, Any], base: dict[str, Any], label: str) -> tuple[str, bool]:
+    """One sentence with per-joint truth: which gains win on ISE, whether the tuned gains are
+    stable with margin (``tuned["stability"]``, when judged), which joints are not settled,
+    overshoot more or settle later than with the baseline. Returns ``(sentence, good)``:
+    ``good`` only when the tuned gains win and nothing of the above is wrong."""
     a, b = tuned["metrics"], base["metrics"]
     if a.get("diverged") or b.get("diverged"):
         who = "the tuned gains" if a.get("diverged") else label
-        return f"{who} diverged: compare nothing else."
+        return f"{who} diverged: compare nothing else.", False
     ise_a, ise_b = a["ise"], b["ise"]
     better = ise_a <= ise_b
     parts = [f"tuned gains {'beat' if better else 'lose to'} {label} on ISE ({ise_a:.4g} vs {ise_b:.4g})"]
+    bad = not better
+    stability = tuned.get("stability")
+    if stability and stability["verdict"] != "ok":
+        lin = stability["linear"]
+        parts.insert(0, f"the tuned gains are {stability['verdict'].upper()} (|z|max {lin['spectral_radius']:.4f}; "
+                     + "; ".join(lin["failures"][:3]) + ")")  # fmt: skip
+        bad = True
+    joints = list(a["joints"])
+    loose = [j for j in joints if a["joints"][j].get("settled") is False]
+    if loose:
+        parts.append(f"not settled: {', '.join(loose)}")
+        bad = True
 
-    def worst(row: dict[str, Any], key: str) -> float:
-        values = [j.get(key) for j in row["joints"].values()]
-        return max((math.inf if v is None else float(v)) for v in values) if values else math.nan
+    def value(row: dict[str, Any], j: str, key: str) -> float:
+        v = row["joints"][j].get(key)
+        return math.inf if v is None else float(v)
 
-    over_a, over_b = worst(a, "overshoot"), worst(b, "overshoot")
-    set_a, set_b = worst(a, "settling_time"), worst(b, "settling_time")
-    parts.append(
-        ("but overshoot more" if over_a > over_b else "and overshoot less")
-        + f" (worst joint {over_a:.3g} % vs {over_b:.3g} %)"
-    )
-    late = "settle later" if set_a > set_b else "settle sooner"
-    parts.append(f"and {late} ({_fmt(set_a, 3)} s vs {_fmt(set_b, 3)} s, slowest joint)")
-    return ", ".join(parts) + "."
+    worse = [j for j in joints if value(a, j, "overshoot") > value(b, j, "overshoot") + 1.0]
+    if worse:
+        pairs = [f"{j} ({_fmt(value(a, j, 'overshoot'), 3)} % vs {_fmt(value(b, j, 'overshoot'), 3)} %)" for j in worse]
+        parts.append("more overshoot on " + ", ".join(pairs))
+    later = [j for j in joints if value(a, j, "settling_time") > value(b, j, "settling_time")]
+    if later:
+        pairs = [f"{j} ({_fmt(value(a, j, 'settling_time'), 3)} s vs {_fmt(value(b, j, 'settling_time'), 3)} s)"
+                 for j in later]  # fmt: skip
+        parts.append("settles later on " + ", ".join(pairs))
+    if not worse and not later:
+        parts.append("no joint overshoots more or settles later")
+    return "; ".join(parts) + ".", not bad
+
+
+def _stability(stability: dict[str, Any]) -> str:
+    """Every gain set's verdict, poles and margins per joint (the loop broken at the joint's actuator)."""
+    parts = [
+        "<h2>Stability</h2><p>The closed loop linearized as it is simulated, at poses from the start to the "
+        "target; the margins of each joint's loop broken at its actuator, the other joints closed (the smallest "
+        "over the poses); and the torque oscillation over 4x the horizon (last second against the second after "
+        "the move: above 0.9 it is sustained, above 1 it grows).</p>"
+    ]
+    for label, entry in stability.items():
+        lin, growth = entry["linear"], entry["growth"]
+        cls = "" if entry["verdict"] == "ok" else " class=bad"
+        parts.append(
+            f"<p><b>{html.escape(label)}</b>: <span{cls}>{entry['verdict'].upper()}</span>; largest pole |z| "
+            f"{lin['spectral_radius']:.5f}, least damping ratio {lin['least_damping']:.3f} at "
+            f"{_fmt(lin['least_damped_hz'], 4)} Hz (mode of {html.escape(', '.join(lin['mode_joints']))})</p>"
+        )
+        req = lin["requirements"]
+        head = ("<tr><th class='l'>joint</th><th>phase margin [deg]</th><th>gain margin [dB]</th>"
+                "<th>delay margin [ms]</th><th>crossover [Hz]</th><th>oscillation last / first</th></tr>")  # fmt: skip
+        rows = []
+        for name, j in lin["joints"].items():
+            pm, gm, dm = j["phase_margin_deg"], j["gain_margin_db"], j["delay_margin_s"]
+            pm_bad = pm is not None and pm < req["min_phase_margin_deg"]
+            gm_bad = gm is not None and gm < req["min_gain_margin_db"]
+            ratio = growth["joints"][name]["ratio"]
+            rows.append(
+                f"<tr><td class='l'>{html.escape(name)}</td><td{' class=bad' if pm_bad else ''}>{_fmt(pm, 3)}</td>"
+                f"<td{' class=bad' if gm_bad else ''}>{_fmt(gm, 3)}</td>"
+                f"<td>{_fmt(None if dm is None else 1e3 * dm, 3)}</td><td>{_fmt(j['crossover_hz'], 3)}</td>"
+                f"<td{' class=bad' if ratio > 0.9 else ''}>{_fmt(ratio, 3)}</td></tr>"
+            )
+        parts.append(f"<table>{head}{''.join(rows)}</table>")
+    return "".join(parts)
 
 
 def _gains_table(entries: list[dict[str, Any]], joints: list[str]) -> str:
@@ -240,11 +294,10 @@ def render(out: Path, data: dict[str, Any]) -> str:
     title = f"pidga: {data.get('robot_name') or data.get('robot')}"
     sections = [f"<h1>{html.escape(title)}</h1>", _header(data)]
     if data.get("baselines"):
-        sections.append(
-            "<div class='verdict'>"
-            + html.escape(verdict(data["best"], data["baselines"][0], data["baselines"][0]["label"]))
-            + "</div>"
-        )
+        stability = data.get("stability") or {}
+        base = data["baselines"][0]
+        sentence, good = verdict({**data["best"], "stability": stability.get("tuned")}, base, base["label"])
+        sections.append(f"<div class='verdict{'' if good else ' bad-verdict'}'>" + html.escape(sentence) + "</div>")
     warnings = data.get("warnings") or []
     sections.append(
         "<h2>Warnings</h2>" + ("".join(f"<div class='warn'>{html.escape(w)}</div>" for w in warnings) or "<p>None.</p>")
@@ -257,6 +310,8 @@ def render(out: Path, data: dict[str, Any]) -> str:
             "<h2>The paper</h2><p>PID1 is the paper's hand-tuned baseline, 'paper GA' the gains its text "
             f"reports, 'tuned' what pidga finds with the paper's GA settings.</p><ul>{notes}</ul>"
         )
+    if data.get("stability"):
+        sections.append(_stability(data["stability"]))
     if data.get("robust"):
         sections.append(_robust(data["robust"]))
     sections += ["<h2>Figures</h2>", _figures(out)]

@@ -7,6 +7,7 @@ from typing import Any
 
 import numpy as np
 
+from pidga.analysis.stability import Requirements
 from pidga.control.controller import PIDConfig
 from pidga.exceptions import ConfigError, whole
 from pidga.optim.ga import GAConfig
@@ -33,6 +34,8 @@ class TuneConfig:
             start from known gains, reported as such); ``None``: a random first generation.
         robust: Tune over scenarios with constraints (:class:`pidga.tuning.robust.RobustConfig`);
             ``None``: the one task on the nominal model.
+        requirements: The stability margins the tuned gains are judged by
+            (:class:`pidga.analysis.stability.Requirements`).
     """
 
     lower: np.ndarray
@@ -45,9 +48,12 @@ class TuneConfig:
     seed: int | None = 0
     seed_population: np.ndarray | None = None
     robust: Any = None
+    requirements: Requirements = field(default_factory=Requirements)
 
     def __post_init__(self) -> None:
         whole(self, "seed", low=0, allow_none=True)
+        if not isinstance(self.requirements, Requirements):
+            raise ConfigError("requirements", f"must be a Requirements, got {type(self.requirements).__name__}")
         if self.seed_population is not None and self.optimizer is not None:
             raise ConfigError("seed_population", "only the GA takes a seed population (optimizer is not None)")
         try:

@@ -40,6 +40,8 @@ class TuneResult:
             (:mod:`pidga.tuning.diagnostics`).
         robust: With scenarios: the per-scenario table of every gain set, and the held-out check
             (:mod:`pidga.tuning.robust`), JSON-ready; else ``None``.
+        stability: Per gain set (by label), the verdict of the linearized loop and of the long
+            horizon (:func:`pidga.analysis.verdict.assess`), JSON-ready; ``None``: not judged.
     """
 
     best: Evaluation
@@ -53,6 +55,7 @@ class TuneResult:
     written: tuple[Path, ...] = ()
     warnings: tuple[str, ...] = ()
     robust: dict[str, Any] | None = None
+    stability: dict[str, Any] | None = None
 
     @property
     def gains(self) -> Gains:
@@ -90,6 +93,7 @@ def tune_result_dict(result: TuneResult) -> dict[str, Any]:
             "elapsed": result.elapsed,
             "warnings": list(result.warnings),
             "robust": result.robust,
+            "stability": result.stability,
             # The robust run's headline figures, also at the top level (the full table is in "robust").
             "scenarios": None if result.robust is None else result.robust["scenarios"],
             "scenario_costs": None

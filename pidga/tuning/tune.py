@@ -17,6 +17,7 @@ from pathlib import Path
 
 import numpy as np
 
+from pidga.analysis.verdict import assess, problems
 from pidga.control.controller import Gains
 from pidga.exceptions import ConfigError, WorkerError
 from pidga.model.robot import Robot
@@ -158,6 +159,10 @@ def tune(
     labels = ["tuned", *baselines]
     evaluated = evaluate(robot, task, Gains.stack([best_gains, *baselines.values()]), config, labels)
     notes = _diagnose(robot, task, config, history, evaluated) if opt.generation else []
+    stability = assess(robot, [(e.label, e.gains) for e in evaluated], task, config.controller, config.sim,
+                       config.requirements)  # fmt: skip
+    for label, entry in stability.items():
+        notes += problems(label, entry)
     robust = None
     if config.robust is not None and config.robust.active:
         from pidga.tuning.robust import run_report
@@ -178,6 +183,7 @@ def tune(
         optimizer=opt.name,
         warnings=tuple(notes),
         robust=robust,
+        stability=stability,
     )
     written = run.finish(result, opt, robot, config, task)
     return replace(result, written=tuple(written)) if written else result

@@ -109,15 +109,27 @@ def test_report_command_rebuilds_and_refuses_a_wrong_folder(paper_run, tmp_path,
     assert code == 2 and "no such file" in err and len(err.strip().splitlines()) == 1
 
 
-def test_verdict_says_what_wins_and_what_it_costs():
-    def row(ise, overshoot, settle):
-        return {"metrics": {"ise": ise, "diverged": False,
-                            "joints": {"j": {"overshoot": overshoot, "settling_time": settle}}}}  # fmt: skip
+def test_verdict_says_per_joint_what_wins_and_what_it_costs():
+    def row(ise, joints, settled=True):
+        per_joint = {name: {"overshoot": o, "settling_time": s, "settled": settled} for name, (o, s) in joints.items()}
+        return {"metrics": {"ise": ise, "diverged": False, "joints": per_joint}}
 
-    text = verdict(row(0.3, 16.0, 2.0), row(1.5, 0.3, 3.0), "PID1")
-    assert "beat PID1 on ISE" in text and "overshoot more" in text and "settle sooner" in text
-    text = verdict(row(0.3, 1.0, 4.0), row(1.5, 5.0, 3.0), "PID1")
-    assert "overshoot less" in text and "settle later" in text
+    # joint1 got worse while the worst joint got better: said by joint, not hidden in a maximum
+    # (a trade-off, said; the verdict stays good).
+    text, good = verdict(row(0.3, {"joint1": (14.4, 2.0), "joint2": (1.0, 1.0)}),
+                         row(1.5, {"joint1": (0.28, 3.0), "joint2": (15.6, 1.5)}), "PID1")  # fmt: skip
+    assert "beat PID1 on ISE" in text and "more overshoot on joint1 (14.4 % vs 0.28 %)" in text and good
+    text, good = verdict(row(0.3, {"j": (1.0, 2.0)}), row(1.5, {"j": (5.0, 3.0)}), "PID1")
+    assert "no joint overshoots more or settles later" in text and good
+    # A joint that never settles is named, never "settle sooner (- s vs - s)".
+    text, good = verdict(row(0.3, {"j": (1.0, None)}, settled=False), row(1.5, {"j": (5.0, None)}), "PID1")
+    assert "not settled: j" in text and "- s" not in text and not good
+    unstable = {
+        "verdict": "unstable",
+        "linear": {"spectral_radius": 1.01, "failures": ["unstable: a pole at |z| = 1.01"]},
+    }
+    text, good = verdict({**row(0.3, {"j": (1.0, 2.0)}), "stability": unstable}, row(1.5, {"j": (5.0, 3.0)}), "PID1")
+    assert text.startswith("the tuned gains are UNSTABLE") and not good
 
 
 def test_reproduce_report_has_the_papers_comparison(tmp_path, capsys):

@@ -63,8 +63,15 @@ def test_simulate_and_a_short_tune_report_velocities_without_a_traceback(name, c
         capsys, "tune", "--robot", name, "--duration", "0.2", "--generations", "1", "--population", "4",
         "--workers", "0", "--json",
     )  # fmt: skip
-    assert code in (0, 3), err
+    # One generation of four random gain sets from the search box: on many arms those gains
+    # are unstable at the 1 kHz loop, and the run says so (exit 4) rather than "ok".
+    assert code in (0, 3, 4), err
     data = json.loads(out)
+    tuned = data["stability"]["tuned"]
+    if code != 3:  # 3: the tuned gains diverged in the run itself
+        assert (code == 4) == (tuned["linear"]["verdict"] == "unstable" or tuned["growth"]["verdict"] != "ok"), err
+    if code == 4:
+        assert "tuned gains are UNSTABLE" in err or "tuned gains are MARGINAL" in err
     assert "peak_velocity" in next(iter(data["best"]["metrics"]["joints"].values()))
     assert isinstance(data["warnings"], list)
 

@@ -1,0 +1,61 @@
+"""What ``pidga tune`` prints when a run ends: the gains, the metrics table, the stability
+verdicts, the scenarios and a sentence that says what the tuned gains win and lose."""
+
+from __future__ import annotations
+
+from pathlib import Path
+from typing import Any
+
+from pidga.analysis.verdict import summary_lines
+from pidga.cli.options import Problem
+from pidga.cli.tables import format_rows
+
+
+def robust_summary(robust: dict[str, Any]) -> str:
+    """The scenarios' and held-out figures of a robust run, a few lines."""
+
+    def line(label: str, row: dict[str, Any]) -> str:
+        state = "feasible" if row["feasible"] else f"INFEASIBLE (violation {row['violation']:.3g})"
+        return (f"  {label:<12} nominal {row['nominal']:.4g}  mean {row['mean']:.4g}  worst {row['worst']:.4g}"
+                f"  -> {robust['aggregate']} {row.get('aggregate', row['worst']):.4g}  {state}")  # fmt: skip
+
+    lines = [f"scenarios ({len(robust['scenarios'])}), cost aggregated as {robust['aggregate']}:"]
+    lines += [line(label, row) for label, row in robust["summary"].items()]
+    held = robust.get("holdout")
+    if held:
+        lines.append(f"held-out check ({len(held['scenarios'])} fresh scenarios, seed {held['seed']}):")
+        lines += [line(label, held[label]) for label in robust["summary"]]
+    return "\n".join(lines)
+
+
+def print_tune_report(result: Any, problem: Problem, written: list[Path]) -> None:
+    rows = [("tuned", result.best.metrics)] + [(b.label, b.metrics) for b in result.baselines]
+    ga = result.ga
+    state = f"converged at generation {ga.converged_generation}" if ga.converged else f"stopped ({ga.stop_reason})"
+    print(
+        f"{problem.preset.robot.name}: {ga.generations} generations, {ga.evaluations} evaluations, "
+        f"{state}, {result.elapsed:.1f} s"
+    )
+    g = result.best.gains
+    print("tuned gains (Kp, Ki, Kd per joint):")
+    for j, name in enumerate(result.joint_names):
+        print(f"  {name}: {g.kp[0, j]:.6g}, {g.ki[0, j]:.6g}, {g.kd[0, j]:.6g}")
+    print("gains vector: " + ",".join(f"{x:.6g}" for x in g.to_vector()[0]))
+    verdicts = {k: v["verdict"] for k, v in (result.stability or {}).items()}
+    print(format_rows(rows, "metrics on the task:", verdicts))
+    if result.stability:
+        print("stability (the loop linearized at the task's poses; the run over 4x its horizon):")
+        for line in summary_lines(result.stability):
+            print("  " + line)
+    if result.robust is not None:
+        print(robust_summary(result.robust))
+    if result.baselines:
+        from pidga.outputs.report import verdict
+
+        base = result.baselines[0]
+        stab = result.stability or {}
+        sentence, _ = verdict({"metrics": result.best.metrics, "stability": stab.get("tuned")},
+                              {"metrics": base.metrics}, base.label)  # fmt: skip
+        print(sentence)
+    for path in written:
+        print(f"wrote {path}")
