@@ -131,41 +131,42 @@ def check_growth(
                 for label in labels]  # fmt: skip
     res = simulate(robot, gains, longer, controller, sim)
     assert res.tau is not None
-    t = res.t
-    window = min(WINDOW, longer.duration / 4.0)
-    start = move_end(task)
+    return [
+        growth_of(res.t, res.tau[b], move_end(task), labels[b], robot.joint_names, bool(res.diverged[b]))
+        for b in range(gains.batch)
+    ]
+
+
+def growth_of(
+    t: np.ndarray, tau: np.ndarray, start: float, label: str, joint_names: tuple[str, ...], diverged: bool
+) -> Growth:
+    """The check on one recorded long run: times ``t (T,)``, torques ``tau (T, n)``, the move
+    ending at ``start`` [s] (any engine's run: pidga's or MuJoCo's)."""
+    window = min(WINDOW, float(t[-1]) / 4.0)
     first = (t >= start) & (t <= start + window)
     last = t >= t[-1] - window
-    out = []
-    for b in range(gains.batch):
-        tau = res.tau[b]
-        hold = np.median(tau[last], axis=0)
-        amp_first = np.max(np.abs(tau[first] - hold), axis=0)
-        amp_last = np.max(np.abs(tau[last] - hold), axis=0)
-        scale = np.maximum(np.max(np.abs(tau), axis=0), 1e-3)
-        still_first = amp_first < FLOOR * scale
-        still_last = amp_last < FLOOR * scale
-        with np.errstate(divide="ignore", invalid="ignore"):
-            ratio = np.where(still_last, 0.0, amp_last / np.where(still_first, FLOOR * scale, amp_first))
-        diverged = bool(res.diverged[b])
-        grew = ratio > 1.0
-        slow = ratio > MARGINAL_RATIO
-        verdict = "unstable" if diverged or grew.any() else ("marginal" if slow.any() else "ok")
-        order = np.argsort(-ratio)
-        failing = tuple(robot.joint_names[j] for j in order if (grew | slow)[j])
-        out.append(
-            Growth(
-                label=labels[b],
-                horizon=float(longer.duration),
-                window=float(window),
-                first=amp_first,
-                last=amp_last,
-                ratio=ratio,
-                peak_first=np.max(np.abs(tau[first]), axis=0),
-                peak_last=np.max(np.abs(tau[last]), axis=0),
-                diverged=diverged,
-                verdict=verdict,
-                joints=failing,
-            )
-        )
-    return out
+    hold = np.median(tau[last], axis=0)
+    amp_first = np.max(np.abs(tau[first] - hold), axis=0)
+    amp_last = np.max(np.abs(tau[last] - hold), axis=0)
+    scale = np.maximum(np.max(np.abs(tau), axis=0), 1e-3)
+    still_first = amp_first < FLOOR * scale
+    still_last = amp_last < FLOOR * scale
+    with np.errstate(divide="ignore", invalid="ignore"):
+        ratio = np.where(still_last, 0.0, amp_last / np.where(still_first, FLOOR * scale, amp_first))
+    grew = ratio > 1.0
+    slow = ratio > MARGINAL_RATIO
+    verdict = "unstable" if diverged or grew.any() else ("marginal" if slow.any() else "ok")
+    order = np.argsort(-ratio)
+    return Growth(
+        label=label,
+        horizon=float(t[-1]),
+        window=float(window),
+        first=amp_first,
+        last=amp_last,
+        ratio=ratio,
+        peak_first=np.max(np.abs(tau[first]), axis=0),
+        peak_last=np.max(np.abs(tau[last]), axis=0),
+        diverged=diverged,
+        verdict=verdict,
+        joints=tuple(joint_names[j] for j in order if (grew | slow)[j]),
+    )

@@ -166,29 +166,39 @@ def joint_margins(loop: LinearLoop, j: int) -> JointMargins:
         wc = w
         others = np.delete(delays, best)
         dm = min([math.radians(pm) / w if pm > 0 else 0.0] + others.tolist())
-    # Phase crossovers: Im L = 0 with Re L < 0 (the phase at -180 degrees).
+    # Phase crossovers: Im L = 0 with Re L < 0 (the phase at -180 degrees); a discrete loop's L
+    # is real at the Nyquist frequency, a crossover there when negative. Those above the first
+    # gain crossover set the (upper) gain margin, negative when the loop is past it; those below
+    # it, where the loop gain is high, a lower one.
     gm, gm_low, wp = math.inf, None, None
     im = L.imag
     ks = np.flatnonzero((np.sign(im[:-1]) != np.sign(im[1:])) & (L.real[:-1] < 0))
-    if ks.size:
-        rough_w = located(im, ks)
-        values = _response(loop, A, B, C, rough_w)
-        db = -20.0 * np.log10(np.maximum(np.abs(values), 1e-300))
-        neg = values.real < 0
-        upper = np.flatnonzero(neg & (db > 0))
-        lower = np.flatnonzero(neg & (db <= 0))
-        if upper.size:
-            k = int(upper[np.argmin(db[upper])])
-            w = _refine(lambda x: at(x).imag, omega[ks[k]], omega[ks[k] + 1])
-            gm, wp = -20.0 * math.log10(abs(at(w))), w
-        if lower.size:
-            k = int(lower[np.argmax(db[lower])])
-            w = _refine(lambda x: at(x).imag, omega[ks[k]], omega[ks[k] + 1])
-            gm_low = -20.0 * math.log10(abs(at(w)))
-    if loop.period and L[-1].real < 0 and abs(L[-1].imag) < 1e-9 * max(abs(L[-1]), 1.0):
-        db_n = -20.0 * math.log10(abs(L[-1]))  # a crossing exactly at the Nyquist frequency
-        if 0 < db_n < gm:
-            gm, wp = db_n, float(omega[-1])
+    found = [(float(w), ks[i]) for i, w in enumerate(located(im, ks))] if ks.size else []
+    nyquist = bool(loop.period) and L[-1].real < 0
+    if nyquist:
+        found = [(w, k) for w, k in found if k < len(omega) - 2] + [(float(omega[-1]), -1)]
+    first_wc = (
+        float(omega[ks_gain[0]])
+        if (ks_gain := np.flatnonzero(np.sign(logmag[:-1]) != np.sign(logmag[1:]))).size
+        else None
+    )
+    best_up: tuple[float, float, int] | None = None
+    for w, k in found:
+        value = L[-1] if k == -1 else complex(_response(loop, A, B, C, np.array([w]))[0])
+        if value.real >= 0:
+            continue
+        db = -20.0 * math.log10(max(abs(value), 1e-300))
+        if first_wc is None or w >= first_wc:
+            if best_up is None or db < best_up[0]:
+                best_up = (db, w, k)
+        elif db <= 0 and (gm_low is None or db > gm_low):
+            gm_low = db
+    if best_up is not None:
+        db, w, k = best_up
+        if k != -1:
+            w = _refine(lambda x: at(x).imag, omega[k], omega[k + 1])
+            db = -20.0 * math.log10(max(abs(at(w)), 1e-300))
+        gm, wp = db, w
     return JointMargins(
         gain_margin_db=gm,
         gain_margin_low_db=gm_low,

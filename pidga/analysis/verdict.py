@@ -90,4 +90,5 @@ def problems(label: str, entry: dict[str, Any]) -> list[str]:
             f"torque oscillation {what} over {growth['horizon']:g} s ({worst}: last second {ratio:.2f}x the "
             f"second after the move)"
         )
-    return [f"{label} gains are {entry['verdict'].upper()}: " + "; ".join(out)]
+    who = label if label.endswith("gains") else f"{label} gains"
+    return [f"{who} are {entry['verdict'].upper()}: " + "; ".join(out)]

@@ -7,7 +7,10 @@ import json
 import sys
 from typing import Any
 
-from pidga.cli.codes import NOTHING_STABLE
+from pidga.analysis.verdict import assess, problems
+from pidga.cli.analyze import add_margin_options, requirements_from
+from pidga.cli.analyze import table as stability_table
+from pidga.cli.codes import NOT_SHIPPABLE, NOTHING_STABLE
 from pidga.cli.options import add_problem_options, parse_gains, resolve_problem
 from pidga.cli.scenario_options import add_scenario_options, robust_config_from
 from pidga.cli.tables import format_table
@@ -25,6 +28,9 @@ def run(args: argparse.Namespace) -> int:
     metrics = compute_metrics(result)
     label = "baseline " + problem.preset.baseline_label if args.gains is None else "given gains"
     notes = run_warnings(label, metrics.row(0), result.step)
+    stability = assess(robot, [(label, gains)], problem.task, problem.controller, problem.sim, requirements_from(args))
+    entry = stability[label]
+    notes += problems(label, entry)
     if args.json:
         row = metrics.row(0)
         out = {
@@ -37,10 +43,12 @@ def run(args: argparse.Namespace) -> int:
             "metrics": row["joints"],
             "task": task_dict(problem.task, problem.sim),
             "warnings": notes,
+            "stability": entry,
         }
         print(json.dumps(jsonable(out), indent=2))
     else:
         print(format_table(metrics, 0, f"{robot.name}: {label}; {problem.task.describe()} at dt={problem.sim.dt:g} s"))
+        print(stability_table(entry))
     robust = robust_config_from(args, problem)
     if robust is not None:
         table = scenarios_of(problem, robust, gains, label)
@@ -50,7 +58,10 @@ def run(args: argparse.Namespace) -> int:
             print(scenario_text(table, label))
     for note in notes:
         print(f"pidga: warning: {note}", file=sys.stderr)
-    return NOTHING_STABLE if result.diverged[0] else 0
+    if result.diverged[0]:
+        return NOTHING_STABLE
+    # Unstable, or an oscillation that does not die out over 4x the horizon: as `pidga tune`.
+    return NOT_SHIPPABLE if entry["linear"]["verdict"] == "unstable" or entry["growth"]["verdict"] != "ok" else 0
 
 
 def scenarios_of(problem: Any, robust: Any, gains: Any, label: str) -> dict[str, Any]:
@@ -82,6 +93,7 @@ def add_parser(sub: Any) -> None:
     p = sub.add_parser("simulate", help="simulate one gain set and print its metrics")
     add_problem_options(p)
     add_scenario_options(p)
+    add_margin_options(p)
     p.add_argument("--gains", help="Kp1,Ki1,Kd1,Kp2,Ki2,Kd2,... (default: the preset's baseline, PID1 for the paper)")
     p.add_argument("--json", action="store_true", help="print one JSON object instead of a table")
     p.set_defaults(func=run)

@@ -1,7 +1,9 @@
 """``pidga verify``: run the same task with the same gains and law in MuJoCo, and compare.
 
-Exit code 0 when the two engines agree on ISE within ``--tolerance``, 1 when they do not, 2 for
-a user mistake. With ``--results DIR`` the robot, task and controller options of that run are
+Exit code 0 when the two engines agree on ISE within ``--tolerance``, the engine's run over four
+times the horizon neither grows nor sustains an oscillation and the gains meet the margins
+(``--min-phase-margin``, ...); 1 when any of that fails (each reason said); 2 for a user mistake.
+With ``--results DIR`` the robot, task and controller options of that run are
 used (any given on the command line win) and its tuned gains are checked.
 """
 
@@ -72,12 +74,20 @@ def report(v: Any, label: str, robot: str) -> str:
     check = ", ".join(f"{k} {x:.1e}" for k, x in v.model_check.items())
     rows.append(f"models at the start pose (largest relative difference): {check}")
     rows += [f"note: {n}" for n in v.notes]
-    verdict = "PASS" if v.ok else "FAIL"
-    rows.append(f"{verdict}: ISE differs by {100 * v.rel_diff:.3f} % (tolerance {100 * v.tolerance:g} %)")
+    if v.growth is not None:
+        rows.append(f"over {v.growth['horizon']:g} s in {v.engine}: torque oscillation {v.growth['verdict']}")
+    if v.stability is not None:
+        s = v.stability
+        rows.append(f"pidga's linear analysis: {s['verdict']} (|z|max {s['spectral_radius']:.5f})")
+    if v.ok:
+        rows.append(f"PASS: ISE differs by {100 * v.rel_diff:.3f} % (tolerance {100 * v.tolerance:g} %)")
+    else:
+        rows += [f"FAIL: {f}" for f in v.failures]
     return "\n".join(rows)
 
 
 def run(args: argparse.Namespace) -> int:
+    from pidga.cli.analyze import requirements_from
     from pidga.deploy.verify import DEFAULT_TOLERANCE, verify
 
     data = options_from_results(args, args.results) if args.results is not None else None
@@ -94,6 +104,7 @@ def run(args: argparse.Namespace) -> int:
         problem.sim,
         engine=args.engine,
         tolerance=tolerance,
+        requirements=requirements_from(args),
     )
     if args.json:
         print(json.dumps(jsonable({"gains": label, **result.as_dict()}), indent=2))
@@ -111,5 +122,8 @@ def add_parser(sub: Any) -> None:
     g.add_argument("--gains-from", help="gains from a ros2_control YAML or MJCF file, matched by joint name")
     g.add_argument("--tolerance", help="pass when the ISEs differ by at most this fraction (default 0.02)")
     g.add_argument("--json", action="store_true", help="print one JSON object")
+    from pidga.cli.analyze import add_margin_options
+
+    add_margin_options(p)
     add_problem_options(p)
     p.set_defaults(func=run)

@@ -23,6 +23,8 @@ from typing import Any
 
 import numpy as np
 
+from pidga.analysis.growth import growth_of, long_task, move_end
+from pidga.analysis.stability import Requirements, analyze
 from pidga.control import controller as control
 from pidga.control.controller import Gains, PIDConfig
 from pidga.deploy.mjcf import actuator_xml, dynamics_urdf, import_mujoco
@@ -56,6 +58,10 @@ class Verification:
             the two models at the start pose (equal models give about 1e-15).
         notes: How the engine was set to pidga's physics, and what still differs.
         pidga_result, engine_result: Both runs' trajectories (for plots).
+        growth: The engine's run over :data:`pidga.analysis.growth.HORIZON_FACTOR` times the
+            horizon, checked for a growing or sustained oscillation (JSON-ready), or ``None``.
+        stability: pidga's linear analysis of the gains (poles, margins) against
+            ``requirements`` (JSON-ready), or ``None``.
     """
 
     engine: str
@@ -69,11 +75,36 @@ class Verification:
     notes: tuple[str, ...]
     pidga_result: SimResult
     engine_result: SimResult
+    growth: dict[str, Any] | None = None
+    stability: dict[str, Any] | None = None
+
+    @property
+    def agree(self) -> bool:
+        """Both runs agree on ISE within the tolerance."""
+        return math.isfinite(self.rel_diff) and self.rel_diff <= self.tolerance
 
     @property
     def ok(self) -> bool:
-        """Both runs agree on ISE within the tolerance."""
-        return math.isfinite(self.rel_diff) and self.rel_diff <= self.tolerance
+        """The engines agree, the engine's long run does not grow or sustain an oscillation, and
+        the gains meet the margins asked for."""
+        grows = self.growth is not None and self.growth["verdict"] != "ok"
+        marginal = self.stability is not None and self.stability["verdict"] != "ok"
+        return self.agree and not grows and not marginal
+
+    @property
+    def failures(self) -> list[str]:
+        """Why it fails, one line each (empty when ``ok``)."""
+        out = []
+        if not self.agree:
+            out.append(f"ISE differs by {100 * self.rel_diff:.3f} % (tolerance {100 * self.tolerance:g} %)")
+        if self.growth is not None and self.growth["verdict"] != "ok":
+            g = self.growth
+            what = "diverged" if g["diverged"] else ("grows" if g["verdict"] == "unstable" else "is sustained")
+            out.append(f"over {g['horizon']:g} s in {self.engine} the torque oscillation {what}"
+                       + (f" ({', '.join(g['failing'])})" if g["failing"] else ""))  # fmt: skip
+        if self.stability is not None and self.stability["verdict"] != "ok":
+            out += [f"margins: {f}" for f in self.stability["failures"]]
+        return out
 
     def as_dict(self) -> dict[str, Any]:
         """JSON-ready summary (``pidga_ise``, ``engine_ise``, ``rel_diff``, ``ok``, per joint)."""
@@ -85,6 +116,10 @@ class Verification:
             "rel_diff": self.rel_diff,
             "tolerance": self.tolerance,
             "ok": self.ok,
+            "agree": self.agree,
+            "failures": self.failures,
+            "growth": self.growth,
+            "stability": self.stability,
             "joints": {
                 name: {key: {"pidga": self.pidga[key][j], "engine": self.other[key][j]} for key in COMPARED}
                 for j, name in enumerate(self.joint_names)
@@ -103,6 +138,8 @@ def verify(
     *,
     engine: str = "mujoco",
     tolerance: float = DEFAULT_TOLERANCE,
+    requirements: Requirements | None = None,
+    long_horizon: bool = True,
 ) -> Verification:
     """Run one gain set in pidga and in ``engine`` and compare.
 
@@ -130,9 +167,20 @@ def verify(
     notes += more
     a, b = _summary(compute_metrics(ours), ours), _summary(compute_metrics(theirs), theirs)
     rel = abs(b["ise_total"] - a["ise_total"]) / abs(a["ise_total"]) if a["ise_total"] else math.inf
+    growth = stability = None
+    if long_horizon:
+        # The same gains in the engine for longer: a loop on its stability boundary settles
+        # over the tuned horizon and then grows.
+        longer, _, _ = _run_mujoco(robot, gains, long_task(task), controller, sim)
+        assert longer.tau is not None
+        grown = growth_of(longer.t, longer.tau[0], move_end(task), "gains", robot.joint_names,
+                          bool(longer.diverged[0]))  # fmt: skip
+        growth = grown.as_dict(robot.joint_names)
+        stability = analyze(robot, gains, task, controller, sim, requirements, label="gains").as_dict()
     return Verification(
-        engine, controller.law, robot.joint_names, a, b, rel, tolerance, model_check, tuple(notes), ours, theirs
-    )
+        engine, controller.law, robot.joint_names, a, b, rel, tolerance, model_check, tuple(notes), ours, theirs,
+        growth, stability,
+    )  # fmt: skip
 
 
 def _summary(m: Metrics, result: SimResult) -> dict[str, Any]:
