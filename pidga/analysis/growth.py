@@ -59,7 +59,8 @@ class Growth:
         diverged: The long run diverged.
         verdict: ``"ok"``, ``"marginal"`` or ``"unstable"`` (``"ok"`` too when not checked).
         joints: The joints that fail, worst first.
-        checked: False where the long run was too long to record (:data:`MAX_RECORDED`).
+        checked: False where the long run was too long to record (:data:`MAX_RECORDED`) or the
+            reference is periodic.
     """
 
     label: str
@@ -97,16 +98,24 @@ class Growth:
         }
 
 
-def move_end(task: Task) -> float:
-    """When the reference stops moving [s] (0 for a setpoint)."""
+def move_end(task: Task) -> float | None:
+    """When the reference stops moving [s]: 0 for a setpoint, the end of a quintic move or of a
+    sampled trajectory; ``None`` for a periodic reference (it never stops)."""
     ref = task.reference
-    end = float(getattr(ref, "start_time", 0.0)) + float(getattr(ref, "move_time", 0.0))
-    return min(end, task.duration)
+    if hasattr(ref, "move_time"):
+        return float(getattr(ref, "start_time", 0.0)) + float(ref.move_time)
+    if hasattr(ref, "times"):
+        return float(ref.times[-1])
+    if hasattr(ref, "amplitude"):
+        return None
+    return 0.0
 
 
 def long_task(task: Task, factor: float = HORIZON_FACTOR) -> Task:
-    """The task over ``factor`` times its horizon (the reference holds its target after its end)."""
-    return replace(task, duration=factor * task.duration)
+    """The task over ``factor`` times its horizon, and at least until three windows after the
+    move ends (the reference holds its target after its end)."""
+    end = move_end(task)
+    return replace(task, duration=max(factor * task.duration, (end or 0.0) + 3 * WINDOW))
 
 
 def check_growth(
@@ -125,14 +134,16 @@ def check_growth(
     steps = int(round(longer.duration / sim.dt))
     longer = replace(longer, duration=steps * sim.dt)
     labels = labels or [f"#{i}" for i in range(gains.batch)]
-    if (steps + 1) * robot.n * gains.batch > MAX_RECORDED:
+    start = move_end(task)
+    # A periodic reference never stops: its torque oscillates by design, nothing to compare.
+    if start is None or (steps + 1) * robot.n * gains.batch > MAX_RECORDED:
         zero = np.zeros(robot.n)
         return [Growth(label, float(longer.duration), 0.0, zero, zero, zero, zero, zero, False, "ok", (), False)
                 for label in labels]  # fmt: skip
     res = simulate(robot, gains, longer, controller, sim)
     assert res.tau is not None
     return [
-        growth_of(res.t, res.tau[b], move_end(task), labels[b], robot.joint_names, bool(res.diverged[b]))
+        growth_of(res.t, res.tau[b], start, labels[b], robot.joint_names, bool(res.diverged[b]))
         for b in range(gains.batch)
     ]
 

@@ -14,32 +14,10 @@ import json
 import math
 from typing import Any
 
-from pidga.cli.options import add_problem_options, parse_number, resolve_problem
+from pidga.cli.margin_options import add_margin_options, requirements_from
+from pidga.cli.options import add_problem_options, resolve_problem
 from pidga.cli.verify import gains_to_check, options_from_results
-from pidga.exceptions import ConfigError
 from pidga.outputs.results import jsonable
-
-
-def add_margin_options(p: argparse.ArgumentParser) -> None:
-    """The stability requirements, shared by ``analyze`` and ``tune``."""
-    g = p.add_argument_group("stability margins (every joint's loop, at every analysed pose)")
-    g.add_argument("--min-phase-margin", help="phase margin at least this [deg] (default 45)")
-    g.add_argument("--min-gain-margin", help="upper gain margin at least this [dB] (default 6)")
-    g.add_argument("--min-damping", help="damping ratio of every closed-loop pole at least this (default 0)")
-
-
-def requirements_from(args: argparse.Namespace) -> Any:
-    """The margins asked for (the defaults of :class:`pidga.analysis.stability.Requirements`)."""
-    from pidga.analysis.stability import Requirements
-
-    given = {k: getattr(args, k, None) for k in ("min_phase_margin", "min_gain_margin", "min_damping")}
-    values: dict[str, Any] = {
-        k: parse_number(str(v), "--" + k.replace("_", "-")) for k, v in given.items() if v is not None
-    }
-    try:
-        return Requirements(**values)
-    except ConfigError as exc:
-        raise ConfigError("--" + exc.field.replace("_", "-"), exc.problem) from None
 
 
 def _fmt(x: float | None, digits: int = 3) -> str:

@@ -8,7 +8,7 @@ from typing import Any
 
 import numpy as np
 
-from pidga.cli.analyze import requirements_from
+from pidga.cli.margin_options import requirements_from
 from pidga.cli.options import Problem, option, parse_bounds, parse_int, parse_number
 from pidga.cli.scenario_options import SCENARIO_DEFAULTS, robust_config_from
 from pidga.exceptions import ConfigError

@@ -8,9 +8,9 @@ import sys
 from typing import Any
 
 from pidga.analysis.verdict import assess, problems
-from pidga.cli.analyze import add_margin_options, requirements_from
 from pidga.cli.analyze import table as stability_table
 from pidga.cli.codes import NOT_SHIPPABLE, NOTHING_STABLE
+from pidga.cli.margin_options import add_margin_options, requirements_from
 from pidga.cli.options import add_problem_options, parse_gains, resolve_problem
 from pidga.cli.scenario_options import add_scenario_options, robust_config_from
 from pidga.cli.tables import format_table

@@ -16,8 +16,8 @@ from typing import Any
 
 import numpy as np
 
-from pidga.cli.analyze import add_margin_options
 from pidga.cli.codes import NOT_SHIPPABLE, NOTHING_STABLE
+from pidga.cli.margin_options import add_margin_options
 from pidga.cli.options import (
     PROBLEM_DEFAULTS,
     Problem,

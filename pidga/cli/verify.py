@@ -87,7 +87,7 @@ def report(v: Any, label: str, robot: str) -> str:
 
 
 def run(args: argparse.Namespace) -> int:
-    from pidga.cli.analyze import requirements_from
+    from pidga.cli.margin_options import requirements_from
     from pidga.deploy.verify import DEFAULT_TOLERANCE, verify
 
     data = options_from_results(args, args.results) if args.results is not None else None
@@ -122,7 +122,7 @@ def add_parser(sub: Any) -> None:
     g.add_argument("--gains-from", help="gains from a ros2_control YAML or MJCF file, matched by joint name")
     g.add_argument("--tolerance", help="pass when the ISEs differ by at most this fraction (default 0.02)")
     g.add_argument("--json", action="store_true", help="print one JSON object")
-    from pidga.cli.analyze import add_margin_options
+    from pidga.cli.margin_options import add_margin_options
 
     add_margin_options(p)
     add_problem_options(p)

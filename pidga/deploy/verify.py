@@ -168,14 +168,15 @@ def verify(
     a, b = _summary(compute_metrics(ours), ours), _summary(compute_metrics(theirs), theirs)
     rel = abs(b["ise_total"] - a["ise_total"]) / abs(a["ise_total"]) if a["ise_total"] else math.inf
     growth = stability = None
-    if long_horizon:
+    if long_horizon and move_end(task) is not None:
         # The same gains in the engine for longer: a loop on its stability boundary settles
         # over the tuned horizon and then grows.
         longer, _, _ = _run_mujoco(robot, gains, long_task(task), controller, sim)
         assert longer.tau is not None
-        grown = growth_of(longer.t, longer.tau[0], move_end(task), "gains", robot.joint_names,
+        grown = growth_of(longer.t, longer.tau[0], move_end(task) or 0.0, "gains", robot.joint_names,
                           bool(longer.diverged[0]))  # fmt: skip
         growth = grown.as_dict(robot.joint_names)
+    if long_horizon:
         stability = analyze(robot, gains, task, controller, sim, requirements, label="gains").as_dict()
     return Verification(
         engine, controller.law, robot.joint_names, a, b, rel, tolerance, model_check, tuple(notes), ours, theirs,

@@ -131,7 +131,9 @@ def test_wild_gains_are_flagged_and_never_look_better(arm, capsys):
     code, out, err = run(capsys, "simulate", "--gains=-100,0,0,-100,0,0", "--json")
     data = json.loads(out)
     assert code == 3 and data["diverged"] is True and data["ise"] is None  # 3: nothing stayed stable
-    assert "diverged" in err and data["warnings"] == [err.split("pidga: warning: ")[1].strip()]
+    notes = [line.strip() for line in err.split("pidga: warning: ")[1:]]
+    assert "diverged" in err and data["warnings"] == notes
+    assert "diverged" in notes[0] and "given gains are UNSTABLE" in notes[1]
     res = pidga.simulate(arm, pidga.Gains.from_vector([-100, 0, 0, -100, 0, 0]), pidga.paper_task())
     assert res.diverged[0] and np.abs(res.q).max() <= 3 * 2 * np.pi + 1.0  # stopped near its limits
     first = pidga.simulate(

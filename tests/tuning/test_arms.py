@@ -54,8 +54,14 @@ def test_default_task_respects_position_velocity_and_acceleration_limits(name):
 @pytest.mark.parametrize("name", ARMS)
 def test_simulate_and_a_short_tune_report_velocities_without_a_traceback(name, capsys):
     code, out, err = run(capsys, "simulate", "--robot", name, "--duration", "0.3", "--json")
-    assert code in (0, 3), err
+    # 4: the default gains are unstable at the default step on some arms (z1, talos_arm, tiago:
+    # a wrist mode near the Nyquist frequency), or drift over the long horizon (bravo7's joint2
+    # cannot hold gravity): said, with the reason, rather than "ok".
+    assert code in (0, 3, 4), err
     data = json.loads(out)
+    if code != 3:
+        stab = data["stability"]
+        assert (code == 4) == (stab["linear"]["verdict"] == "unstable" or stab["growth"]["verdict"] != "ok"), err
     joint = next(iter(data["metrics"].values()))
     assert {"peak_velocity", "velocity_limit", "velocity_ratio", "effort_limit"} <= set(joint)
     assert isinstance(data["warnings"], list) and "Traceback" not in err
