@@ -38,6 +38,7 @@ def run(args: argparse.Namespace) -> int:
             "joint_names": list(robot.joint_names),
             "gains": {k: v[0] for k, v in gains.as_dict().items()},
             "ise": row["ise"],
+            "ise_until_divergence": row.get("ise_until_divergence"),
             "diverged": row["diverged"],
             "diverged_time": float(result.diverged_time[0]) if result.diverged[0] else None,
             "metrics": row["joints"],

@@ -107,6 +107,11 @@ class Robot:
     _q_simple: tuple[np.ndarray, np.ndarray] = field(default=(np.zeros(0, int), np.zeros(0, int)), repr=False)
     _q_cont: tuple[np.ndarray, np.ndarray] = field(default=(np.zeros(0, int), np.zeros(0, int)), repr=False)
 
+    def __repr__(self) -> str:
+        # One line: the URDF text and the models are kept, not printed (they ran to 17 KB).
+        joints = ", ".join(self.joint_names)
+        return f"Robot(name={self.name!r}, joints=[{joints}], source={self.source!r})"
+
     @property
     def n(self) -> int:
         """Number of controlled joints."""

@@ -29,7 +29,10 @@ def run_warnings(label: str, row: dict[str, Any], steps: Sequence[float] | np.nd
     """Warnings about one gain set from its :meth:`pidga.sim.metrics.Metrics.row` and each joint's
     move ``steps`` (final reference minus start)."""
     if row.get("diverged"):
-        return [f"{label} gains diverged: the closed loop is unstable (see its ise_until_divergence)"]
+        who = label if label.endswith("gains") else f"{label} gains"
+        until = row.get("ise_until_divergence")
+        since = "" if until is None else f"; ISE until then {until:.4g} (ise_until_divergence), not a cost to compare"
+        return [f"{who} diverged: the closed loop is unstable{since}"]
     out = []
     for (name, m), step in zip(row["joints"].items(), steps, strict=True):
         error = m.get("steady_state_error")

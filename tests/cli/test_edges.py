@@ -134,6 +134,8 @@ def test_wild_gains_are_flagged_and_never_look_better(arm, capsys):
     notes = [line.strip() for line in err.split("pidga: warning: ")[1:]]
     assert "diverged" in err and data["warnings"] == notes
     assert "diverged" in notes[0] and "given gains are UNSTABLE" in notes[1]
+    # Said once ("given gains", not "given gains gains"), with the key the JSON really has.
+    assert "gains gains" not in err and "ise_until_divergence" in notes[0] and "ise_until_divergence" in data
     res = pidga.simulate(arm, pidga.Gains.from_vector([-100, 0, 0, -100, 0, 0]), pidga.paper_task())
     assert res.diverged[0] and np.abs(res.q).max() <= 3 * 2 * np.pi + 1.0  # stopped near its limits
     first = pidga.simulate(

@@ -109,3 +109,9 @@ def test_example_robot_data_loader_giving_another_robot_is_caught():
     ur5 = pidga.load_robot("ur5")
     assert ur3.name == "ur3" and ur3.source == "ur3"
     assert not np.allclose(ur3.mass_matrix(ur3.home), ur5.mass_matrix(ur5.home))
+
+
+def test_repr_is_one_line_with_name_joints_and_source(ur5):
+    text = repr(ur5)
+    assert "\n" not in text and len(text) < 300
+    assert text.startswith("Robot(name='ur5'") and "shoulder_pan_joint" in text and "source='ur5'" in text
