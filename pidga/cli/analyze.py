@@ -16,7 +16,7 @@ from typing import Any
 
 from pidga.cli.margin_options import add_margin_options, requirements_from
 from pidga.cli.options import add_problem_options, resolve_problem
-from pidga.cli.verify import gains_to_check, options_from_results
+from pidga.cli.verify import add_gain_source_options, gains_to_check, options_from_results
 from pidga.outputs.results import jsonable
 
 
@@ -65,11 +65,7 @@ def run(args: argparse.Namespace) -> int:
 
 def add_parser(sub: Any) -> None:
     p = sub.add_parser("analyze", help="stability and margins of gains, the loop linearized as it is simulated")
-    g = p.add_argument_group("gains")
-    g.add_argument("--results", help="results.json (or its folder) of a run: its robot, task, law and tuned gains")
-    g.add_argument("--gains", help="gains Kp1,Ki1,Kd1,... (default: the run's tuned gains, else the baseline)")
-    g.add_argument("--gains-from", help="gains from a ros2_control YAML or MJCF file, matched by joint name")
-    g.add_argument("--json", action="store_true", help="print one JSON object")
+    add_gain_source_options(p.add_argument_group("gains"))
     add_margin_options(p)
     add_problem_options(p)
     p.set_defaults(func=run)

@@ -113,15 +113,20 @@ def run(args: argparse.Namespace) -> int:
     return 0 if result.ok else 1
 
 
+def add_gain_source_options(g: Any) -> None:
+    """Where the gains to check come from (read by :func:`gains_to_check`), and ``--json``."""
+    g.add_argument("--results", help="results.json (or its folder) of a run: its robot, task, law and tuned gains")
+    g.add_argument("--gains", help="gains Kp1,Ki1,Kd1,... (default: the run's tuned gains, else the baseline)")
+    g.add_argument("--gains-from", help="gains from a ros2_control YAML or MJCF file, matched by joint name")
+    g.add_argument("--json", action="store_true", help="print one JSON object")
+
+
 def add_parser(sub: Any) -> None:
     p = sub.add_parser("verify", help="check gains in a second physics engine (MuJoCo, pidga[verify])")
     g = p.add_argument_group("verification")
     g.add_argument("--engine", default="mujoco", choices=("mujoco",), help="the second engine (default mujoco)")
-    g.add_argument("--results", help="results.json (or its folder) of a run: its robot, task, law and tuned gains")
-    g.add_argument("--gains", help="gains Kp1,Ki1,Kd1,... (default: the run's tuned gains, else the baseline)")
-    g.add_argument("--gains-from", help="gains from a ros2_control YAML or MJCF file, matched by joint name")
     g.add_argument("--tolerance", help="pass when the ISEs differ by at most this fraction (default 0.02)")
-    g.add_argument("--json", action="store_true", help="print one JSON object")
+    add_gain_source_options(g)
     from pidga.cli.margin_options import add_margin_options
 
     add_margin_options(p)
