@@ -93,6 +93,65 @@ class LinearLoop:
         return rk4_transition(self.closed, self.dt)
 
 
+@dataclass(frozen=True)
+class LoopFamily:
+    """The loop about one pose for *any* gains: the gains enter only through the controller's
+    output ``u = diag(kp) E + diag(ki) Z + diag(kd) D + Gq`` (rows ``(n, nx)`` of the state), so
+    a whole population's loops are built from one family (:meth:`closed_batch`).
+
+    Attributes:
+        M0: The free transition without the controller's output ``(nx, nx)``.
+        G: Effect of the actuator inputs ``(nx, n)``.
+        E, Z, D, Gq: The error, integral, derivative and feed-forward rows ``(n, nx)``.
+        delayed: The commands reach the actuators ``delay`` instants late: the output enters
+            the delay line (rows ``line``) and the actuators read ``K_fixed``.
+        line: Rows of the state receiving ``u`` (the first delay slot), or ``None``.
+        K_fixed: The actuators' read-out with a delay, else ``None`` (then ``K = u``).
+        period, dt, pose, joint_names, states: As in :class:`LinearLoop`.
+    """
+
+    M0: np.ndarray
+    G: np.ndarray
+    E: np.ndarray
+    Z: np.ndarray
+    D: np.ndarray
+    Gq: np.ndarray
+    line: slice | None
+    K_fixed: np.ndarray | None
+    period: float
+    dt: float
+    pose: np.ndarray
+    joint_names: tuple[str, ...]
+    states: tuple[str, ...]
+
+    def output(self, kp: np.ndarray, ki: np.ndarray, kd: np.ndarray) -> np.ndarray:
+        """The controller's output rows ``u`` ``(..., n, nx)`` for gains ``(..., n)``."""
+        kp, ki, kd = (np.asarray(g, dtype=float)[..., :, None] for g in (kp, ki, kd))
+        return kp * self.E + ki * self.Z + kd * self.D + self.Gq
+
+    def loop(self, kp: np.ndarray, ki: np.ndarray, kd: np.ndarray) -> LinearLoop:
+        """The :class:`LinearLoop` of one gain set ``(n,)`` each."""
+        u = self.output(kp, ki, kd)
+        M = self.M0.copy()
+        if self.line is not None:
+            M[self.line] = u
+        K = u if self.K_fixed is None else self.K_fixed
+        return LinearLoop(M, self.G, K, self.period, self.dt, self.pose, self.joint_names, self.states)
+
+    def closed_batch(self, kp: np.ndarray, ki: np.ndarray, kd: np.ndarray) -> np.ndarray:
+        """The closed loops' step matrices ``(P, nx, nx)`` of gains ``(P, n)`` each (one
+        control period; one RK4 step of ``dt`` for a continuous loop)."""
+        u = self.output(kp, ki, kd)
+        M = np.broadcast_to(self.M0, u.shape[:1] + self.M0.shape).copy()
+        if self.line is not None:
+            M[:, self.line] = u
+        K = u if self.K_fixed is None else np.broadcast_to(self.K_fixed, u.shape)
+        closed = M + self.G[None] @ K
+        if self.period:
+            return closed
+        return np.stack([rk4_transition(c, self.dt) for c in closed])
+
+
 def rk4_transition(A: np.ndarray, h: float) -> np.ndarray:
     """Classic RK4's one-step matrix for ``dx/dt = A x``: ``sum_k (hA)^k / k!``, k <= 4."""
     hA = h * A
@@ -155,36 +214,50 @@ def linearize(
         pose: Joint positions ``q*`` ``(n,)`` [rad or m], held at rest.
         controller: PID options (default: the paper's plain PID).
         sim: Simulation settings (step, integrator).
-        task: The task whose settings the simulator would use (only its step and horizon
-            matter here); default a short hold of ``pose``.
+        task: The task whose target is the default pose.
     """
-    controller = controller or PIDConfig()
-    sim = sim or SimConfig()
     if gains.batch != 1:
         raise ConfigError("gains", f"linearize takes one gain set, got a batch of {gains.batch}")
+    fam = family(robot, pose, controller, sim, task)
+    ki = gains.ki[0] if (controller or PIDConfig()).law != "mjcf-position" else np.zeros(robot.n)
+    return fam.loop(gains.kp[0], ki, gains.kd[0])
+
+
+def family(
+    robot: Robot,
+    pose: np.ndarray | None = None,
+    controller: PIDConfig | None = None,
+    sim: SimConfig | None = None,
+    task: Task | None = None,
+) -> LoopFamily:
+    """The loop about ``pose`` for any gains (see :func:`linearize` for the arguments). Under
+    the ``"mjcf-position"`` law the caller zeroes Ki (MuJoCo's position actuator has none)."""
+    controller = controller or PIDConfig()
+    sim = sim or SimConfig()
     n = robot.n
     if pose is None:
         pose = task.reference.sample(np.array([task.duration]))[0][0] if task is not None else robot.home
     pose = np.asarray(pose, dtype=float).reshape(n)
     hold = Task(pose, Setpoint(pose), duration=max(10 * sim.dt, 10 * (controller.control_period or 0.0)))
-    r = Rollout(robot, gains, hold, controller, replace(sim, record=False))
+    # The parameters the simulator reads (steps, filter and lag gains, Coulomb scales) come from a
+    # rollout of the same settings; the gains there do not matter.
+    ones = Gains.from_vector(np.ones(3 * n), n)
+    r = Rollout(robot, ones, hold, controller, replace(sim, record=False))
     joints, cfg = r.joints["plant"], r.settings[0]
     plant = cfg["plant"]
     slope = np.where(plant["friction"] != 0, joints["friction"] / joints["coulomb_velocity"], 0.0)
     damping = np.where(plant["damping"] != 0, joints["damping"], 0.0) + slope
     da_dq, da_dv, minv = plant_derivatives(robot, pose, damping)
-    state = r.state[0]["controller"]
-    kp, ki, kd = state["kp"], state["ki"], state["kd"]
     gq = gravity_jacobian(robot, pose) if controller.gravity_feedforward else np.zeros((n, n))
     names = robot.joint_names
     if r.continuous_law:
-        return _continuous(r, da_dq, da_dv, minv, kp, ki, kd, gq, pose, names)
-    return _sampled(r, da_dq, da_dv, minv, kp, ki, kd, gq, pose, names)
+        return _continuous(r, da_dq, da_dv, minv, gq, pose, names)
+    return _sampled(r, da_dq, da_dv, minv, gq, pose, names)
 
 
-def _continuous(r, da_dq, da_dv, minv, kp, ki, kd, gq, pose, names) -> LinearLoop:  # type: ignore[no-untyped-def]
+def _continuous(r, da_dq, da_dv, minv, gq, pose, names) -> LoopFamily:  # type: ignore[no-untyped-def]
     """``[q, v, z, (f)]`` in continuous time: ``dz/dt = e``, ``df/dt = (de - f) / T``."""
-    n = len(kp)
+    n = len(names)
     ccfg = r.settings[0]["controller"]
     filt = bool(ccfg["filter"])
     nx = (4 if filt else 3) * n
@@ -197,23 +270,24 @@ def _continuous(r, da_dq, da_dv, minv, kp, ki, kd, gq, pose, names) -> LinearLoo
     M[Z, Q] = -eye  # dz/dt = e = -dq
     G = np.zeros((nx, n))
     G[V, :] = minv
-    K = np.zeros((n, nx))
-    K[:, Q] = -np.diag(kp) + gq
-    K[:, Z] = np.diag(ki)
+    E, Zs, D, Gq = (np.zeros((n, nx)) for _ in range(4))
+    E[:, Q] = -eye
+    Zs[:, Z] = eye
+    Gq[:, Q] = gq
     if filt:
         T = float(ccfg["filter_time_constant"])
         M[F, V] = -eye / T
         M[F, F] = -eye / T
-        K[:, F] = np.diag(kd)
+        D[:, F] = eye
     else:
-        K[:, V] = -np.diag(kd)
+        D[:, V] = -eye
     labels = [f"{k}:{j}" for k in ("q", "v", "z", "f")[: nx // n] for j in names]
-    return LinearLoop(M, G, K, 0.0, r.dt, pose, tuple(names), tuple(labels))
+    return LoopFamily(M, G, E, Zs, D, Gq, None, None, 0.0, r.dt, pose, tuple(names), tuple(labels))
 
 
-def _sampled(r, da_dq, da_dv, minv, kp, ki, kd, gq, pose, names) -> LinearLoop:  # type: ignore[no-untyped-def]
+def _sampled(r, da_dq, da_dv, minv, gq, pose, names) -> LoopFamily:  # type: ignore[no-untyped-def]
     """At the control instants: ``[q, v, (applied), z, (f), (previous q), (delayed commands)]``."""
-    n = len(kp)
+    n = len(names)
     cfg = r.settings[0]
     ccfg, scfg, acfg = cfg["controller"], cfg["sensor"], cfg["actuator"]
     dt, N, T = r.dt, int(ccfg["period_steps"]), float(ccfg["period"])
@@ -273,25 +347,24 @@ def _sampled(r, da_dq, da_dv, minv, kp, ki, kd, gq, pose, names) -> LinearLoop: 
         d_used = de
     z = _pick(at["z"], nx, n)
     z_new = z + T * e
-    u = np.diag(kp) @ e + np.diag(ki) @ (z_new if legacy else z) + np.diag(kd) @ d_used
-    u[:, at["q"]] += gq  # gravity feed-forward reads the true position
     M[at["z"]] = z_new
+    Gq = np.zeros((n, nx))
+    Gq[:, at["q"]] = gq  # gravity feed-forward reads the true position
     if diff:
         M[at["p"], at["q"]] = eye
+    line, K = None, None
     if delay:
         K = _pick(at[f"d{delay}"], nx, n)  # the command computed `delay` instants ago
-        M[at["d1"]] = u
+        line = at["d1"]
         for i in range(1, delay):
             M[at[f"d{i + 1}"], at[f"d{i}"]] = eye
-    else:
-        K = u
     # The plant over the period from the free state, and its input.
     P = slice(0, npl)
     M[P, P] = Phi
     G = np.zeros((nx, n))
     G[P] = Gam
     labels = [f"{b}:{j}" for b in blocks for j in names]
-    return LinearLoop(M, G, K, T, dt, pose, tuple(names), tuple(labels))
+    return LoopFamily(M, G, e, z_new if legacy else z, d_used, Gq, line, K, T, dt, pose, tuple(names), tuple(labels))
 
 
 def _pick(block: slice, nx: int, n: int) -> np.ndarray:

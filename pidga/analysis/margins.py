@@ -78,21 +78,27 @@ class Poles:
         return self.spectral_radius < 1.0
 
 
+def damping_ratios(z: np.ndarray, h: float) -> tuple[np.ndarray, np.ndarray]:
+    """``(s, zeta)``: the continuous equivalents ``s = ln(z) / h`` of discrete poles ``z``
+    (any shape) and their damping ratios. A real stable pole is not oscillatory and counts as
+    1; an unstable one keeps its negative ratio."""
+    with np.errstate(divide="ignore", invalid="ignore"):
+        s = np.log(np.asarray(z).astype(complex)) / h
+        mag = np.abs(s)
+        zeta = np.where(mag > 0, -s.real / np.where(mag > 0, mag, 1.0), 1.0)
+    oscillatory = np.abs(s.imag) > 1e-9 * np.maximum(mag, 1.0)
+    return s, np.where(oscillatory | (s.real > 0), zeta, 1.0)
+
+
 def poles(loop: LinearLoop) -> Poles:
     """The closed loop's poles, their damping and the least damped mode."""
     step = loop.step_matrix()
     h = loop.period if not loop.continuous else loop.dt
     values, vectors = np.linalg.eig(step)
     radius = float(np.max(np.abs(values)))
-    with np.errstate(divide="ignore"):
-        s = np.log(values.astype(complex)) / h
+    s, zeta = damping_ratios(values, h)
     growth = float(np.max(s.real))
     mag = np.abs(s)
-    zeta = np.where(mag > 0, -s.real / np.where(mag > 0, mag, 1.0), 1.0)
-    # Real (non-oscillatory) stable poles are not what a margin is about: count them as 1;
-    # an unstable real pole keeps its negative ratio.
-    oscillatory = np.abs(s.imag) > 1e-9 * np.maximum(mag, 1.0)
-    zeta = np.where(oscillatory | (s.real > 0), zeta, 1.0)
     i = int(np.argmin(zeta))
     n = len(loop.joint_names)
     share = np.abs(vectors[:n, i])

@@ -35,7 +35,13 @@ class TuneConfig:
         robust: Tune over scenarios with constraints (:class:`pidga.tuning.robust.RobustConfig`);
             ``None``: the one task on the nominal model.
         requirements: The stability margins the tuned gains are judged by
-            (:class:`pidga.analysis.stability.Requirements`).
+            (:class:`pidga.analysis.stability.Requirements`); its ``min_damping`` is also the
+            search's damping floor when screening.
+        screen: Screen every generation for stability first (:mod:`pidga.tuning.screening`):
+            unstable individuals are not simulated and rank after every stable one. Off by
+            default: on arms whose smoothed Coulomb friction makes every gain set of the
+            default box linearly unstable at the default step (z1, talos_arm) it leaves the
+            search nothing to rank by but the pole radius.
     """
 
     lower: np.ndarray
@@ -49,6 +55,7 @@ class TuneConfig:
     seed_population: np.ndarray | None = None
     robust: Any = None
     requirements: Requirements = field(default_factory=Requirements)
+    screen: bool = False
 
     def __post_init__(self) -> None:
         whole(self, "seed", low=0, allow_none=True)

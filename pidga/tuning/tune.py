@@ -59,20 +59,33 @@ def make_cost(
         from pidga.tuning.scenarios import draw
 
         scenarios = draw(robot, task, config.robust.space)
-        return RobustCost(robot, scenarios, config.robust, config.controller, sim, config.objective, executor)
+        robust = RobustCost(robot, scenarios, config.robust, config.controller, sim, config.objective, executor)
+        return _screened(robust, robot, task, config)
     if executor is not None:
         from pidga.tuning.distributed import DistributedCost
 
-        return DistributedCost(
+        spread = DistributedCost(
             robot, task, config.controller, sim, config.objective, executor, chunks, should_stop=should_stop
         )
+        return _screened(spread, robot, task, config)
 
     rollouts = Rollouts(robot, task, config.controller, sim)
 
     def cost(x: np.ndarray) -> np.ndarray:
         return config.objective(finish(advance(rollouts.prepare(Gains.from_vector(x, robot.n)))))
 
-    return cost
+    return _screened(cost, robot, task, config)
+
+
+def _screened(cost: CostFunction, robot: Robot, task: Task, config: TuneConfig) -> CostFunction:
+    """``cost`` behind the stability screen when ``config.screen`` is on."""
+    if not config.screen:
+        return cost
+    from pidga.analysis.screen import Screen
+    from pidga.tuning.screening import Screened
+
+    screen = Screen(robot, task, config.controller, config.sim)
+    return Screened(cost, screen, config.objective.divergence_penalty, config.requirements.min_damping)
 
 
 def _quiet(sim: SimConfig, objective: Objective) -> SimConfig:
