@@ -84,6 +84,7 @@ class Growth:
             "window": self.window,
             "diverged": self.diverged,
             "checked": self.checked,
+            "marginal_ratio": MARGINAL_RATIO,
             "joints": {
                 name: {
                     "amplitude_first": float(self.first[j]),

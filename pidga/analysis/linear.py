@@ -149,29 +149,24 @@ class LoopFamily:
         closed = M + self.G[None] @ K
         if self.period:
             return closed
-        return np.stack([rk4_transition(c, self.dt) for c in closed])
+        return rk4_transition(closed, self.dt)
+
+
+def _rk4_sum(A: np.ndarray, h: float) -> np.ndarray:
+    """``S = sum_{k<4} (hA)^k / (k+1)!`` for ``A`` ``(..., nx, nx)``: classic RK4 on
+    ``dx/dt = A x + B u`` with ``u`` held steps ``x+ = (I + hA S) x + h S B u``."""
+    hA = h * A
+    term = np.broadcast_to(np.eye(A.shape[-1]), A.shape)
+    total = term.copy()
+    for k in range(2, 5):
+        term = term @ hA / k
+        total = total + term
+    return total
 
 
 def rk4_transition(A: np.ndarray, h: float) -> np.ndarray:
-    """Classic RK4's one-step matrix for ``dx/dt = A x``: ``sum_k (hA)^k / k!``, k <= 4."""
-    hA = h * A
-    out = np.eye(len(A))
-    term = np.eye(len(A))
-    for k in range(1, 5):
-        term = term @ hA / k
-        out = out + term
-    return out
-
-
-def _rk4_input(A: np.ndarray, B: np.ndarray, h: float) -> np.ndarray:
-    """Classic RK4's one-step input matrix for ``dx/dt = A x + B u`` with ``u`` held."""
-    hA = h * A
-    acc = np.eye(len(A))
-    term = np.eye(len(A))
-    for k in range(2, 5):
-        term = term @ hA / k
-        acc = acc + term
-    return h * acc @ B
+    """Classic RK4's one-step matrix for ``dx/dt = A x`` (``A`` may be a stack)."""
+    return np.eye(A.shape[-1]) + h * A @ _rk4_sum(A, h)
 
 
 def plant_derivatives(robot: Robot, pose: np.ndarray, damping: np.ndarray) -> tuple[np.ndarray, ...]:
@@ -302,7 +297,7 @@ def _sampled(r, da_dq, da_dv, minv, gq, pose, names) -> LoopFamily:  # type: ign
         Sx = np.vstack([np.hstack([eye, zero]) + dt * Sv, Sv])
         Su = np.vstack([dt * Su_v, Su_v])
     else:
-        Sx, Su = rk4_transition(Ac, dt), _rk4_input(Ac, Bc, dt)
+        Sx, Su = rk4_transition(Ac, dt), dt * _rk4_sum(Ac, dt) @ Bc
     actuator = bool(acfg["on"])
     g = float(acfg["lag_gain"]) if actuator else 1.0
     # Plant with the actuator's state: applied = (1 - g) a_prev + g c, then the step.

@@ -161,13 +161,14 @@ def joint_margins(loop: LinearLoop, j: int) -> JointMargins:
 
     logmag = np.log(np.maximum(np.abs(L), 1e-300))
     pm, dm, wc = math.inf, math.inf, None
-    ks = np.flatnonzero(np.sign(logmag[:-1]) != np.sign(logmag[1:]))
-    if ks.size:
-        rough = np.degrees(np.angle(_response(loop, A, B, C, located(logmag, ks))))
-        margins = (rough + 180.0) % 360.0
-        delays = np.where(margins > 0, np.radians(margins) / located(logmag, ks), 0.0)
+    gain_ks = np.flatnonzero(np.sign(logmag[:-1]) != np.sign(logmag[1:]))
+    if gain_ks.size:
+        rough_w = located(logmag, gain_ks)
+        margins = (np.degrees(np.angle(_response(loop, A, B, C, rough_w))) + 180.0) % 360.0
+        delays = np.where(margins > 0, np.radians(margins) / rough_w, 0.0)
         best = int(np.argmin(margins))
-        w = _refine(lambda x: math.log(max(abs(at(x)), 1e-300)), omega[ks[best]], omega[ks[best] + 1])
+        k = gain_ks[best]
+        w = _refine(lambda x: math.log(max(abs(at(x)), 1e-300)), omega[k], omega[k + 1])
         pm = (math.degrees(cmath.phase(at(w))) + 180.0) % 360.0  # the extra lag that puts L on -1, in [0, 360)
         wc = w
         others = np.delete(delays, best)
@@ -179,18 +180,17 @@ def joint_margins(loop: LinearLoop, j: int) -> JointMargins:
     gm, gm_low, wp = math.inf, None, None
     im = L.imag
     ks = np.flatnonzero((np.sign(im[:-1]) != np.sign(im[1:])) & (L.real[:-1] < 0))
-    found = [(float(w), ks[i]) for i, w in enumerate(located(im, ks))] if ks.size else []
-    nyquist = bool(loop.period) and L[-1].real < 0
-    if nyquist:
-        found = [(w, k) for w, k in found if k < len(omega) - 2] + [(float(omega[-1]), -1)]
-    first_wc = (
-        float(omega[ks_gain[0]])
-        if (ks_gain := np.flatnonzero(np.sign(logmag[:-1]) != np.sign(logmag[1:]))).size
-        else None
-    )
+    found_w = located(im, ks) if ks.size else np.zeros(0)
+    found_k = ks
+    values = _response(loop, A, B, C, found_w) if ks.size else np.zeros(0, dtype=complex)
+    if loop.period and L[-1].real < 0:
+        keep = found_k < len(omega) - 2  # a grid crossing next to Nyquist is that same one
+        found_w = np.append(found_w[keep], omega[-1])
+        found_k = np.append(found_k[keep], -1)
+        values = np.append(values[keep], L[-1])
+    first_wc = float(omega[gain_ks[0]]) if gain_ks.size else None
     best_up: tuple[float, float, int] | None = None
-    for w, k in found:
-        value = L[-1] if k == -1 else complex(_response(loop, A, B, C, np.array([w]))[0])
+    for w, k, value in zip(found_w.tolist(), found_k.tolist(), values.tolist(), strict=True):
         if value.real >= 0:
             continue
         db = -20.0 * math.log10(max(abs(value), 1e-300))

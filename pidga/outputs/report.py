@@ -118,8 +118,8 @@ def _stability(stability: dict[str, Any]) -> str:
     parts = [
         "<h2>Stability</h2><p>The closed loop linearized as it is simulated, at poses from the start to the "
         "target; the margins of each joint's loop broken at its actuator, the other joints closed (the smallest "
-        "over the poses); and the torque oscillation over 4x the horizon (last second against the second after "
-        "the move: above 0.9 it is sustained, above 1 it grows).</p>"
+        "over the poses); and the torque oscillation over a longer horizon, the last second against the second "
+        "after the move.</p>"
     ]
     for label, entry in stability.items():
         lin, growth = entry["linear"], entry["growth"]
@@ -138,13 +138,16 @@ def _stability(stability: dict[str, Any]) -> str:
             pm_bad = pm is not None and pm < req["min_phase_margin_deg"]
             gm_bad = gm is not None and gm < req["min_gain_margin_db"]
             ratio = growth["joints"][name]["ratio"]
+            sustained = ratio > growth.get("marginal_ratio", 1.0)
             rows.append(
                 f"<tr><td class='l'>{html.escape(name)}</td><td{' class=bad' if pm_bad else ''}>{_fmt(pm, 3)}</td>"
                 f"<td{' class=bad' if gm_bad else ''}>{_fmt(gm, 3)}</td>"
                 f"<td>{_fmt(None if dm is None else 1e3 * dm, 3)}</td><td>{_fmt(j['crossover_hz'], 3)}</td>"
-                f"<td{' class=bad' if ratio > 0.9 else ''}>{_fmt(ratio, 3)}</td></tr>"
+                f"<td{' class=bad' if sustained else ''}>{_fmt(ratio, 3)}</td></tr>"
             )
         parts.append(f"<table>{head}{''.join(rows)}</table>")
+        parts.append(f"<p>Oscillation sustained above {_fmt(growth.get('marginal_ratio'), 3)} of the first second's "
+                     f"amplitude, growing above 1 (over {_fmt(growth['horizon'], 3)} s).</p>")  # fmt: skip
     return "".join(parts)
 
 
