@@ -29,6 +29,12 @@ def kinova() -> pidga.Robot:
     return pidga.load_robot("kinova")
 
 
+@pytest.fixture(scope="session")
+def z1() -> pidga.Robot:
+    # Every joint has URDF friction and damping.
+    return pidga.load_robot("z1")
+
+
 @pytest.fixture()
 def rng() -> np.random.Generator:
     return np.random.default_rng(1234)

@@ -138,15 +138,21 @@ class LoopFamily:
         K = u if self.K_fixed is None else self.K_fixed
         return LinearLoop(M, self.G, K, self.period, self.dt, self.pose, self.joint_names, self.states)
 
-    def closed_batch(self, kp: np.ndarray, ki: np.ndarray, kd: np.ndarray) -> np.ndarray:
-        """The closed loops' step matrices ``(P, nx, nx)`` of gains ``(P, n)`` each (one
-        control period; one RK4 step of ``dt`` for a continuous loop)."""
+    def matrices(self, kp: np.ndarray, ki: np.ndarray, kd: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+        """``(closed, K)`` of gains ``(P, n)`` each: the closed loops' matrices ``M + G K``
+        ``(P, nx, nx)`` (per control period, or continuous) and their actuator read-outs
+        ``(P, n, nx)``."""
         u = self.output(kp, ki, kd)
         M = np.broadcast_to(self.M0, u.shape[:1] + self.M0.shape).copy()
         if self.line is not None:
             M[:, self.line] = u
         K = u if self.K_fixed is None else np.broadcast_to(self.K_fixed, u.shape)
-        closed = M + self.G[None] @ K
+        return M + self.G[None] @ K, K
+
+    def closed_batch(self, kp: np.ndarray, ki: np.ndarray, kd: np.ndarray) -> np.ndarray:
+        """The closed loops' step matrices ``(P, nx, nx)`` of gains ``(P, n)`` each (one
+        control period; one RK4 step of ``dt`` for a continuous loop)."""
+        closed, _ = self.matrices(kp, ki, kd)
         if self.period:
             return closed
         return rk4_transition(closed, self.dt)
@@ -227,24 +233,47 @@ def family(
 ) -> LoopFamily:
     """The loop about ``pose`` for any gains (see :func:`linearize` for the arguments). Under
     the ``"mjcf-position"`` law the caller zeroes Ki (MuJoCo's position actuator has none)."""
-    controller = controller or PIDConfig()
-    sim = sim or SimConfig()
     n = robot.n
     if pose is None:
         pose = task.reference.sample(np.array([task.duration]))[0][0] if task is not None else robot.home
     pose = np.asarray(pose, dtype=float).reshape(n)
+    controller = controller or PIDConfig()
+    r, damping = _as_simulated(robot, pose, controller, sim or SimConfig())
+    da_dq, da_dv, minv = plant_derivatives(robot, pose, damping)
+    gq = gravity_jacobian(robot, pose) if controller.gravity_feedforward else np.zeros((n, n))
+    return _build(r, da_dq, da_dv, minv, gq, pose, robot.joint_names)
+
+
+def decoupled(
+    robot: Robot, inertia: np.ndarray, controller: PIDConfig | None = None, sim: SimConfig | None = None
+) -> LoopFamily:
+    """Each joint alone, a pure inertia ``inertia[j]`` [kg*m^2 or kg] with its own damping and
+    friction slope, run by the same controller, sensors, actuator and step as the simulator:
+    the loops of :func:`family` without the coupling or gravity. Its joints' blocks are
+    independent (the states of joint ``j`` are those labelled ``...:j``)."""
+    controller = controller or PIDConfig()
+    pose = robot.home
+    r, damping = _as_simulated(robot, pose, controller, sim or SimConfig())
+    minv = np.diag(1.0 / np.asarray(inertia, dtype=float))
+    n = robot.n
+    return _build(r, np.zeros((n, n)), -minv * damping[None, :], minv, np.zeros((n, n)), pose, robot.joint_names)
+
+
+def _as_simulated(robot: Robot, pose: np.ndarray, controller: PIDConfig, sim: SimConfig) -> tuple[Rollout, np.ndarray]:
+    """A rollout of these settings holding ``pose`` (its parameters: steps, filter and lag gains,
+    Coulomb scales; the gains there do not matter) and the joints' damping as the loop sees it
+    (viscous plus the smoothed friction's slope at rest) ``(n,)``."""
+    n = robot.n
     hold = Task(pose, Setpoint(pose), duration=max(10 * sim.dt, 10 * (controller.control_period or 0.0)))
-    # The parameters the simulator reads (steps, filter and lag gains, Coulomb scales) come from a
-    # rollout of the same settings; the gains there do not matter.
     ones = Gains.from_vector(np.ones(3 * n), n)
     r = Rollout(robot, ones, hold, controller, replace(sim, record=False))
     joints, cfg = r.joints["plant"], r.settings[0]
     plant = cfg["plant"]
     slope = np.where(plant["friction"] != 0, joints["friction"] / joints["coulomb_velocity"], 0.0)
-    damping = np.where(plant["damping"] != 0, joints["damping"], 0.0) + slope
-    da_dq, da_dv, minv = plant_derivatives(robot, pose, damping)
-    gq = gravity_jacobian(robot, pose) if controller.gravity_feedforward else np.zeros((n, n))
-    names = robot.joint_names
+    return r, np.where(plant["damping"] != 0, joints["damping"], 0.0) + slope
+
+
+def _build(r, da_dq, da_dv, minv, gq, pose, names) -> LoopFamily:  # type: ignore[no-untyped-def]
     if r.continuous_law:
         return _continuous(r, da_dq, da_dv, minv, gq, pose, names)
     return _sampled(r, da_dq, da_dv, minv, gq, pose, names)

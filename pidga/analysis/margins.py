@@ -124,7 +124,13 @@ def _response(loop: LinearLoop, A: np.ndarray, B: np.ndarray, C: np.ndarray, ome
 
 
 def _grid(loop: LinearLoop) -> np.ndarray:
-    top = math.pi / loop.period if not loop.continuous else 10.0 / loop.dt
+    return frequency_grid(loop.period, loop.dt)
+
+
+def frequency_grid(period: float, dt: float) -> np.ndarray:
+    """The first pass's frequencies [rad/s]: from 1e-2 rad/s to the Nyquist frequency of the
+    control period (to ``10 / dt`` for a continuous loop), :data:`POINTS_PER_DECADE` a decade."""
+    top = math.pi / period if period else 10.0 / dt
     low = 1e-2
     decades = math.log10(top / low)
     return np.logspace(math.log10(low), math.log10(top), int(decades * POINTS_PER_DECADE) + 2)

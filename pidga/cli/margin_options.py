@@ -18,6 +18,17 @@ def add_margin_options(p: argparse.ArgumentParser) -> None:
     g.add_argument("--min-damping", help="damping ratio of every closed-loop pole at least this (default 0)")
 
 
+def add_stability_option(p: argparse.ArgumentParser) -> None:
+    """How the search treats stability (``tune``)."""
+    p.add_argument(
+        "--stability",
+        choices=("margins", "poles", "off"),
+        help="margins: the margins above are constraints of the search, individuals short of them "
+        "or unstable are not simulated (default for every robot but the paper's arm); poles: only "
+        "unstable individuals are skipped; off: every individual is simulated (the paper's study)",
+    )
+
+
 def requirements_from(args: argparse.Namespace) -> Any:
     """The margins asked for (the defaults of :class:`pidga.analysis.stability.Requirements`)."""
     from pidga.analysis.stability import Requirements

@@ -27,7 +27,7 @@ from pidga.exceptions import ConfigError
 from pidga.model.robot import load_robot
 from pidga.sim.config import INTEGRATORS, SimConfig
 from pidga.sim.task import Task, retarget
-from pidga.tuning.presets import PAPER_URDF, Preset, paper_preset, robot_preset
+from pidga.tuning.presets import PAPER_URDF, Preset, paper_preset, rebound, robot_preset
 
 _OPS = {ast.Add: operator.add, ast.Sub: operator.sub, ast.Mult: operator.mul, ast.Div: operator.truediv}
 
@@ -224,9 +224,9 @@ def add_problem_options(p: argparse.ArgumentParser) -> None:
 
 
 def option(args: argparse.Namespace, name: str, defaults: dict[str, Any]) -> Any:
+    """The value of option ``name``: given, else from ``defaults``."""
     value = getattr(args, name, None)
     return defaults.get(name) if value is None else value
-    """The value of option ``name``: given, else from ``defaults``."""
 
 
 def resolve_problem(args: argparse.Namespace) -> Problem:
@@ -315,6 +315,8 @@ def resolve_problem(args: argparse.Namespace) -> Problem:
     sim = SimConfig(dt=dt, integrator=str(option(args, "integrator", d)), threads=threads)
     from pidga import startup
 
+    if preset.name != "paper" and (controller != PIDConfig() or sim.dt != preset.dt or sim.integrator != "euler"):
+        preset = rebound(preset, controller, sim)
     startup.release()  # the robot is loaded: a Ctrl-C from now on is handled as usual
     return Problem(preset=preset, task=task, sim=sim, controller=controller)
 

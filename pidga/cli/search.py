@@ -274,4 +274,5 @@ def tune_config_from(
         seed=parse_int(option(args, "seed", defaults), "--seed"),
         robust=robust_config_from(args, problem),
         requirements=requirements_from(args),
+        stability=getattr(args, "stability", None),
     )

@@ -17,7 +17,7 @@ from typing import Any
 import numpy as np
 
 from pidga.cli.codes import NOT_SHIPPABLE, NOTHING_STABLE
-from pidga.cli.margin_options import add_margin_options
+from pidga.cli.margin_options import add_margin_options, add_stability_option
 from pidga.cli.options import (
     PROBLEM_DEFAULTS,
     Problem,
@@ -359,6 +359,7 @@ def add_parser(sub: Any) -> None:
     add_ga_options(p)
     add_scenario_options(p)
     add_margin_options(p)
+    add_stability_option(p)
     add_output_options(p)
     p.add_argument("--resume", help="continue the interrupted run whose checkpoint is in this folder")
     from pidga.cli.view import add_view_options

@@ -13,6 +13,7 @@ from pidga.exceptions import ConfigError, whole
 from pidga.optim.ga import GAConfig
 from pidga.sim.config import SimConfig
 from pidga.tuning.objective import Objective
+from pidga.tuning.screening import STABILITY
 
 
 @dataclass(frozen=True)
@@ -34,14 +35,15 @@ class TuneConfig:
             start from known gains, reported as such); ``None``: a random first generation.
         robust: Tune over scenarios with constraints (:class:`pidga.tuning.robust.RobustConfig`);
             ``None``: the one task on the nominal model.
-        requirements: The stability margins the tuned gains are judged by
-            (:class:`pidga.analysis.stability.Requirements`); its ``min_damping`` is also the
-            search's damping floor when screening.
-        screen: Screen every generation for stability first (:mod:`pidga.tuning.screening`):
-            unstable individuals are not simulated and rank after every stable one. Off by
-            default: on arms whose smoothed Coulomb friction makes every gain set of the
-            default box linearly unstable at the default step (z1, talos_arm) it leaves the
-            search nothing to rank by but the pole radius.
+        requirements: The stability margins the tuned gains are judged by, and with
+            ``stability="margins"`` the constraints of the search
+            (:class:`pidga.analysis.stability.Requirements`).
+        stability: How the search treats stability (:mod:`pidga.tuning.screening`):
+            ``"margins"`` (the requirements are constraints; individuals short of them, or
+            unstable, are not simulated), ``"poles"`` (only unstable individuals are skipped and
+            ranked last) or ``"off"`` (every individual simulated; the paper's study).
+            ``None``: the preset's choice (``"off"`` for the paper's arm, ``"margins"`` for
+            every other robot).
     """
 
     lower: np.ndarray
@@ -55,10 +57,12 @@ class TuneConfig:
     seed_population: np.ndarray | None = None
     robust: Any = None
     requirements: Requirements = field(default_factory=Requirements)
-    screen: bool = False
+    stability: str | None = None
 
     def __post_init__(self) -> None:
         whole(self, "seed", low=0, allow_none=True)
+        if self.stability is not None and self.stability not in STABILITY:
+            raise ConfigError("stability", f"must be one of {', '.join(STABILITY)}, got {self.stability!r}")
         if not isinstance(self.requirements, Requirements):
             raise ConfigError("requirements", f"must be a Requirements, got {type(self.requirements).__name__}")
         if self.seed_population is not None and self.optimizer is not None:

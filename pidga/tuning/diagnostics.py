@@ -69,16 +69,39 @@ def on_bounds(x: np.ndarray, lower: np.ndarray, upper: np.ndarray) -> list[tuple
     return hits
 
 
-def bound_warnings(joint_names: Sequence[str], x: np.ndarray, lower: np.ndarray, upper: np.ndarray) -> list[str]:
-    """One line naming every tuned gain (joint and term) that sits on its search bound."""
+def bound_warnings(
+    joint_names: Sequence[str],
+    x: np.ndarray,
+    lower: np.ndarray,
+    upper: np.ndarray,
+    why: Sequence[Sequence[str]] = (),
+    friction: Sequence[float] | np.ndarray | None = None,
+) -> list[str]:
+    """One warning, a short table: every tuned gain (joint and term) on its search bound, the
+    bound, and why it matters (``why`` ``(n, 3)``: what set each upper bound, as the preset
+    says; a bound the user gave is said to be theirs)."""
+    from pidga.tuning.bounds import SS_ERROR
+
     x = np.asarray(x, dtype=float).reshape(-1, 3)
-    hits = [f"{joint_names[j]} {TERMS[t]}={x[j, t]:.4g} ({side})" for j, t, side in on_bounds(x, lower, upper)]
+    hits = on_bounds(x, lower, upper)
     if not hits:
         return []
+    rows = []
+    for j, t, side in hits:
+        bound = upper[j, t] if side == "upper" else lower[j, t]
+        if side == "lower" and friction is not None and t == 0 and friction[j] > 0:
+            reason = f"less would hold the friction {friction[j]:.3g} only beyond {SS_ERROR:g} of error"
+        elif side == "upper" and len(why) > j and why[j][t]:
+            reason = why[j][t]
+        else:
+            reason = "the bound given"
+        rows.append((joint_names[j], TERMS[t], f"{side} {bound:.4g}", reason))
+    width = [max(len(r[i]) for r in rows) for i in range(3)]
+    lines = ["  " + "  ".join(r[i].ljust(width[i]) for i in range(3)) + "  " + r[3] for r in rows]
     return [
-        "tuned gains on their search bounds: " + ", ".join(hits)
-        + "; the optimum may lie beyond (widen --bounds, or --widen-bounds to re-run with wider ones)"
-    ]  # fmt: skip
+        f"{len(rows)} tuned gains on their search bounds (joint, term, bound, why it matters); the optimum "
+        "may lie beyond (widen --bounds, or --widen-bounds to re-run with wider ones):\n" + "\n".join(lines)
+    ]
 
 
 def stable_dt(robot: Any, q: np.ndarray, upper: np.ndarray) -> float:

@@ -13,8 +13,9 @@ from pathlib import Path
 
 import numpy as np
 
-from pidga.control.controller import Gains
+from pidga.control.controller import Gains, PIDConfig
 from pidga.model.robot import Robot, load_robot
+from pidga.sim.config import SimConfig
 from pidga.sim.task import Task, default_task
 
 
@@ -41,11 +42,14 @@ PAPER_PID1 = (30.0, 20.0, 12.0, 32.0, 30.0, 22.0)
 PAPER_GA = (97.47, 98.05, 13.46, 98.52, 70.24, 12.15)
 #: Every gain the paper reports lies in [0, 100].
 PAPER_BOUNDS = (0.0, 100.0)
+PAPER_WHY = "the paper's box [0, 100]"
 
 #: Smallest default step [s] :func:`default_dt` picks.
 MIN_DEFAULT_DT = 1e-6
 #: Closed-loop bandwidth [rad/s] of the default gains for robots without a preset.
 DEFAULT_BANDWIDTH = 10.0
+#: Upper bounds of a joint no gain stabilizes at its lightest pose: this many default gains.
+FALLBACK_FACTOR = 5.0
 
 
 @dataclass(frozen=True)
@@ -61,6 +65,11 @@ class Preset:
         lower: Lower gain bounds ``(n, 3)`` for ``(Kp, Ki, Kd)`` per joint.
         upper: Upper gain bounds ``(n, 3)``.
         dt: Default physics step [s].
+        stability: How a tune treats stability by default (:data:`pidga.tuning.screening.STABILITY`):
+            the paper's study ``"off"`` (its objective unchanged; the margins are reported),
+            every other robot ``"margins"``.
+        why: What set each joint's upper bounds ``(n, 3)`` (:class:`pidga.tuning.bounds.PhysicalBounds`),
+            said when a tuned gain ends on one.
     """
 
     name: str
@@ -71,6 +80,8 @@ class Preset:
     lower: np.ndarray
     upper: np.ndarray
     dt: float = PAPER_DT
+    stability: str = "margins"
+    why: tuple[tuple[str, str, str], ...] = ()
 
 
 def paper_robot() -> Robot:
@@ -95,6 +106,8 @@ def paper_preset() -> Preset:
         baseline_label="PID1",
         lower=np.full((n, 3), PAPER_BOUNDS[0]),
         upper=np.full((n, 3), PAPER_BOUNDS[1]),
+        stability="off",
+        why=((PAPER_WHY,) * 3,) * n,
     )
 
 
@@ -113,17 +126,24 @@ def default_gains(robot: Robot, q: np.ndarray | None = None, bandwidth: float = 
     return Gains(kp=3 * w**2 * inertia, ki=w**3 * inertia, kd=3 * w * inertia)
 
 
-def default_bounds(robot: Robot, q: np.ndarray | None = None, factor: float = 5.0) -> tuple[np.ndarray, np.ndarray]:
-    """Gain bounds ``(lower, upper)``, each ``(n, 3)``, for a robot without a preset.
+def default_bounds(
+    robot: Robot, controller: PIDConfig | None = None, sim: SimConfig | None = None
+) -> tuple[np.ndarray, np.ndarray]:
+    """Gain bounds ``(lower, upper)``, each ``(n, 3)``, for a robot without a preset: from what
+    each joint can bear at the loop's rate (:func:`pidga.tuning.bounds.physical_bounds`: the
+    stability limit at its lightest inertia, the effort limit, the friction to hold). A joint
+    no gain stabilizes at its lightest pose keeps :data:`FALLBACK_FACTOR` times its
+    :func:`default_gains` (the box before bounds came from physics)."""
+    b = _physical(robot, controller, sim)
+    return b.lower, b.upper
 
-    ``[0, factor x default_gains]`` per joint and term: the default gains (a triple pole at
-    -10 rad/s on each joint's inertia) sit at a fifth of the range, so the box scales with
-    the robot's inertia, from a 10 kg shoulder to a 0.5 kg wrist. The torque the gains can
-    ask for is bounded separately by the effort limits (saturation).
-    """
-    base = default_gains(robot, q)
-    upper = factor * np.stack([base.kp[0], base.ki[0], base.kd[0]], axis=1)
-    return np.zeros_like(upper), upper
+
+def _physical(robot: Robot, controller: PIDConfig | None, sim: SimConfig | None):  # type: ignore[no-untyped-def]
+    from pidga.tuning.bounds import physical_bounds
+
+    base = default_gains(robot)
+    old_box = FALLBACK_FACTOR * np.stack([base.kp[0], base.ki[0], base.kd[0]], axis=1)
+    return physical_bounds(robot, controller, sim, fallback=old_box)
 
 
 def default_dt(robot: Robot, gains: Gains, q: np.ndarray) -> float:
@@ -138,19 +158,30 @@ def default_dt(robot: Robot, gains: Gains, q: np.ndarray) -> float:
     return PAPER_DT if limit >= PAPER_DT else max(suggest_dt(limit), MIN_DEFAULT_DT)
 
 
+def rebound(preset: Preset, controller: PIDConfig, sim: SimConfig) -> Preset:
+    """``preset`` with its bounds from physics recomputed for another controller or step (the
+    stability limits depend on the control period, sensors, delay and integrator)."""
+    from dataclasses import replace
+
+    bounds = _physical(preset.robot, controller, sim)
+    return replace(preset, lower=bounds.lower, upper=bounds.upper, why=bounds.why)
+
+
 def robot_preset(robot: Robot, task: Task | None = None) -> Preset:
     """Documented defaults for any robot: :func:`default_task`, :func:`default_gains`,
     :func:`default_bounds`, :func:`default_dt`."""
     task = task or default_task(robot)
-    lower, upper = default_bounds(robot, task.q0)
     baseline = default_gains(robot, task.q0)
+    dt = default_dt(robot, baseline, task.q0)
+    bounds = _physical(robot, None, SimConfig(dt=dt))
     return Preset(
         name=robot.source,
         robot=robot,
         task=task,
         baseline=baseline,
         baseline_label="default",
-        lower=lower,
-        upper=upper,
-        dt=default_dt(robot, baseline, task.q0),
+        lower=bounds.lower,
+        upper=bounds.upper,
+        dt=dt,
+        why=bounds.why,
     )

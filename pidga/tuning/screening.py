@@ -1,12 +1,21 @@
-"""Stability first, in the search: a population's unstable individuals need no rollout.
+"""Stability first, in the search: individuals that cannot be selected need no rollout.
 
 Each generation's gain vectors are screened at once (:class:`pidga.analysis.screen.Screen`:
-the loop's poles at the task's start and target). An unstable individual (a pole outside the
-unit circle) is not simulated; it costs ``divergence_penalty * (2 + tanh(rho - 1))``, more than
-any simulated one (a diverged rollout costs between 1 and 2 penalties), and less the nearer it
-is to stable, so selection still moves the population towards the stable region. With a
-damping floor, a stable individual below it is not simulated either and costs between 0.5 and
-1 penalty (less the closer to the floor): stable and damped individuals first, always.
+the loop's poles, and each joint's phase and gain margins, at the poses the final analysis
+judges, on every scenario model). :data:`STABILITY` names how:
+
+- ``"margins"`` (the default for every robot but the paper's): the margins of
+  :class:`~pidga.analysis.stability.Requirements` are constraints of Deb's feasibility-first
+  selection (:mod:`pidga.tuning.constraints`). An individual short of them is infeasible and
+  is not simulated: its place among the infeasible is set by its margin shortfall alone
+  (:meth:`~pidga.analysis.screen.Screening.shortfall`, at most ``2n + 1``); an unstable one
+  ranks after all of them, less far the nearer its poles are to the unit circle. Every
+  individual that meets the margins is simulated and ranked by its cost (and by the run's
+  other constraints, when it has them).
+- ``"poles"``: only unstable individuals are skipped; they cost
+  ``divergence_penalty * (2 + tanh(rho - 1))``, more than any simulated one (a diverged rollout
+  costs between 1 and 2 penalties), and less the nearer they are to stable.
+- ``"off"``: every individual is simulated (the paper's study, and ``pidga reproduce``).
 """
 
 from __future__ import annotations
@@ -16,36 +25,59 @@ from collections.abc import Callable
 import numpy as np
 
 from pidga.analysis.screen import Screen
+from pidga.analysis.stability import Requirements
+from pidga.tuning.constraints import FEASIBILITY_OFFSET
 
 CostFunction = Callable[[np.ndarray], np.ndarray]
+STABILITY = ("margins", "poles", "off")
 
 
 class Screened:
-    """``cost`` with the rollouts of unstable (or under-damped) individuals skipped.
+    """``cost`` with the rollouts of individuals that cannot be selected skipped.
 
     Attributes:
         screened: Individuals screened out so far (their rollouts saved).
+        unstable: Of those, the ones whose linearization is unstable.
         evaluated: Individuals screened in all.
     """
 
-    def __init__(self, cost: CostFunction, screen: Screen, penalty: float, min_damping: float = 0.0) -> None:
-        self.cost, self.screen, self.penalty, self.min_damping = cost, screen, float(penalty), float(min_damping)
+    def __init__(
+        self,
+        cost: CostFunction,
+        screen: Screen,
+        penalty: float,
+        requirements: Requirements | None = None,
+    ) -> None:
+        self.cost, self.screen, self.penalty = cost, screen, float(penalty)
+        self.requirements = requirements
         self.screened = 0
+        self.unstable = 0
         self.evaluated = 0
+
+    @property
+    def margins(self) -> bool:
+        """Whether the margins are constraints (``"margins"``) or only the poles count."""
+        return self.requirements is not None
 
     def __call__(self, x: np.ndarray) -> np.ndarray:
         x = np.asarray(x, dtype=float)
-        radius, damping = self.screen(x)
-        unstable = ~(radius < 1.0)  # nan counts as unstable
-        weak = ~unstable & (damping < self.min_damping)
-        run = ~(unstable | weak)
+        s = self.screen(x)
+        unstable = ~s.stable
         out = np.empty(len(x))
+        rho = np.nan_to_num(s.radius[unstable] - 1.0, nan=1e3, posinf=1e3)
+        if self.requirements is None:
+            run = ~unstable
+            out[unstable] = self.penalty * (2.0 + np.tanh(rho))
+        else:
+            short = s.shortfall(self.requirements)
+            run = ~unstable & (short == 0)
+            weak = ~unstable & ~run
+            cap = 2 * self.screen.n + 1
+            out[weak] = FEASIBILITY_OFFSET * (1.0 + short[weak])
+            out[unstable] = FEASIBILITY_OFFSET * (2.0 + cap + np.tanh(rho))
         if run.any():
             out[run] = self.cost(x[run])
-        out[unstable] = self.penalty * (2.0 + np.tanh(np.nan_to_num(radius[unstable] - 1.0, nan=1e3)))
-        if weak.any():
-            short = (self.min_damping - damping[weak]) / self.min_damping
-            out[weak] = self.penalty * (0.5 + 0.5 * np.clip(short, 0.0, 1.0))
         self.screened += int((~run).sum())
+        self.unstable += int(unstable.sum())
         self.evaluated += len(x)
         return out

@@ -78,14 +78,31 @@ def make_cost(
 
 
 def _screened(cost: CostFunction, robot: Robot, task: Task, config: TuneConfig) -> CostFunction:
-    """``cost`` behind the stability screen when ``config.screen`` is on."""
-    if not config.screen:
+    """``cost`` behind the stability screen of ``config.stability`` (``None`` or ``"off"``:
+    none; :func:`tune` resolves ``None`` from the preset first)."""
+    if config.stability in (None, "off"):
         return cost
     from pidga.analysis.screen import Screen
     from pidga.tuning.screening import Screened
 
-    screen = Screen(robot, task, config.controller, config.sim)
-    return Screened(cost, screen, config.objective.divergence_penalty, config.requirements.min_damping)
+    margins = config.stability == "margins"
+    screen = Screen(_models(robot, task, config), task, config.controller, config.sim, margins=margins)
+    requirements = config.requirements if margins else None
+    return Screened(cost, screen, config.objective.divergence_penalty, requirements)
+
+
+def _models(robot: Robot, task: Task, config: TuneConfig) -> list[Robot]:
+    """The models the margins must hold on: the nominal one and every scenario model (at the
+    nominal task's poses)."""
+    if config.robust is None or not config.robust.space.active:
+        return [robot]
+    from pidga.tuning.scenarios import draw, variant_robot
+
+    seen: list = []
+    for scenario in draw(robot, task, config.robust.space):
+        if scenario.variant not in seen:
+            seen.append(scenario.variant)
+    return [variant_robot(robot, v) for v in seen]
 
 
 def _quiet(sim: SimConfig, objective: Objective) -> SimConfig:
@@ -139,6 +156,8 @@ def tune(
     robot = preset.robot
     task = task or preset.task
     config = config or TuneConfig(lower=preset.lower, upper=preset.upper)
+    if config.stability is None:
+        config = replace(config, stability=preset.stability)
     if config.lower.shape != (robot.n, 3):
         raise ConfigError(
             "bounds", f"need one (Kp, Ki, Kd) row for each of {robot.n} joints, got {config.lower.shape[0]}"
@@ -171,7 +190,7 @@ def tune(
     baselines = {preset.baseline_label: preset.baseline} if baselines is None else baselines
     labels = ["tuned", *baselines]
     evaluated = evaluate(robot, task, Gains.stack([best_gains, *baselines.values()]), config, labels)
-    notes = _diagnose(robot, task, config, history, evaluated) if opt.generation else []
+    notes = _diagnose(preset, task, config, history, evaluated) if opt.generation else []
     stability = assess(robot, [(e.label, e.gains) for e in evaluated], task, config.controller, config.sim,
                        config.requirements)  # fmt: skip
     for label, entry in stability.items():
@@ -203,17 +222,28 @@ def tune(
 
 
 def _diagnose(
-    robot: Robot, task: Task, config: TuneConfig, history: OptimizerResult, evaluated: list[Evaluation]
+    preset: Preset, task: Task, config: TuneConfig, history: OptimizerResult, evaluated: list[Evaluation]
 ) -> list[str]:
     """The run's warnings: a first generation that all diverged, gains on their bounds, and
     what each evaluated gain set does wrong."""
     from pidga.tuning import diagnostics
 
+    robot, lower, upper, why = preset.robot, preset.lower, preset.upper, preset.why
     steps = task.reference.sample(np.array([task.duration]))[0][0] - task.q0
-    notes = diagnostics.first_generation(
-        float(history.best[0]), config.objective.divergence_penalty, robot, task.q0, config.upper, config.sim.dt
+    from pidga.tuning.constraints import FEASIBILITY_OFFSET
+
+    best_first = float(history.best[0])
+    # A first generation that was all infeasible (short of the margins or constraints) was
+    # ranked, not diverged: the diverged warning is for rollouts that blew up.
+    notes = (
+        diagnostics.first_generation(
+            best_first, config.objective.divergence_penalty, robot, task.q0, config.upper, config.sim.dt
+        )
+        if best_first < FEASIBILITY_OFFSET
+        else []
     )
-    notes += diagnostics.bound_warnings(robot.joint_names, history.x, config.lower, config.upper)
+    why = why if (np.array_equal(config.lower, lower) and np.array_equal(config.upper, upper)) else ()
+    notes += diagnostics.bound_warnings(robot.joint_names, history.x, config.lower, config.upper, why, robot.friction)
     for ev in evaluated:
         notes += diagnostics.run_warnings(ev.label, ev.metrics, steps)
     return notes

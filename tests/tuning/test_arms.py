@@ -105,5 +105,5 @@ def test_gains_on_a_bound_and_unsettled_joints_are_warned(capsys):
     code, out, _ = run(capsys, "tune", "--bounds", "0:5", "--generations", "3", "--json", "--workers", "0")
     data = json.loads(out)
     assert code == 0
-    assert any("on their search bounds" in w and "(upper)" in w for w in data["warnings"])
+    assert any("on their search bounds" in w and "upper 5" in w and "the bound given" in w for w in data["warnings"])
     assert any("not settled" in w for w in data["warnings"])

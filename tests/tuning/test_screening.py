@@ -1,35 +1,110 @@
-"""The stability screen: unstable individuals are not simulated and rank after stable ones."""
+"""The stability screen: margins as constraints of the search, unstable individuals and those
+short of the margins not simulated, and the batched margins equal the report's."""
 
 from __future__ import annotations
 
 from dataclasses import replace
 
 import numpy as np
+import pytest
 
 import pidga
-from pidga.analysis.linear import linearize
-from pidga.analysis.margins import poles
+from pidga.analysis.linear import family, linearize
+from pidga.analysis.margins import joint_margins, poles
+from pidga.analysis.population import population_margins
 from pidga.analysis.screen import Screen
+from pidga.analysis.stability import Requirements, analyze, task_poses
+from pidga.control.sensors import SensorConfig
+from pidga.exceptions import ConfigError
 from pidga.tuning.config import TuneConfig
+from pidga.tuning.constraints import FEASIBILITY_OFFSET
 from pidga.tuning.screening import Screened
 from pidga.tuning.tune import tune
 
 
+def _population(preset, size=12, seed=3, scale=1.0):
+    rng = np.random.default_rng(seed)
+    return rng.uniform(preset.lower.ravel(), scale * preset.upper.ravel(), size=(size, preset.lower.size))
+
+
 def test_the_screen_is_the_linear_analysis_of_each_individual(panda):
     preset = pidga.robot_preset(panda)
-    x = np.random.default_rng(3).uniform(preset.lower.ravel(), preset.upper.ravel(), size=(12, 3 * panda.n))
-    radius, _ = Screen(panda, preset.task)(x)
-    target = preset.task.reference.sample(np.array([preset.task.duration]))[0][0]
+    x = _population(preset, scale=0.05)
+    s = Screen(panda, preset.task)(x)
     for i in (0, 5, 11):
         g = pidga.Gains.from_vector(x[i], panda.n)
-        one = max(poles(linearize(panda, g, q)).spectral_radius for q in (preset.task.q0, target))
-        assert abs(radius[i] - one) < 1e-12
-    assert (radius < 1).any() and (radius >= 1).any()  # the default box holds both
+        one = max(poles(linearize(panda, g, q)).spectral_radius for q in task_poses(preset.task))
+        assert abs(s.radius[i] - one) < 1e-12
+    assert s.stable.any() and (~s.stable).any()  # the box holds both
+    assert np.isnan(s.phase_margin).all()  # margins only when asked for
 
 
-def test_unstable_individuals_are_not_simulated_and_rank_last(panda):
+@pytest.mark.parametrize(
+    "controller",
+    [pidga.PIDConfig(), pidga.PIDConfig(control_period=2e-3, sensors=SensorConfig(delay=1, velocity="difference"))],
+    ids=["every-step", "2ms-delayed-difference"],
+)
+def test_population_margins_equal_the_reports(ur5, controller):
+    """One eigendecomposition per individual gives every joint's PM and GM as the report's
+    per-joint solves do (to a hundredth of a degree or dB)."""
+    preset = pidga.robot_preset(ur5)
+    fam = family(ur5, preset.task.q0, controller, pidga.SimConfig(), preset.task)
+    g = _population(preset, size=40, seed=1, scale=0.02).reshape(40, ur5.n, 3)
+    stable = np.abs(np.linalg.eigvals(fam.closed_batch(g[..., 0], g[..., 1], g[..., 2]))).max(axis=1) < 1
+    g = g[stable][:8]
+    assert len(g) >= 3
+    pm, gm = population_margins(fam, g[..., 0], g[..., 1], g[..., 2])
+    errors = []
+    for i in range(len(g)):
+        loop = fam.loop(g[i, :, 0], g[i, :, 1], g[i, :, 2])
+        for j in range(ur5.n):
+            m = joint_margins(loop, j)
+            for mine, theirs in ((pm[i, j], m.phase_margin_deg), (gm[i, j], m.gain_margin_db)):
+                if np.isinf(theirs):
+                    assert np.isinf(mine)
+                else:
+                    errors.append(abs(mine - theirs))
+    # Where one grid interval holds three gain crossings (a resonant loop with a 10 degree
+    # margin) the two refinements may settle on different ones of them: within a degree.
+    assert len(errors) > 10 and max(errors) < 1.0
+    assert np.mean(np.array(errors) < 1e-2) > 0.9
+
+
+def test_margins_short_and_unstable_individuals_are_not_simulated_and_rank_last(panda):
     preset = pidga.robot_preset(panda)
-    x = np.random.default_rng(3).uniform(preset.lower.ravel(), preset.upper.ravel(), size=(12, 3 * panda.n))
+    x = _population(preset, size=48, scale=0.3)
+    seen = []
+
+    def inner(rows):
+        seen.append(len(rows))
+        return np.arange(len(rows), dtype=float)
+
+    requirements = Requirements()
+    screen = Screen(panda, preset.task, margins=True)
+    s = screen(x)
+    short = s.shortfall(requirements)
+    feasible = s.stable & (short == 0)
+    weak = s.stable & (short > 0)
+    assert feasible.any() and weak.any() and (~s.stable).any()
+    screened = Screened(inner, screen, penalty=1e6, requirements=requirements)
+    cost = screened(x)
+    assert seen == [int(feasible.sum())]
+    np.testing.assert_array_equal(cost[feasible], np.arange(feasible.sum()))
+    # Deb's order: feasible < short of the margins (by shortfall) < unstable (by radius).
+    assert cost[weak].min() >= FEASIBILITY_OFFSET and cost[weak].max() < cost[~s.stable].min()
+    order = np.argsort(short[weak])
+    assert np.all(np.diff(cost[weak][order]) >= 0)
+    order = np.argsort(s.radius[~s.stable])
+    assert np.all(np.diff(cost[~s.stable][order]) >= 0)
+    assert screened.screened == len(x) - feasible.sum() and screened.unstable == (~s.stable).sum()
+    # Each feasible one really meets the margins, as the report computes them.
+    for i in np.flatnonzero(feasible)[:2]:
+        assert analyze(panda, pidga.Gains.from_vector(x[i], panda.n), preset.task).verdict == "ok"
+
+
+def test_poles_mode_skips_only_unstable_individuals(panda):
+    preset = pidga.robot_preset(panda)
+    x = _population(preset, scale=0.05)
     seen = []
 
     def inner(rows):
@@ -37,21 +112,23 @@ def test_unstable_individuals_are_not_simulated_and_rank_last(panda):
         return np.arange(len(rows), dtype=float)
 
     screen = Screen(panda, preset.task)
-    radius, _ = screen(x)
+    s = screen(x)
     cost = Screened(inner, screen, penalty=1e6)(x)
-    stable = radius < 1
-    assert seen == [int(stable.sum())]
-    np.testing.assert_array_equal(cost[stable], np.arange(stable.sum()))
-    assert np.all(cost[~stable] >= 2e6) and cost[~stable].max() < 3e6
-    # Nearer to stable costs less.
-    order = np.argsort(radius[~stable])
-    assert np.all(np.diff(cost[~stable][order]) >= 0)
+    assert seen == [int(s.stable.sum())]
+    assert np.all(cost[~s.stable] >= 2e6) and cost[~s.stable].max() < 3e6
 
 
-def test_a_screened_tune_runs_and_reports(ur5):
+def test_margins_are_on_by_default_except_for_the_paper():
+    assert pidga.paper_preset().stability == "off"
+    with pytest.raises(ConfigError, match="stability"):
+        TuneConfig(np.zeros((2, 3)), np.ones((2, 3)), stability="always")
+
+
+def test_a_margins_tune_selects_gains_that_meet_them(ur5):
     preset = pidga.robot_preset(ur5, pidga.default_task(ur5, duration=0.5))
-    config = TuneConfig(preset.lower, preset.upper, ga=pidga.GAConfig(population=8, max_generations=3), screen=True)
+    assert preset.stability == "margins"
+    config = TuneConfig(preset.lower, preset.upper, ga=pidga.GAConfig(population=16, max_generations=6))
     result = tune(preset, config)
-    plain = tune(preset, replace(config, screen=False))
-    assert result.stability is not None and result.ga.evaluations == plain.ga.evaluations
-    assert result.stability["tuned"]["linear"]["spectral_radius"] < 1  # what is selected was screened stable
+    assert result.stability["tuned"]["verdict"] == "ok"
+    plain = tune(preset, replace(config, stability="off"))
+    assert result.ga.evaluations == plain.ga.evaluations
