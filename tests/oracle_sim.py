@@ -100,9 +100,18 @@ class _Rollout:
             # an explicit step can follow. Widen vs there so that dt * (damping + slope) * Minv_jj
             # stays below 1.5 (explicit Euler's limit is 2); the friction
             # level is unchanged, only the stick-slip transition is softened.
-            minv = np.diag(robot.inverse_mass_matrix(task.q0))
+            full = robot.inverse_mass_matrix(task.q0)
+            minv = np.diag(full)
             budget = np.maximum(1.5 / dt - self.damping * minv, 0.1 / dt)
             self.coulomb_v = np.maximum(config.coulomb_velocity, self.friction * minv / budget)
+            # Then widened by 1/0.8 at a time while dt * Minv diag(damping + slope), the coupled
+            # damping mode, has a spectral radius above 1.5.
+            rubbing = self.friction > 0
+            for _ in range(60):
+                slopes = self.damping + self.friction / self.coulomb_v
+                if dt * max(abs(np.linalg.eigvals(full @ np.diag(slopes)))) <= 1.5:
+                    break
+                self.coulomb_v[rubbing] /= 0.8
 
         self.step_vec = self.q_ref[-1] - task.q0
         self.sgn = np.sign(self.step_vec)

@@ -177,17 +177,29 @@ Options = namedtuple("Options", "damping friction continuous")
 
 
 def coulomb_velocities(
-    friction: np.ndarray, damping: np.ndarray, inverse_mass_diagonal: np.ndarray, dt: float, base: float
+    friction: np.ndarray, damping: np.ndarray, inverse_mass: np.ndarray, dt: float, base: float
 ) -> np.ndarray:
     """Velocity scale of the smoothed Coulomb friction ``friction * tanh(v / vs)`` per joint.
 
     ``tanh(v / vs)`` has slope ``friction / vs`` at rest: on a light joint that is stiffer than
     an explicit step can follow. ``vs`` is widened there so that
-    ``dt * (damping + slope) * Minv_jj`` stays below 1.5 (explicit Euler's limit is 2); the
-    friction level is unchanged, only the stick-slip transition is softened.
+    ``dt * (damping + slope) * Minv_jj`` stays below 1.5 (explicit Euler's limit is 2); and,
+    given the whole inverse mass matrix ``(n, n)`` (not only its diagonal ``(n,)``), further
+    until the coupled joints' fastest damping mode, the spectral radius of
+    ``dt * Minv diag(damping + slope)``, does too (a wrist's slopes add up through the
+    coupling). The friction level is unchanged, only the stick-slip transition is softened.
     """
-    budget = np.maximum(1.5 / dt - damping * inverse_mass_diagonal, 0.1 / dt)
-    return np.maximum(base, friction * inverse_mass_diagonal / budget)
+    minv = np.asarray(inverse_mass, dtype=float)
+    diag = np.diag(minv) if minv.ndim == 2 else minv
+    budget = np.maximum(1.5 / dt - damping * diag, 0.1 / dt)
+    vs = np.maximum(base, friction * diag / budget)
+    if minv.ndim == 2 and np.any(friction > 0):
+        for _ in range(60):
+            rate = dt * np.max(np.abs(np.linalg.eigvals(minv * (damping + friction / vs)[None, :])))
+            if rate <= 1.5:
+                break
+            vs = np.where(friction > 0, vs / 0.8, vs)
+    return vs
 
 
 def joint_table(robot: Robot, coulomb_velocity: np.ndarray) -> tuple[np.ndarray, np.ndarray]:

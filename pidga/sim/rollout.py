@@ -143,7 +143,7 @@ class Rollout:
         friction = np.asarray(robot.friction, dtype=float)
         cv = np.full(n, config.coulomb_velocity)
         if np.any(friction != 0):
-            minv = np.diag(robot.inverse_mass_matrix(task.q0))
+            minv = robot.inverse_mass_matrix(task.q0)
             cv = dynamics.coulomb_velocities(friction, robot.damping, minv, dt, config.coulomb_velocity)
         plant_joints, plant = dynamics.joint_table(robot, cv)
         self.joints = np.zeros(n, dtype=JOINT)

@@ -8,10 +8,11 @@ says something about the joint:
   the workspace (the diagonal of Pinocchio's mass matrix, armature included, over the home
   pose and :data:`WORKSPACE_SAMPLES` poses drawn inside the joint limits), with its damping and
   friction slope, run by the configured controller (period, sensors, delay, filter, actuator
-  lag) and step (:func:`pidga.analysis.linear.decoupled`). The upper Kd is the largest that
-  loop is stable with alone; the upper Kp the largest it is stable with for some Kd below
-  that; the upper Ki the largest for some (Kp, Kd) below theirs. Beyond them the joint's loop
-  is unstable at its lightest pose whatever the other gains: no search needs to go there.
+  lag) and step (:func:`pidga.analysis.linear.decoupled`). Its stability limits: the largest
+  Kd that loop is stable with alone; the largest Kp it is stable with for some Kd below that;
+  the largest Ki for some (Kp, Kd) below theirs. The upper bounds are those limits over
+  :data:`GAIN_MARGIN` (the default 6 dB gain margin, a factor 2): beyond them the joint's loop
+  at its lightest pose has less margin than asked for whatever the other gains.
 - **The effort limit.** Kp at most ``effort / E_FULL`` (a one-degree error asks for the whole
   effort), Kd at most ``effort / V_FULL`` (a velocity error of a tenth of the joint's velocity
   limit does), Ki at most ``effort / (E_FULL * 1 s)`` (a one-degree error held for a second
@@ -32,6 +33,7 @@ from dataclasses import dataclass
 import numpy as np
 
 from pidga.analysis.linear import decoupled
+from pidga.analysis.stability import Requirements
 from pidga.control.controller import PIDConfig
 from pidga.model.robot import Robot
 from pidga.sim.config import SimConfig
@@ -53,6 +55,9 @@ BISECTION = 40
 #: Marginal poles (a held integrator with Ki = 0) sit at |z| = 1 exactly: this much above is growth.
 RADIUS_TOLERANCE = 1e-9
 TERMS = ("kp", "ki", "kd")
+#: The stability limits are divided by this: the default gain margin (6 dB, a factor 2), so a
+#: joint's loop at its lightest pose keeps it at the bound.
+GAIN_MARGIN = 10.0 ** (Requirements().min_gain_margin / 20.0)
 
 
 @dataclass(frozen=True)
@@ -167,7 +172,7 @@ def physical_bounds(
     sim = sim or SimConfig()
     inertia = inertia_range(robot)
     period = controller.control_period or sim.dt
-    stable = stability_limits(robot, inertia[:, 0], controller, sim)
+    stable = stability_limits(robot, inertia[:, 0], controller, sim) / GAIN_MARGIN
     effort = np.asarray(robot.effort_limit, dtype=float)
     vlim = np.asarray(robot.velocity_limit, dtype=float)
     v_full = np.where(np.isfinite(vlim) & (vlim > 0), V_SHARE * vlim, V_FULL_UNLIMITED)
@@ -196,7 +201,7 @@ def physical_bounds(
             continue
         for t, term in enumerate(TERMS):
             if stable[j, t] <= caps[j, t]:
-                row.append(f"unstable above at {rate} at its lightest ({inertia[j, 0]:.3g})")
+                row.append(f"less than 6 dB from unstable above at {rate} at its lightest ({inertia[j, 0]:.3g})")
             elif term == "kp":
                 row.append(f"a 1 deg error asks the effort limit {effort[j]:.3g}")
             elif term == "ki":

@@ -39,8 +39,16 @@ def _setup(name: str):
 
 
 @pytest.mark.parametrize("name", CASES)
-def test_matches_the_previous_simulator(name):
+def test_matches_the_previous_simulator(name, monkeypatch):
     robot, task, controller, config = _setup(name)
+    if "friction" in name:
+        # Deliberate change: the smoothed Coulomb friction's velocity scale is now also widened
+        # until the coupled joints' damping mode is stable at the step (the whole inverse mass
+        # matrix, not only its diagonal). Given the diagonal, the rule is the one recorded.
+        from pidga.sim import dynamics
+
+        rule = dynamics.coulomb_velocities
+        monkeypatch.setattr(dynamics, "coulomb_velocities", lambda f, d, minv, *a: rule(f, d, np.diag(minv), *a))
     x = GOLDEN[f"{name}/x"]
     res = pidga.simulate(robot, pidga.Gains.from_vector(x, robot.n), task, controller, config)
     g = {key.split("/", 1)[1]: GOLDEN[key] for key in GOLDEN.files if key.startswith(name + "/")}

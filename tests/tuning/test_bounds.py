@@ -8,7 +8,7 @@ import math
 import numpy as np
 
 import pidga
-from pidga.tuning.bounds import E_FULL, SS_ERROR, inertia_range, physical_bounds, stability_limits
+from pidga.tuning.bounds import E_FULL, GAIN_MARGIN, SS_ERROR, inertia_range, physical_bounds, stability_limits
 from pidga.tuning.diagnostics import bound_warnings
 
 
@@ -33,11 +33,11 @@ def test_the_default_box_is_what_each_joint_can_bear(ur5, z1):
     assert np.all(inertia[:, 0] > 0) and np.all(inertia[:, 0] <= inertia[:, 1])
     effort = ur5.effort_limit
     caps = np.stack([effort / E_FULL, effort / E_FULL, effort / (0.1 * ur5.velocity_limit)], 1)
-    stable = stability_limits(ur5, inertia[:, 0])
+    stable = stability_limits(ur5, inertia[:, 0]) / GAIN_MARGIN
     np.testing.assert_allclose(b.upper, np.minimum(caps, stable))
     for j in range(ur5.n):
         for t in range(3):
-            expected = "unstable above" if stable[j, t] <= caps[j, t] else "effort limit"
+            expected = "from unstable above" if stable[j, t] <= caps[j, t] else "effort limit"
             assert expected in b.why[j][t]
     assert np.all(b.lower == 0)  # no friction in the UR5's URDF
     # The Z1's joints have friction: the lower Kp holds it within SS_ERROR.
