@@ -4,15 +4,17 @@ For every robot but the paper's arm (whose [0, 100] box is the paper's), the sea
 each joint and term is set by what a gain there would mean, so that a tuned gain on a bound
 says something about the joint:
 
-- **Stability at the control rate.** Each joint alone is a pure inertia at its *lightest* in
-  the workspace (the diagonal of Pinocchio's mass matrix, armature included, over the home
-  pose and :data:`WORKSPACE_SAMPLES` poses drawn inside the joint limits), with its damping and
-  friction slope, run by the configured controller (period, sensors, delay, filter, actuator
-  lag) and step (:func:`pidga.analysis.linear.decoupled`). Its stability limits: the largest
-  Kd that loop is stable with alone; the largest Kp it is stable with for some Kd below that;
-  the largest Ki for some (Kp, Kd) below theirs. The upper bounds are those limits over
-  :data:`GAIN_MARGIN` (the default 6 dB gain margin, a factor 2): beyond them the joint's loop
-  at its lightest pose has less margin than asked for whatever the other gains.
+- **Margins at the control rate.** Each joint alone is a pure inertia at its *lightest* in the
+  workspace (``1 / (M^-1)_jj``, the joint with the others free, over the home pose and
+  :data:`WORKSPACE_SAMPLES` poses drawn inside the joint limits; :func:`inertia_range`), with
+  its damping and friction slope, run by the configured controller (period, sensors, delay,
+  filter, actuator lag) and step (:func:`pidga.analysis.linear.decoupled`). The upper Kd is
+  the largest with which that loop alone meets the required phase and gain margins (45
+  degrees and 6 dB by default); the upper Kp the largest that meets them with some Kd below
+  Kd's bound; the upper Ki the largest with some (Kp, Kd) below theirs. Beyond them the joint
+  misses the margins at its lightest whatever its other gains: no search needs to go there.
+  (:func:`stability_limits` gives the bare stability limits, the closed forms ``2 m / h`` and
+  ``4 m / h^2`` on an undamped inertia under semi-implicit Euler.)
 - **The effort limit.** Kp at most ``effort / E_FULL`` (a one-degree error asks for the whole
   effort), Kd at most ``effort / V_FULL`` (a velocity error of a tenth of the joint's velocity
   limit does), Ki at most ``effort / (E_FULL * 1 s)`` (a one-degree error held for a second
@@ -32,7 +34,8 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from pidga.analysis.linear import decoupled
+from pidga.analysis.linear import LoopFamily, decoupled
+from pidga.analysis.population import population_margins
 from pidga.analysis.stability import Requirements
 from pidga.control.controller import PIDConfig
 from pidga.model.robot import Robot
@@ -50,14 +53,14 @@ I_TIME = 1.0
 SS_ERROR = 0.01
 #: Poses drawn inside the joint limits for each joint's inertia range.
 WORKSPACE_SAMPLES = 64
-#: Bisection steps (in log scale) locating each stability limit.
-BISECTION = 40
+#: Bisection steps (in log scale) locating each limit.
+BISECTION = 16
+#: Kd fractions tried for each Kp, and Kp and Kd fractions (squared) for each Ki.
+KD_GRID = 17
+PAIR_GRID = 9
 #: Marginal poles (a held integrator with Ki = 0) sit at |z| = 1 exactly: this much above is growth.
 RADIUS_TOLERANCE = 1e-9
 TERMS = ("kp", "ki", "kd")
-#: The stability limits are divided by this: the default gain margin (6 dB, a factor 2), so a
-#: joint's loop at its lightest pose keeps it at the bound.
-GAIN_MARGIN = 10.0 ** (Requirements().min_gain_margin / 20.0)
 
 
 @dataclass(frozen=True)
@@ -80,31 +83,65 @@ class PhysicalBounds:
 
 
 def inertia_range(robot: Robot, samples: int = WORKSPACE_SAMPLES, seed: int = 0) -> np.ndarray:
-    """``(n, 2)``: each joint's smallest and largest ``M_jj`` (armature included) over the home
-    pose and ``samples`` poses drawn inside the joint limits (a turn about home where unbounded)."""
+    """``(n, 2)``: each joint's lightest and heaviest effective inertia over the home pose and
+    ``samples`` poses drawn inside the joint limits (a turn about home where unbounded): the
+    lightest is ``1 / (M^-1)_jj``, the joint with the others free (as they are above their own
+    loops' bandwidth, where a loop meets its stability limit); the heaviest ``M_jj`` with its
+    armature, the others locked."""
     rng = np.random.default_rng(seed)
     lo = np.where(np.isfinite(robot.lower), robot.lower, robot.home - math.pi)
     hi = np.where(np.isfinite(robot.upper), robot.upper, robot.home + math.pi)
     poses = np.vstack([robot.home[None], lo + (hi - lo) * rng.random((samples, robot.n))])
     armature = np.asarray(robot.model.armature, dtype=float)
-    diag = np.array([np.diag(robot.mass_matrix(q)) for q in poses]) + armature[None, :]
-    diag = np.maximum(diag, 1e-9)
-    return np.stack([diag.min(axis=0), diag.max(axis=0)], axis=1)
+    locked = np.array([np.diag(robot.mass_matrix(q)) for q in poses]) + armature[None, :]
+    free = np.array([1.0 / np.diag(robot.inverse_mass_matrix(q)) for q in poses])
+    return np.stack([np.maximum(free.min(axis=0), 1e-9), np.maximum(locked.max(axis=0), 1e-9)], axis=1)
 
 
-def _blocks(states: tuple[str, ...], names: tuple[str, ...]) -> list[np.ndarray]:
-    return [np.array([i for i, s in enumerate(states) if s.endswith(":" + name)]) for name in names]
+def _joint_families(fam: LoopFamily) -> list[LoopFamily]:
+    """Each joint's own loop of a decoupled family: the states labelled ``...:joint``, one
+    input and one output (the joints' loops are independent)."""
+    out = []
+    for j, name in enumerate(fam.joint_names):
+        idx = np.array([i for i, s in enumerate(fam.states) if s.endswith(":" + name)])
+        rows = [fam.E, fam.Z, fam.D, fam.Gq]
+        line = None
+        if fam.line is not None:
+            local = int(np.flatnonzero(idx == fam.line.start + j)[0])
+            line = slice(local, local + 1)
+        out.append(
+            LoopFamily(
+                fam.M0[np.ix_(idx, idx)],
+                fam.G[np.ix_(idx, [j])],
+                *(r[np.ix_([j], idx)] for r in rows),
+                line,
+                None if fam.K_fixed is None else fam.K_fixed[np.ix_([j], idx)],
+                fam.period,
+                fam.dt,
+                fam.pose[[j]],
+                (name,),
+                tuple(fam.states[i] for i in idx),
+            )
+        )
+    return out
 
 
-def _stable(fam, blocks, kp, ki, kd) -> np.ndarray:  # type: ignore[no-untyped-def]
-    """``(P, n)``: each joint's decoupled loop stable at gains ``(P, n)`` each."""
-    closed = fam.closed_batch(kp, ki, kd)
-    out = np.empty(kp.shape, dtype=bool)
-    for j, idx in enumerate(blocks):
-        block = closed[:, idx[:, None], idx[None, :]]
-        with np.errstate(all="ignore"):
-            radius = np.max(np.abs(np.linalg.eigvals(block)), axis=1)
-        out[:, j] = radius <= 1.0 + RADIUS_TOLERANCE
+def _meets(joints, kp, ki, kd, requirements) -> np.ndarray:  # type: ignore[no-untyped-def]
+    """``(P, n)``: each joint's own loop (``joints[k][j]``: joint ``j`` at inertia ``k``)
+    stable at gains ``(P, n)`` each at every inertia, and with ``requirements`` meeting its
+    phase and gain margins there too."""
+    out = np.ones(kp.shape, dtype=bool)
+    for fams in joints:
+        for j, fam in enumerate(fams):
+            g = (kp[:, [j]], ki[:, [j]], kd[:, [j]])
+            with np.errstate(all="ignore"):
+                radius = np.max(np.abs(np.linalg.eigvals(fam.closed_batch(*g))), axis=1)
+            ok = radius <= 1.0 + RADIUS_TOLERANCE
+            if requirements is not None and ok.any():
+                with np.errstate(all="ignore"):
+                    pm, gm = population_margins(fam, *(x[ok] for x in g))
+                ok[ok] = (pm[:, 0] >= requirements.min_phase_margin) & (gm[:, 0] >= requirements.min_gain_margin)
+            out[:, j] &= ok
     return out
 
 
@@ -120,41 +157,54 @@ def _largest(ok, lo: np.ndarray, hi: np.ndarray) -> np.ndarray:  # type: ignore[
     return np.where(top, np.exp(hi), np.exp(lo))
 
 
-def stability_limits(
-    robot: Robot, inertia: np.ndarray, controller: PIDConfig | None = None, sim: SimConfig | None = None
+def limits(
+    robot: Robot,
+    inertias: list[np.ndarray],
+    controller: PIDConfig | None = None,
+    sim: SimConfig | None = None,
+    requirements: Requirements | None = None,
 ) -> np.ndarray:
-    """``(n, 3)``: each joint's largest stable Kp, Ki, Kd as a pure inertia ``inertia`` ``(n,)``
-    (see the module docstring)."""
+    """``(n, 3)``: each joint's largest Kp, Ki, Kd with which it alone, a pure inertia at every
+    one of ``inertias`` (each ``(n,)``), is stable (``requirements`` ``None``) or meets the
+    required phase and gain margins: Kd alone; Kp with some Kd below Kd's limit; Ki with some
+    (Kp, Kd) below theirs (log grids of fractions)."""
     controller = controller or PIDConfig()
     sim = sim or SimConfig()
-    fam = decoupled(robot, inertia, controller, sim)
-    blocks = _blocks(fam.states, fam.joint_names)
+    fams = [decoupled(robot, m, controller, sim) for m in inertias]
+    joints = [_joint_families(f) for f in fams]
     n = robot.n
-    h = fam.period or sim.dt
-    m = np.asarray(inertia, dtype=float)
+    h = fams[0].period or sim.dt
+    m = np.min(np.stack(inertias), axis=0)
     zero = np.zeros((1, n))
-    # Kd alone.
-    kd_max = _largest(lambda kd: _stable(fam, blocks, zero, zero, kd[None])[0], 1e-9 * m / h, 1e3 * m / h)
-    # Kp with the best Kd below kd_max (a log grid of fractions).
-    fractions = np.logspace(-4, 0, 25)[:, None]
-    kd_grid = fractions * kd_max[None]
+
+    def meets(kp, ki, kd):  # type: ignore[no-untyped-def]
+        return _meets(joints, kp, ki, kd, requirements)
+
+    kd_max = _largest(lambda kd: meets(zero, zero, kd[None])[0], 1e-6 * m / h, 1e2 * m / h)
+    kd_grid = np.logspace(-3, 0, KD_GRID)[:, None] * kd_max[None]
     zeros = np.zeros_like(kd_grid)
 
     def kp_ok(kp: np.ndarray) -> np.ndarray:
-        return np.asarray(_stable(fam, blocks, np.broadcast_to(kp, kd_grid.shape), zeros, kd_grid).any(axis=0))
+        return np.asarray(meets(np.broadcast_to(kp, kd_grid.shape), zeros, kd_grid).any(axis=0))
 
-    kp_max = _largest(kp_ok, 1e-9 * m / h**2, 1e3 * m / h**2)
-    # Ki with the best (Kp, Kd) below theirs.
-    f2 = np.logspace(-4, 0, 13)
+    kp_max = _largest(kp_ok, 1e-8 * m / h**2, 1e2 * m / h**2)
+    f2 = np.logspace(-3, 0, PAIR_GRID)
     pairs = np.array([(a, b) for a in f2 for b in f2])
     kp_grid = pairs[:, :1] * kp_max[None]
     kd_grid2 = pairs[:, 1:] * kd_max[None]
 
     def ki_ok(ki: np.ndarray) -> np.ndarray:
-        return np.asarray(_stable(fam, blocks, kp_grid, np.broadcast_to(ki, kp_grid.shape), kd_grid2).any(axis=0))
+        return np.asarray(meets(kp_grid, np.broadcast_to(ki, kp_grid.shape), kd_grid2).any(axis=0))
 
-    ki_max = _largest(ki_ok, 1e-9 * m / h**3, 1e3 * m / h**3)
+    ki_max = _largest(ki_ok, 1e-10 * m / h**3, 1e2 * m / h**3)
     return np.stack([kp_max, ki_max, kd_max], axis=1)
+
+
+def stability_limits(
+    robot: Robot, inertia: np.ndarray, controller: PIDConfig | None = None, sim: SimConfig | None = None
+) -> np.ndarray:
+    """``(n, 3)``: each joint's largest stable Kp, Ki, Kd as a pure inertia ``inertia`` ``(n,)``."""
+    return limits(robot, [np.asarray(inertia, dtype=float)], controller, sim)
 
 
 def physical_bounds(
@@ -162,46 +212,46 @@ def physical_bounds(
     controller: PIDConfig | None = None,
     sim: SimConfig | None = None,
     fallback: np.ndarray | None = None,
+    requirements: Requirements | None = None,
 ) -> PhysicalBounds:
-    """The default search box of ``robot`` under ``controller`` and ``sim`` (module docstring).
+    """The default search box of ``robot`` under ``controller`` and ``sim`` (module docstring),
+    for the margins of ``requirements`` (default :class:`~pidga.analysis.stability.Requirements`).
 
-    ``fallback`` ``(n, 3)``: the upper bounds of a joint that no gain stabilizes at its
-    lightest pose (default: :data:`FALLBACK` times its Kp, Ki, Kd stability limits at the home
-    pose's inertia)."""
+    ``fallback`` ``(n, 3)``: the upper bounds of a joint that no gain gives the margins at its
+    lightest (default: its stability limits at its heaviest, within the effort caps)."""
     controller = controller or PIDConfig()
     sim = sim or SimConfig()
+    requirements = requirements or Requirements()
     inertia = inertia_range(robot)
     period = controller.control_period or sim.dt
-    stable = stability_limits(robot, inertia[:, 0], controller, sim) / GAIN_MARGIN
+    design = limits(robot, [inertia[:, 0]], controller, sim, requirements)
     effort = np.asarray(robot.effort_limit, dtype=float)
     vlim = np.asarray(robot.velocity_limit, dtype=float)
     v_full = np.where(np.isfinite(vlim) & (vlim > 0), V_SHARE * vlim, V_FULL_UNLIMITED)
     capped = np.isfinite(effort) & (effort > 0)
     caps = np.stack([effort / E_FULL, effort / (E_FULL * I_TIME), effort / v_full], axis=1)
     caps = np.where(capped[:, None], caps, np.inf)
-    # A joint whose loop is unstable at any gain at its lightest pose (the smoothed friction's
-    # slope, sized at the task's start, too stiff for the step there) keeps the old box.
-    hopeless = stable[:, 2] <= 1e-8 * inertia[:, 0] / (controller.control_period or sim.dt)
+    # A joint no gain gives the margins (its smoothed friction's slope, sized at the task's
+    # start, too stiff for the step at its lightest) keeps the fallback box.
+    hopeless = design[:, 2] <= 1.01e-6 * inertia[:, 0] / period
     if hopeless.any():
         if fallback is None:
-            home = np.diag(robot.mass_matrix(robot.home)) + np.asarray(robot.model.armature, dtype=float)
-            fallback = np.minimum(stability_limits(robot, home, controller, sim), caps)
-        stable = np.where(hopeless[:, None], fallback, stable)
+            fallback = np.minimum(stability_limits(robot, inertia[:, 1], controller, sim), caps)
+        design = np.where(hopeless[:, None], fallback, design)
         caps = np.where(hopeless[:, None], np.inf, caps)
-    upper = np.minimum(stable, caps)
-    lower = np.zeros_like(upper)
+    upper = np.minimum(design, caps)
     rate = f"{1.0 / period:.4g} Hz"
+    margins = f"{requirements.min_phase_margin:g} deg, {requirements.min_gain_margin:g} dB"
     why: list[tuple[str, str, str]] = []
-    friction = np.asarray(robot.friction, dtype=float)
     for j in range(robot.n):
-        row = []
         if hopeless[j]:
-            note = f"fallback: unstable at any gain at {rate} at its lightest (friction smoothing)"
+            note = f"fallback: no gain gives {margins} at {rate} (friction smoothing)"
             why.append((note, note, note))
             continue
+        row = []
         for t, term in enumerate(TERMS):
-            if stable[j, t] <= caps[j, t]:
-                row.append(f"less than 6 dB from unstable above at {rate} at its lightest ({inertia[j, 0]:.3g})")
+            if design[j, t] <= caps[j, t]:
+                row.append(f"above it the joint alone at its lightest ({inertia[j, 0]:.3g}) misses {margins} at {rate}")
             elif term == "kp":
                 row.append(f"a 1 deg error asks the effort limit {effort[j]:.3g}")
             elif term == "ki":
@@ -209,6 +259,8 @@ def physical_bounds(
             else:
                 row.append(f"a {v_full[j]:.3g} velocity error asks the effort limit {effort[j]:.3g}")
         why.append((row[0], row[1], row[2]))
+    friction = np.asarray(robot.friction, dtype=float)
     need = friction / SS_ERROR
+    lower = np.zeros_like(upper)
     lower[:, 0] = np.where((friction > 0) & (need < upper[:, 0]), need, 0.0)
     return PhysicalBounds(lower, upper, tuple(why), inertia, float(period))

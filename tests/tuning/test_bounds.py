@@ -8,7 +8,8 @@ import math
 import numpy as np
 
 import pidga
-from pidga.tuning.bounds import E_FULL, GAIN_MARGIN, SS_ERROR, inertia_range, physical_bounds, stability_limits
+from pidga.analysis.stability import Requirements
+from pidga.tuning.bounds import E_FULL, SS_ERROR, inertia_range, limits, physical_bounds, stability_limits
 from pidga.tuning.diagnostics import bound_warnings
 
 
@@ -20,10 +21,12 @@ def test_stability_limits_are_the_closed_forms_of_a_sampled_inertia(ur5):
     m = np.full(ur5.n, 0.5)
     h = 1e-3
     limits = stability_limits(ur5, m, sim=pidga.SimConfig(dt=h))
-    np.testing.assert_allclose(limits[:, 2], 2 * m / h, rtol=1e-6)
-    np.testing.assert_allclose(limits[:, 0], 4 * m / h**2, rtol=1e-3)  # the best Kd is ~0
+    # 16 bisection steps in log scale: within 3e-4, from below (the last stable value).
+    np.testing.assert_allclose(limits[:, 2], 2 * m / h, rtol=5e-4)
+    assert np.all(limits[:, 2] <= 2 * m / h)
+    np.testing.assert_allclose(limits[:, 0], 4 * m / h**2, rtol=2e-3)  # the best Kd is ~0
     held = stability_limits(ur5, m, pidga.PIDConfig(control_period=4e-3), pidga.SimConfig(dt=h))
-    np.testing.assert_allclose(held[:, 2], 2 * m / 4e-3, rtol=1e-6)
+    np.testing.assert_allclose(held[:, 2], 2 * m / 4e-3, rtol=5e-4)
     assert np.all(held[:, 0] < limits[:, 0]) and np.all(held[:, 1] < limits[:, 1])
 
 
@@ -31,15 +34,32 @@ def test_the_default_box_is_what_each_joint_can_bear(ur5, z1):
     b = physical_bounds(ur5)
     inertia = inertia_range(ur5)
     assert np.all(inertia[:, 0] > 0) and np.all(inertia[:, 0] <= inertia[:, 1])
+    # The lightest is the joint with the others free: at most M_jj anywhere.
+    home = np.diag(ur5.mass_matrix(ur5.home))
+    assert np.all(inertia[:, 0] <= home + 1e-12) and np.all(inertia[:, 1] >= home - 1e-12)
     effort = ur5.effort_limit
     caps = np.stack([effort / E_FULL, effort / E_FULL, effort / (0.1 * ur5.velocity_limit)], 1)
-    stable = stability_limits(ur5, inertia[:, 0]) / GAIN_MARGIN
-    np.testing.assert_allclose(b.upper, np.minimum(caps, stable))
+    design = limits(ur5, [inertia[:, 0]], requirements=Requirements())
+    np.testing.assert_allclose(b.upper, np.minimum(caps, design))
+    assert np.all(design <= stability_limits(ur5, inertia[:, 0]))  # margins are inside stability
     for j in range(ur5.n):
         for t in range(3):
-            expected = "from unstable above" if stable[j, t] <= caps[j, t] else "effort limit"
+            expected = "misses 45 deg, 6 dB" if design[j, t] <= caps[j, t] else "effort limit"
             assert expected in b.why[j][t]
     assert np.all(b.lower == 0)  # no friction in the UR5's URDF
+    # The joint alone at a bound meets the margins, a little beyond it does not.
+    from pidga.analysis.linear import decoupled
+    from pidga.analysis.population import population_margins
+
+    fam = decoupled(ur5, inertia[:, 0])
+    j = int(np.argmax(design[:, 2] < caps[:, 2]))  # a joint whose Kd bound is its margins'
+    zero = np.zeros((2, ur5.n))
+    kd = np.tile(design[:, 2], (2, 1))
+    kd[1] *= 1.05
+    _, gm = population_margins(fam, zero + 1e-6, zero, kd)
+    pm, _ = population_margins(fam, zero + 1e-6, zero, kd)
+    assert gm[0, j] >= 6.0 - 1e-3 and pm[0, j] >= 45 - 1e-3
+    assert gm[1, j] < 6.0 or pm[1, j] < 45
     # The Z1's joints have friction: the lower Kp holds it within SS_ERROR.
     z = physical_bounds(z1)
     held = z1.friction / SS_ERROR < z.upper[:, 0]

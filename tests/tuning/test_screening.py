@@ -22,14 +22,16 @@ from pidga.tuning.screening import Screened
 from pidga.tuning.tune import tune
 
 
-def _population(preset, size=12, seed=3, scale=1.0):
-    rng = np.random.default_rng(seed)
-    return rng.uniform(preset.lower.ravel(), scale * preset.upper.ravel(), size=(size, preset.lower.size))
+def _population(preset, size=12, seed=3, spread=1.0):
+    """Gain vectors spread log-uniformly about the baseline by ``exp(+-spread)``: stable ones,
+    ones short of the margins, and (wider) unstable ones."""
+    base = preset.baseline.to_vector()[0]
+    return base * np.exp(np.random.default_rng(seed).uniform(-spread, spread, size=(size, base.size)))
 
 
 def test_the_screen_is_the_linear_analysis_of_each_individual(panda):
     preset = pidga.robot_preset(panda)
-    x = _population(preset, scale=0.05)
+    x = _population(preset, spread=2.0)
     s = Screen(panda, preset.task)(x)
     for i in (0, 5, 11):
         g = pidga.Gains.from_vector(x[i], panda.n)
@@ -49,7 +51,7 @@ def test_population_margins_equal_the_reports(ur5, controller):
     per-joint solves do (to a hundredth of a degree or dB)."""
     preset = pidga.robot_preset(ur5)
     fam = family(ur5, preset.task.q0, controller, pidga.SimConfig(), preset.task)
-    g = _population(preset, size=40, seed=1, scale=0.02).reshape(40, ur5.n, 3)
+    g = _population(preset, size=40, seed=1).reshape(40, ur5.n, 3)
     stable = np.abs(np.linalg.eigvals(fam.closed_batch(g[..., 0], g[..., 1], g[..., 2]))).max(axis=1) < 1
     g = g[stable][:8]
     assert len(g) >= 3
@@ -72,7 +74,7 @@ def test_population_margins_equal_the_reports(ur5, controller):
 
 def test_margins_short_and_unstable_individuals_are_not_simulated_and_rank_last(panda):
     preset = pidga.robot_preset(panda)
-    x = _population(preset, size=48, scale=0.3)
+    x = _population(preset, size=48)
     seen = []
 
     def inner(rows):
@@ -104,7 +106,7 @@ def test_margins_short_and_unstable_individuals_are_not_simulated_and_rank_last(
 
 def test_poles_mode_skips_only_unstable_individuals(panda):
     preset = pidga.robot_preset(panda)
-    x = _population(preset, scale=0.05)
+    x = _population(preset, spread=2.0)
     seen = []
 
     def inner(rows):
