@@ -104,23 +104,26 @@ def _joint_families(fam: LoopFamily) -> list[LoopFamily]:
     out = []
     for j, name in enumerate(fam.joint_names):
         idx = np.array([i for i, s in enumerate(fam.states) if s.endswith(":" + name)])
-        rows = [fam.E, fam.Z, fam.D, fam.Gq]
+        jj = np.array([j])
         line = None
         if fam.line is not None:
             local = int(np.flatnonzero(idx == fam.line.start + j)[0])
             line = slice(local, local + 1)
         out.append(
             LoopFamily(
-                fam.M0[np.ix_(idx, idx)],
-                fam.G[np.ix_(idx, [j])],
-                *(r[np.ix_([j], idx)] for r in rows),
-                line,
-                None if fam.K_fixed is None else fam.K_fixed[np.ix_([j], idx)],
-                fam.period,
-                fam.dt,
-                fam.pose[[j]],
-                (name,),
-                tuple(fam.states[i] for i in idx),
+                M0=fam.M0[np.ix_(idx, idx)],
+                G=fam.G[np.ix_(idx, jj)],
+                E=fam.E[np.ix_(jj, idx)],
+                Z=fam.Z[np.ix_(jj, idx)],
+                D=fam.D[np.ix_(jj, idx)],
+                Gq=fam.Gq[np.ix_(jj, idx)],
+                line=line,
+                K_fixed=None if fam.K_fixed is None else fam.K_fixed[np.ix_(jj, idx)],
+                period=fam.period,
+                dt=fam.dt,
+                pose=fam.pose[jj],
+                joint_names=(name,),
+                states=tuple(fam.states[i] for i in idx),
             )
         )
     return out
