@@ -90,9 +90,27 @@ def damping_ratios(z: np.ndarray, h: float) -> tuple[np.ndarray, np.ndarray]:
     return s, np.where(oscillatory | (s.real > 0), zeta, 1.0)
 
 
+def without_sinks(step: np.ndarray) -> np.ndarray:
+    """``step`` ``(..., nx, nx)`` with the eigenvalue of every *sink* state set to 0: a state
+    that drives no other (its column is zero off the diagonal), such as the integral of a joint
+    with Ki = 0 (a PD, or MuJoCo's position actuator). It only accumulates the error; its
+    eigenvalue of exactly 1 is no mode of the loop, and the others are unchanged (the matrix
+    is block triangular)."""
+    out = np.array(step, dtype=float, copy=True)
+    nx = out.shape[-1]
+    diagonal = np.diagonal(out, axis1=-2, axis2=-1).copy()
+    off = np.abs(out).sum(axis=-2) - np.abs(diagonal)
+    sink = off == 0
+    if sink.any():
+        idx = np.arange(nx)
+        out[..., idx, idx] = np.where(sink, 0.0, diagonal)
+    return out
+
+
 def poles(loop: LinearLoop) -> Poles:
-    """The closed loop's poles, their damping and the least damped mode."""
-    step = loop.step_matrix()
+    """The closed loop's poles, their damping and the least damped mode (sink states, such
+    as the integral of a joint with Ki = 0, left out: :func:`without_sinks`)."""
+    step = without_sinks(loop.step_matrix())
     h = loop.period if not loop.continuous else loop.dt
     values, vectors = np.linalg.eig(step)
     radius = float(np.max(np.abs(values)))

@@ -16,7 +16,7 @@ from dataclasses import dataclass
 import numpy as np
 
 from pidga.analysis.linear import family
-from pidga.analysis.margins import damping_ratios
+from pidga.analysis.margins import damping_ratios, without_sinks
 from pidga.analysis.population import population_margins
 from pidga.analysis.stability import MAX_MARGIN_JOINTS, Requirements, task_poses
 from pidga.control.controller import PIDConfig
@@ -89,7 +89,7 @@ class Screen:
         radius = np.zeros(P)
         damping = np.ones(P)
         for fam in self.families:
-            values = np.linalg.eigvals(fam.closed_batch(kp, ki, kd))
+            values = np.linalg.eigvals(without_sinks(fam.closed_batch(kp, ki, kd)))
             radius = np.maximum(radius, np.nan_to_num(np.max(np.abs(values), axis=1), nan=np.inf))
             _, zeta = damping_ratios(values, fam.period or fam.dt)
             damping = np.minimum(damping, np.min(zeta, axis=1))

@@ -119,3 +119,20 @@ def test_tune_reports_the_verdict_in_results_and_report(tmp_path, capsys):
     assert code == (4 if failing else 0)
     html = (out / "report.html").read_text()
     assert "<h2>Stability</h2>" in html and "UNSTABLE" in html
+
+
+def test_a_pd_is_not_unstable_for_its_idle_integral(panda):
+    """With Ki = 0 the integral only accumulates the error (a sink state, eigenvalue exactly
+    1): no mode of the loop. franka_ros2's joint-impedance PD gains are stable with margin."""
+    import pidga
+    from pidga.analysis.screen import Screen
+
+    pd = pidga.Gains.from_vector([600, 0, 30] * 4 + [250, 0, 10, 150, 0, 10, 50, 0, 5], panda.n)
+    preset = pidga.robot_preset(panda)
+    s = pidga.analysis.stability.analyze(panda, pd, preset.task)
+    assert s.verdict == "ok" and s.spectral_radius < 1
+    # The search's screen agrees, and under MuJoCo's position law (Ki zeroed for every joint).
+    x = pd.to_vector()
+    assert Screen(panda, preset.task)(x).stable[0]
+    law = pidga.PIDConfig(law="mjcf-position")
+    assert Screen(panda, preset.task, law)(preset.baseline.to_vector()).stable[0]
