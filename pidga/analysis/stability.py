@@ -11,6 +11,7 @@ must meet; the verdict is ``"unstable"`` (a pole outside the unit circle), ``"ma
 from __future__ import annotations
 
 import math
+from collections.abc import Sequence
 from dataclasses import dataclass, field
 from typing import Any
 
@@ -69,7 +70,8 @@ class Stability:
         gain_margin_db, phase_margin_deg, delay_margin_s: Per joint ``(n,)``, the smallest over
             the poses (``inf``: no crossing).
         crossover_hz: Per joint, the gain crossover at the pose of the smallest phase margin.
-        poses: How many poses were analysed.
+        poses: How many poses were analysed (on each model).
+        models: How many models (the nominal one, and a robust run's scenario models).
         margins_computed: Whether the margins were computed (see :data:`MAX_MARGIN_JOINTS`).
         verdict: ``"ok"``, ``"marginal"`` or ``"unstable"``.
         failures: What fails, one line each (empty when ``ok``).
@@ -93,6 +95,7 @@ class Stability:
     margins_computed: bool = True
     failures: tuple[str, ...] = ()
     requirements: Requirements = field(default_factory=Requirements)
+    models: int = 1
 
     @property
     def ok(self) -> bool:
@@ -124,6 +127,7 @@ class Stability:
             "mode_joints": list(self.mode_joints),
             "worst_pose": self.worst_pose.tolist(),
             "poses": self.poses,
+            "models": self.models,
             "margins_computed": self.margins_computed,
             "joints": per_joint,
             "requirements": {
@@ -155,8 +159,10 @@ def analyze(
     requirements: Requirements | None = None,
     label: str = "gains",
     margins: bool | None = None,
+    models: Sequence[Robot] | None = None,
 ) -> Stability:
-    """The stability and margins of one gain set over the poses of ``task``.
+    """The stability and margins of one gain set over the poses of ``task``, on ``robot`` and
+    on every model of ``models`` (a robust run's scenario models; the worst over all stands).
 
     With ``margins=False`` only the poles are computed (a cheap stability test: margins are
     reported as ``nan`` and not judged); the default computes them up to
@@ -177,8 +183,9 @@ def analyze(
     wc = np.full(n, math.nan)
     all_poses = task_poses(task)
     damping = math.inf
-    for pose in all_poses:
-        loop = linearize(robot, gains, pose, controller, sim, task)
+    cases = [(model, pose) for model in (models or [robot]) for pose in all_poses]
+    for model, pose in cases:
+        loop = linearize(model, gains, pose, controller, sim, task)
         p = poles(loop)
         damping = min(damping, p.least_damping)
         if worst is None or p.spectral_radius > worst[0].spectral_radius:
@@ -222,6 +229,7 @@ def analyze(
         delay_margin_s=dm,
         crossover_hz=wc,
         poses=len(all_poses),
+        models=len(models or [robot]),
         verdict=verdict,
         margins_computed=bool(margins),
         failures=tuple(failures),

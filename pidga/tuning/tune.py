@@ -191,8 +191,9 @@ def tune(
     labels = ["tuned", *baselines]
     evaluated = evaluate(robot, task, Gains.stack([best_gains, *baselines.values()]), config, labels)
     notes = _diagnose(preset, task, config, history, evaluated) if opt.generation else []
+    models = _models(robot, task, config) if config.robust is not None and config.robust.space.active else None
     stability = assess(robot, [(e.label, e.gains) for e in evaluated], task, config.controller, config.sim,
-                       config.requirements)  # fmt: skip
+                       config.requirements, models)  # fmt: skip
     for label, entry in stability.items():
         notes += problems(label, entry)
     robust = None
