@@ -47,6 +47,13 @@ def print_tune_report(result: Any, problem: Problem, written: list[Path]) -> Non
         print("stability (the loop linearized at the task's poses; the run over 4x its horizon):")
         for line in summary_lines(result.stability):
             print("  " + line)
+    screen = result.screening
+    if screen and screen["evaluated"]:
+        what = "unstable or short of the margins" if screen["mode"] == "margins" else "unstable"
+        print(
+            f"stability screen ({screen['mode']}): {screen['not_simulated']} of {screen['evaluated']} individuals "
+            f"not simulated ({what}; {screen['unstable']} unstable)"
+        )
     if result.robust is not None:
         print(robust_summary(result.robust))
     if result.baselines:

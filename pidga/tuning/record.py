@@ -42,6 +42,10 @@ class TuneResult:
             (:mod:`pidga.tuning.robust`), JSON-ready; else ``None``.
         stability: Per gain set (by label), the verdict of the linearized loop and of the long
             horizon (:func:`pidga.analysis.verdict.assess`), JSON-ready; ``None``: not judged.
+        screening: With a stability screen (:mod:`pidga.tuning.screening`), this call's
+            ``{"mode", "evaluated", "not_simulated", "unstable"}``: how many individuals the
+            search judged, how many of them it did not simulate, and how many of those were
+            unstable; ``None``: every individual was simulated.
     """
 
     best: Evaluation
@@ -56,6 +60,7 @@ class TuneResult:
     warnings: tuple[str, ...] = ()
     robust: dict[str, Any] | None = None
     stability: dict[str, Any] | None = None
+    screening: dict[str, Any] | None = None
 
     @property
     def gains(self) -> Gains:
@@ -94,6 +99,7 @@ def tune_result_dict(result: TuneResult) -> dict[str, Any]:
             "warnings": list(result.warnings),
             "robust": result.robust,
             "stability": result.stability,
+            "screening": result.screening,
             # The robust run's headline figures, also at the top level (the full table is in "robust").
             "scenarios": None if result.robust is None else result.robust["scenarios"],
             "scenario_costs": None

@@ -105,6 +105,20 @@ def _models(robot: Robot, task: Task, config: TuneConfig) -> list[Robot]:
     return [variant_robot(robot, v) for v in seen]
 
 
+def _screening(cost: CostFunction, config: TuneConfig) -> dict[str, object] | None:
+    """What the stability screen did in this call (see :attr:`TuneResult.screening`)."""
+    from pidga.tuning.screening import Screened
+
+    if not isinstance(cost, Screened):
+        return None
+    return {
+        "mode": config.stability,
+        "evaluated": cost.evaluated,
+        "not_simulated": cost.screened,
+        "unstable": cost.unstable,
+    }
+
+
 def _quiet(sim: SimConfig, objective: Objective) -> SimConfig:
     return replace(sim, record=False, integrals=objective.integrals)
 
@@ -217,6 +231,7 @@ def tune(
         warnings=tuple(notes),
         robust=robust,
         stability=stability,
+        screening=_screening(cost, config),
     )
     written = run.finish(result, opt, robot, config, task)
     return replace(result, written=tuple(written)) if written else result

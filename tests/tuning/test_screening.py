@@ -134,6 +134,9 @@ def test_a_margins_tune_selects_gains_that_meet_them(ur5):
     assert result.stability["tuned"]["verdict"] == "ok"
     plain = tune(preset, replace(config, stability="off"))
     assert result.ga.evaluations == plain.ga.evaluations
+    assert result.screening["mode"] == "margins" and result.screening["evaluated"] == result.ga.evaluations
+    assert 0 <= result.screening["unstable"] <= result.screening["not_simulated"] < result.ga.evaluations
+    assert plain.screening is None
 
 
 def test_a_robust_tune_screens_and_judges_every_scenario_model(ur5):
