@@ -157,3 +157,32 @@ def test_a_robust_tune_screens_and_judges_every_scenario_model(ur5):
     every = analyze(ur5, result.best.gains, preset.task, models=models)
     assert every.spectral_radius >= one.spectral_radius
     assert np.all(every.phase_margin_deg <= one.phase_margin_deg + 1e-9)
+
+
+def test_the_stability_mode_from_the_command_line_and_toml(tmp_path, capsys):
+    import json
+
+    from pidga.cli import main
+
+    def run(*argv):
+        code = main([str(a) for a in argv])
+        out, err = capsys.readouterr()
+        return code, out, err
+
+    common = ("tune", "--robot", "ur5", "--duration", "0.5", "--generations", "2", "--population", "6", "--json")
+    code, out, _ = run(*common)
+    assert code in (0, 4) and json.loads(out)["screening"]["mode"] == "margins"
+    code, out, _ = run(*common, "--stability", "off")
+    assert code in (0, 4) and json.loads(out)["screening"] is None
+    config = tmp_path / "run.toml"
+    config.write_text('stability = "poles"\nmin-phase-margin = 50\n')
+    code, out, _ = run(*common, "--config", config)
+    data = json.loads(out)
+    assert code in (0, 4) and data["screening"]["mode"] == "poles"
+    assert data["stability"]["tuned"]["linear"]["requirements"]["min_phase_margin_deg"] == 50
+    config.write_text('stability = "sometimes"\n')
+    code, _, err = run(*common, "--config", config)
+    assert code == 2 and "stability" in err and "margins, poles, off" in err
+    # The paper's arm keeps the paper's objective.
+    code, out, _ = run("tune", "--generations", "1", "--population", "4", "--json")
+    assert code == 0 and json.loads(out)["screening"] is None
