@@ -45,15 +45,21 @@ DEFAULT_DISTRO = "jazzy"
 #: Law codes as the compiled loop reads them.
 PAPER, ROS2, MJCF_POSITION = 0, 1, 2
 
-#: Upstream definitions of the parameters each exported format uses.
+#: Upstream definitions of the parameters each exported format uses; ``{branch}`` is the ROS 2
+#: distribution's release branch (``humble``, ``jazzy``, ``kilted``), not master (rolling).
 UPSTREAM = {
-    "ros2-jtc": "https://github.com/ros-controls/ros2_controllers/blob/master/joint_trajectory_controller/src/"
+    "ros2-jtc": "https://github.com/ros-controls/ros2_controllers/blob/{branch}/joint_trajectory_controller/src/"
     "joint_trajectory_controller_parameters.yaml",
-    "ros2-pid": "https://github.com/ros-controls/ros2_controllers/blob/master/pid_controller/src/pid_controller.yaml",
-    "control_toolbox": "https://github.com/ros-controls/control_toolbox/blob/master/control_toolbox/src/pid.cpp",
+    "ros2-pid": "https://github.com/ros-controls/ros2_controllers/blob/{branch}/pid_controller/src/pid_controller.yaml",
+    "control_toolbox": "https://github.com/ros-controls/control_toolbox/blob/{branch}/control_toolbox/src/pid.cpp",
     "mjcf": "https://mujoco.readthedocs.io/en/stable/XMLreference.html#actuator-position",
     "drake": "https://drake.mit.edu/doxygen_cxx/classdrake_1_1systems_1_1controllers_1_1_pid_controller.html",
 }
+
+
+def upstream(fmt: str, distro: str | None = None) -> str:
+    """The link to ``fmt``'s parameter definitions, on ``distro``'s release branch."""
+    return UPSTREAM[fmt].format(branch=distro or DEFAULT_DISTRO)
 
 
 def law_code(law: str) -> int:

@@ -23,7 +23,8 @@ distribution (:data:`pidga.control.laws.DISTROS`): Humble's ``i_clamp``; Jazzy's
 ``i_clamp_max``/``i_clamp_min``, ``u_clamp_max``/``u_clamp_min`` and ``antiwindup_strategy``.
 Clamps come from the URDF effort limits and the tuned controller's options; a joint with no
 effort limit gets :data:`NO_LIMIT` (a finite stand-in for "none", said in a comment). The
-upstream parameter definitions are linked in :data:`pidga.control.laws.UPSTREAM`.
+upstream parameter definitions are linked, on the distribution's release branch, in each file's
+header (:func:`pidga.control.laws.upstream`).
 """
 
 from __future__ import annotations
@@ -132,24 +133,46 @@ def _update_rate(source: GainSet, dt: float | None, warnings: list[str]) -> int 
     return max(1, round(rate))
 
 
-def _pid_terms(source: GainSet, j: int, distro: str) -> list[tuple[str, float | str | bool]]:
-    """The control_toolbox PID parameters of joint ``j`` in ``distro``'s names."""
+def _pid_terms(source: GainSet, j: int, distro: str, fmt: str) -> list[tuple[str, float | str | bool]]:
+    """The PID parameters of joint ``j`` as ``fmt``'s controller in ``distro`` declares them
+    (the releases' parameter files are kept as test data: ``tests/deploy/data/upstream``).
+
+    ============  =======================  ======================================  ==============
+    distro        controller               integral clamp                          wraps (cont.)
+    ============  =======================  ======================================  ==============
+    humble        joint_trajectory (2.x)   ``i_clamp`` (symmetric)                 angle_wraparound
+    humble        pid_controller (2.x)     ``i_clamp_max`` / ``i_clamp_min``       angle_wraparound
+    jazzy 4.27+   both (4.x)               ``i_clamp_max`` / ``i_clamp_min``,      pid_controller:
+    kilted        both (5.x)               ``u_clamp_*``, ``antiwindup_strategy``  angle_wraparound
+    ============  =======================  ======================================  ==============
+
+    Jazzy's and Kilted's JTC have no ``angle_wraparound`` key (it is not declared there).
+    """
     g = source.gains
     limit = float(source.limits[j])
     assert source.effort_limit is not None
     effort = float(source.effort_limit[j])  # the i-clamp scales with the URDF limit, clipped or not
     i_clamp = source.i_clamp * effort if math.isfinite(effort) and source.law == "ros2-jtc" else math.inf
     terms: list[tuple[str, float | str | bool]] = [("p", g.kp[0, j]), ("i", g.ki[0, j]), ("d", g.kd[0, j])]
+    wraps = bool(source.continuous[j]) if len(source.continuous) == len(source.joint_names) else False
+    wrap: list[tuple[str, float | str | bool]] = [("angle_wraparound", wraps)]
+    if distro == "humble" and fmt == "ros2-jtc":
+        return terms + [("i_clamp", _clamp(i_clamp))] + wrap
     if distro == "humble":
-        return terms + [("i_clamp", _clamp(i_clamp))]
+        # Humble's pid_controller reads the pair (an unset one defaults to 0: no integral).
+        return terms + [("i_clamp_max", _clamp(i_clamp)), ("i_clamp_min", -_clamp(i_clamp))] + wrap
     conditional = source.anti_windup and source.saturate and math.isfinite(limit)
-    return terms + [
-        ("i_clamp_max", _clamp(i_clamp)),
-        ("i_clamp_min", -_clamp(i_clamp)),
-        ("u_clamp_max", _clamp(limit)),
-        ("u_clamp_min", -_clamp(limit)),
-        ("antiwindup_strategy", "conditional_integration" if conditional else "none"),
-    ]
+    return (
+        terms
+        + [
+            ("i_clamp_max", _clamp(i_clamp)),
+            ("i_clamp_min", -_clamp(i_clamp)),
+            ("u_clamp_max", _clamp(limit)),
+            ("u_clamp_min", -_clamp(limit)),
+            ("antiwindup_strategy", "conditional_integration" if conditional else "none"),
+        ]
+        + (wrap if fmt == "ros2-pid" else [])
+    )
 
 
 def _yaml_value(value: float | str | bool) -> str:
@@ -163,7 +186,7 @@ def _yaml_value(value: float | str | bool) -> str:
 def _ros2_file(
     source: GainSet, fmt: str, distro: str, name: str, kind: str, body: list[str], dt: float | None, warnings: list[str]
 ) -> str:
-    lines = header(source, fmt, "# ")
+    lines = header(source, fmt, "# ", distro)
     lines.append(f"# ROS 2 {distro}: the keys its control_toolbox PID reads.")
     unlimited = [n for n, x in zip(source.joint_names, source.limits, strict=True) if not math.isfinite(x)]
     if unlimited:
@@ -178,10 +201,10 @@ def _ros2_file(
     return "\n".join(lines + body) + "\n"
 
 
-def _gains_block(source: GainSet, distro: str, extra: Sequence[tuple[str, float | str | bool]]) -> list[str]:
+def _gains_block(source: GainSet, distro: str, fmt: str, extra: Sequence[tuple[str, float | str | bool]]) -> list[str]:
     lines = ["    gains:"]
     for j, joint in enumerate(source.joint_names):
-        terms = _pid_terms(source, j, distro) + list(extra)
+        terms = _pid_terms(source, j, distro, fmt) + list(extra)
         lines.append(f"      {joint}:")
         lines += [f"        {key}: {_yaml_value(value)}" for key, value in terms]
     return lines
@@ -197,7 +220,7 @@ def _ros2_jtc(source: GainSet, distro: str, name: str | None, dt: float | None, 
         "      - position",
         "      - velocity",
     ]
-    body += _gains_block(source, distro, [("ff_velocity_scale", float(source.ff_velocity_scale))])
+    body += _gains_block(source, distro, "ros2-jtc", [("ff_velocity_scale", float(source.ff_velocity_scale))])
     kind = "joint_trajectory_controller/JointTrajectoryController"
     return _ros2_file(source, "ros2-jtc", distro, name, kind, body, dt, warnings)
 
@@ -220,7 +243,7 @@ def _ros2_pid(source: GainSet, distro: str, name: str | None, dt: float | None, 
         # Humble's pid_controller: antiwindup false keeps the i-term unbounded and clamps its
         # contribution, as Humble's joint_trajectory_controller does (the law simulated).
         extra.append(("antiwindup", False))
-    body += _gains_block(source, distro, extra)
+    body += _gains_block(source, distro, "ros2-pid", extra)
     return _ros2_file(source, "ros2-pid", distro, name, "pid_controller/PidController", body, dt, warnings)
 
 

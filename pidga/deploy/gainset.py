@@ -11,7 +11,7 @@ from typing import Any
 import numpy as np
 
 from pidga.control.controller import Gains
-from pidga.control.laws import DEFAULT_DISTRO, DISTROS, LAWS, UPSTREAM
+from pidga.control.laws import DEFAULT_DISTRO, DISTROS, LAWS, upstream
 from pidga.exceptions import ConfigError
 
 
@@ -33,6 +33,8 @@ class GainSet:
         integrator: The simulation's integrator (``"euler"``, ``"rk4"``).
         plain: The D term acts on the error, unfiltered, with no gravity feed-forward.
         dt: The simulation step [s]: the controller period when none was set.
+        continuous: Per joint, whether it is continuous (no end stops: the error wraps
+            around); empty when unknown (read as none).
     """
 
     joint_names: tuple[str, ...]
@@ -50,6 +52,7 @@ class GainSet:
     integrator: str = "euler"
     plain: bool = True
     dt: float | None = None
+    continuous: tuple[bool, ...] = ()
 
     def __post_init__(self) -> None:
         if self.gains.batch != 1:
@@ -102,6 +105,7 @@ def gain_set(
         label=label,
         integrator=integrator,
         plain=_plain(c),
+        continuous=tuple(t == "continuous" for t in robot.joint_types),
     )
 
 
@@ -128,6 +132,7 @@ def gain_set_from_results(path: str | Path, label: str = "tuned") -> GainSet:
     # Results written before pidga had control laws carry no "controller": they are the paper's law.
     c = data.get("controller") or {}
     effort = (data.get("limits") or {}).get("effort")
+    kinds = (data.get("limits") or {}).get("joint_types") or []
     limit = None if effort is None else np.array([np.inf if x is None else x for x in effort], dtype=float)
     return GainSet(
         names,
@@ -145,16 +150,17 @@ def gain_set_from_results(path: str | Path, label: str = "tuned") -> GainSet:
         integrator=str((data.get("task") or {}).get("integrator", "euler")),
         dt=(data.get("task") or {}).get("dt"),
         plain=_plain(c),
+        continuous=tuple(k == "continuous" for k in kinds) if len(kinds) == len(names) else (),
     )
 
 
-def header(source: GainSet, fmt: str, prefix: str) -> list[str]:
+def header(source: GainSet, fmt: str, prefix: str, distro: str | None = None) -> list[str]:
     from pidga.outputs.results import package_versions
 
     version = package_versions()["pidga"] or "(version unknown)"
     law = source.law + (f" ({source.distro})" if source.law == "ros2-jtc" else "")
     lines = [
         f"Written by pidga {version}: {source.label} gains of {source.robot or 'the robot'}, tuned for law '{law}'.",
-        f"Format: {fmt}; parameters defined at {UPSTREAM[fmt]}",
+        f"Format: {fmt}; parameters defined at {upstream(fmt, distro)}",
     ]
     return [f"{prefix}{line}" for line in lines]

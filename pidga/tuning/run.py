@@ -170,7 +170,9 @@ class Run:
         """Record what the run computes; with ``resume``, restore ``optimizer`` from the checkpoint."""
         self.identity = describe({"config": config, "task": task})
         self.urdf_sha256 = urdf_hash(robot.urdf_xml)
-        self.limits = jsonable({"effort": robot.effort_limit, "velocity": robot.velocity_limit})
+        self.limits = jsonable(
+            {"effort": robot.effort_limit, "velocity": robot.velocity_limit, "joint_types": list(robot.joint_types)}
+        )
         self.robot_name = robot.name
         if not resume:
             return
