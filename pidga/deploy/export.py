@@ -6,7 +6,8 @@ format                what is written                                 law it run
 ``ros2-jtc``          ``joint_trajectory_controller`` parameters YAML ``"ros2-jtc"``
 ``ros2-pid``          ``pid_controller`` parameters YAML              ``"ros2-jtc"``
 ``mjcf``              MuJoCo ``<position>`` actuators (includable)    ``"mjcf-position"``
-``drake``             a Python snippet building ``PidController``     ``"paper"``
+``drake``             a Python file building ``PidController`` for a  ``"paper"``, no
+                      ``MultibodyPlant`` (:mod:`pidga.deploy.drake`)  anti-windup
 ====================  ==============================================  =================
 
 Gains tuned for one law and exported to a controller running another would behave otherwise
@@ -31,8 +32,6 @@ from __future__ import annotations
 
 import math
 from collections.abc import Sequence
-
-import numpy as np
 
 from pidga.control.laws import DISTROS
 from pidga.deploy.gainset import GainSet, gain_set, gain_set_from_results, header
@@ -94,7 +93,14 @@ def export_gains(
         raise ConfigError("distro", f"must be one of {', '.join(DISTROS)}, got '{distro}'")
     warnings: list[str] = []
     target = LAW_OF_FORMAT[fmt]
-    if not same_law(source, target, distro):
+    if fmt == "drake":
+        from pidga.deploy.drake import differences
+
+        problems = differences(source)
+        if problems and not force:
+            raise ConfigError("format", "; ".join(problems) + "; pass --force to write them anyway")
+        warnings += [p + ": the controller will not behave as simulated" for p in problems]
+    elif not same_law(source, target, distro):
         tuned = source.law + (f" ({source.distro})" if source.law == "ros2-jtc" else "")
         runs = target + (f" ({distro})" if target == "ros2-jtc" else "")
         problem = f"the gains were tuned for law '{tuned}', but {fmt} runs '{runs}'"
@@ -261,45 +267,6 @@ def _mjcf(source: GainSet, distro: str, name: str | None, dt: float | None, warn
 
 
 def _drake(source: GainSet, distro: str, name: str | None, dt: float | None, warnings: list[str]) -> str:
-    g = source.gains
+    from pidga.deploy.drake import snippet
 
-    def vector(values: np.ndarray) -> str:
-        return "np.array([" + ", ".join(repr(float(v)) for v in values) + "])"
-
-    limits = ", ".join("math.inf" if not math.isfinite(x) else repr(float(x)) for x in source.limits)
-    lines = ['"""' + header(source, "drake", "")[0], "", header(source, "drake", "")[1]]
-    lines += [
-        "u = kp (q_d - q) + kd (v_d - v) + ki int(q_d - q) dt, per joint; clip u at EFFORT_LIMIT",
-        '(a Saturation system) to run the law the gains were tuned with."""',
-        "",
-        "import math",
-        "",
-        "import numpy as np",
-        "",
-        f"JOINTS = {list(source.joint_names)!r}",
-        f"KP = {vector(g.kp[0])}",
-        f"KI = {vector(g.ki[0])}",
-        f"KD = {vector(g.kd[0])}",
-        f"EFFORT_LIMIT = np.array([{limits}])",
-        "",
-        "",
-        "def gains_in_actuator_order(plant):",
-        '    """(kp, ki, kd) ordered as `plant`\'s joint actuators, matched by joint name."""',
-        "    index = {name: k for k, name in enumerate(JOINTS)}",
-        "    names = [plant.get_joint_actuator(i).joint().name() for i in plant.GetJointActuatorIndices()]",
-        "    missing = [n for n in names if n not in index]",
-        "    if missing:",
-        '        raise ValueError(f"no pidga gains for actuated joints {missing}")',
-        "    order = [index[n] for n in names]",
-        "    return KP[order], KI[order], KD[order]",
-        "",
-        "",
-        "def make_pid_controller(plant=None):",
-        '    """A pydrake PidController with these gains (in `plant`\'s actuator order when given)."""',
-        "    from pydrake.systems.controllers import PidController",
-        "",
-        "    kp, ki, kd = (KP, KI, KD) if plant is None else gains_in_actuator_order(plant)",
-        "    return PidController(kp=kp, ki=ki, kd=kd)",
-        "",
-    ]
-    return "\n".join(lines)
+    return snippet(source)

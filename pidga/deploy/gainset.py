@@ -4,6 +4,7 @@ a loaded robot (:func:`gain_set`) or a run's ``results.json`` (:func:`gain_set_f
 
 from __future__ import annotations
 
+import xml.etree.ElementTree as ET
 from dataclasses import dataclass
 from pathlib import Path
 from typing import Any
@@ -35,6 +36,7 @@ class GainSet:
         dt: The simulation step [s]: the controller period when none was set.
         continuous: Per joint, whether it is continuous (no end stops: the error wraps
             around); empty when unknown (read as none).
+        base: The URDF's root link (the one a fixed-base arm is welded by); ``""``: unknown.
     """
 
     joint_names: tuple[str, ...]
@@ -53,6 +55,7 @@ class GainSet:
     plain: bool = True
     dt: float | None = None
     continuous: tuple[bool, ...] = ()
+    base: str = ""
 
     def __post_init__(self) -> None:
         if self.gains.batch != 1:
@@ -106,6 +109,7 @@ def gain_set(
         integrator=integrator,
         plain=_plain(c),
         continuous=tuple(t == "continuous" for t in robot.joint_types),
+        base=root_link(robot.urdf_xml),
     )
 
 
@@ -152,6 +156,17 @@ def gain_set_from_results(path: str | Path, label: str = "tuned") -> GainSet:
         plain=_plain(c),
         continuous=tuple(k == "continuous" for k in kinds) if len(kinds) == len(names) else (),
     )
+
+
+def root_link(urdf_xml: str) -> str:
+    """The URDF's root link: the one no joint has as its child (``""`` when there is not one)."""
+    try:
+        root = ET.fromstring(urdf_xml)
+    except ET.ParseError:
+        return ""
+    children = {c.get("link") for j in root.iter("joint") for c in j.findall("child")}
+    links = [link.get("name", "") for link in root.iter("link") if link.get("name") not in children]
+    return links[0] if len(links) == 1 else ""
 
 
 def header(source: GainSet, fmt: str, prefix: str, distro: str | None = None) -> list[str]:

@@ -2,10 +2,6 @@
 
 from __future__ import annotations
 
-import math
-import sys
-import types
-
 import numpy as np
 import pytest
 import yaml
@@ -129,38 +125,6 @@ def test_mjcf_export_drives_mujoco_as_pidga_simulates_it(arm):
     theirs = float(np.trapezoid(errors**2, dx=0.001, axis=0).sum())
     ours = pidga.simulate(arm, GAINS, task, PIDConfig(law="mjcf-position"), pidga.SimConfig(integrator="rk4"))
     assert theirs == pytest.approx(float(ours.ise[0]), rel=1e-3)
-
-
-def test_drake_snippet_builds_a_pid_controller_in_actuator_order(arm, monkeypatch):
-    text, _ = export_gains("drake", gain_set(arm, GAINS, PIDConfig()))
-    made = {}
-
-    class PidController:
-        def __init__(self, kp, ki, kd):
-            made.update(kp=kp, ki=ki, kd=kd)
-
-    controllers = types.ModuleType("pydrake.systems.controllers")
-    controllers.PidController = PidController
-    for name in ("pydrake", "pydrake.systems"):
-        monkeypatch.setitem(sys.modules, name, types.ModuleType(name))
-    monkeypatch.setitem(sys.modules, "pydrake.systems.controllers", controllers)
-    namespace: dict = {}
-    exec(compile(text, "drake_pid.py", "exec"), namespace)
-    namespace["make_pid_controller"]()
-    np.testing.assert_array_equal(made["kp"], GAINS.kp[0])
-
-    class Plant:  # actuators in the reverse of the URDF's joint order
-        names = list(reversed(arm.joint_names))
-
-        def GetJointActuatorIndices(self):  # noqa: N802 - Drake's name
-            return range(len(self.names))
-
-        def get_joint_actuator(self, i):
-            return types.SimpleNamespace(joint=lambda: types.SimpleNamespace(name=lambda: self.names[i]))
-
-    namespace["make_pid_controller"](Plant())
-    np.testing.assert_array_equal(made["ki"], GAINS.ki[0][::-1])
-    assert math.isfinite(namespace["EFFORT_LIMIT"][0])
 
 
 @pytest.mark.parametrize("robot", ["arm", "ur5"])

@@ -1,0 +1,161 @@
+"""The exported Drake file on the real ``drake`` package: a MultibodyPlant of the paper's arm and
+of the UR5 runs the task with the file's controller, and its ISE is pidga's (RK4).
+
+pydrake has no RK4 integrator: Drake integrates the plant and its continuous PidController with
+its fifth-order Runge-Kutta in fixed steps of pidga's step (the reference evaluated at every
+stage), pidga with RK4; both are far more accurate than the tolerance at 1 ms. The errors are
+sampled once a step and integrated by the trapezoidal rule, as pidga's ISE is.
+"""
+
+from __future__ import annotations
+
+import xml.etree.ElementTree as ET
+
+import numpy as np
+import pytest
+
+import pidga
+from pidga.deploy.export import export_gains, gain_set
+from pidga.deploy.mjcf import dynamics_urdf
+from pidga.sim.task import default_task
+
+pydrake = pytest.importorskip("pydrake", reason="the drake package (a test extra) is not installed here")
+
+from pydrake.multibody.parsing import Parser  # noqa: E402
+from pydrake.multibody.plant import MultibodyPlant  # noqa: E402
+from pydrake.systems.analysis import ResetIntegratorFromFlags, Simulator  # noqa: E402
+from pydrake.systems.framework import BasicVector, DiagramBuilder, LeafSystem  # noqa: E402
+from pydrake.systems.primitives import LogVectorOutput  # noqa: E402
+
+NO_WINDUP = pidga.PIDConfig(anti_windup=False)
+
+
+class Reference(LeafSystem):
+    """pidga's reference as the PID's desired state, in the plant's actuator order."""
+
+    def __init__(self, task, order):
+        super().__init__()
+        self.task, self.order = task, order
+        self.DeclareVectorOutputPort("desired", BasicVector(2 * len(order)), self._calc)
+
+    def _calc(self, context, output):
+        q, v = self.task.reference.sample(np.array([context.get_time()]))
+        output.SetFromVector(np.concatenate([q[0][self.order], v[0][self.order]]))
+
+
+def _plant_urdf(robot) -> str:
+    """The robot's URDF as Drake parses it: geometry and MuJoCo options dropped."""
+    root = ET.fromstring(dynamics_urdf(robot))
+    for extra in root.findall("mujoco"):
+        root.remove(extra)
+    return ET.tostring(root, encoding="unicode")
+
+
+def drake_ise(robot, gains, task, dt, reverse=False):
+    text, _ = export_gains("drake", gain_set(robot, gains, NO_WINDUP))
+    file: dict = {}
+    exec(compile(text, "drake_pid.py", "exec"), file)
+    builder = DiagramBuilder()
+    plant = builder.AddSystem(MultibodyPlant(0.0))
+    xml = _plant_urdf(robot)
+    if reverse:  # actuators declared in the reverse of the joint order
+        root = ET.fromstring(xml)
+        for old in root.findall("transmission"):
+            root.remove(old)
+        for name in reversed(robot.joint_names):
+            t = ET.SubElement(root, "transmission", name=f"t_{name}")
+            ET.SubElement(t, "type").text = "transmission_interface/SimpleTransmission"
+            ET.SubElement(ET.SubElement(t, "joint", name=name), "hardwareInterface").text = "EffortJointInterface"
+            a = ET.SubElement(t, "actuator", name=f"m_{name}")
+            ET.SubElement(a, "mechanicalReduction").text = "1"
+        xml = ET.tostring(root, encoding="unicode")
+    Parser(plant).AddModelsFromString(xml, "urdf")
+    file["weld_base"](plant)
+    file["add_actuators"](plant)
+    plant.Finalize()
+    order = file["actuator_order"](plant)
+    pid, saturation = file["make_pid_controller"](plant)
+    builder.AddSystem(pid)
+    builder.AddSystem(saturation)
+    reference = builder.AddSystem(Reference(task, order))
+    builder.Connect(plant.get_state_output_port(), pid.get_input_port_estimated_state())
+    builder.Connect(reference.get_output_port(), pid.get_input_port_desired_state())
+    builder.Connect(pid.get_output_port_control(), saturation.get_input_port())
+    builder.Connect(saturation.get_output_port(), plant.get_actuation_input_port())
+    log = LogVectorOutput(plant.get_state_output_port(), builder, dt)
+    diagram = builder.Build()
+    simulator = Simulator(diagram)
+    context = simulator.get_mutable_context()
+    plant_context = plant.GetMyMutableContextFromRoot(context)
+    q0 = np.zeros(plant.num_positions())
+    for name, value in zip(robot.joint_names, task.q0, strict=True):
+        q0[plant.GetJointByName(name).position_start()] = value
+    plant.SetPositions(plant_context, q0)
+    integrator = ResetIntegratorFromFlags(simulator, "runge_kutta5", dt)
+    integrator.set_fixed_step_mode(True)
+    simulator.AdvanceTo(task.duration)
+    data = log.FindLog(context)
+    t, x = data.sample_times(), data.data()
+    q = np.stack([x[plant.GetJointByName(n).position_start()] for n in robot.joint_names], axis=1)
+    q_ref, _ = task.reference.sample(t)
+    return np.trapezoid((q_ref - q) ** 2, t, axis=0), len(order)
+
+
+@pytest.mark.parametrize("name", ["paper", "ur5"])
+def test_the_exported_controller_on_a_drake_plant_gives_pidgas_ise(name, arm, ur5):
+    robot = arm if name == "paper" else ur5
+    if name == "paper":
+        gains = pidga.Gains.from_vector([97.47, 98.05, 13.46, 98.52, 70.24, 12.15], 2)
+        task, dt = pidga.paper_task(), 1e-3
+    else:
+        gains = pidga.robot_preset(ur5).baseline
+        task, dt = default_task(ur5, duration=1.5), 1e-3  # a moving reference
+    mine = pidga.simulate(robot, gains, task, NO_WINDUP, pidga.SimConfig(dt=dt, integrator="rk4"))
+    ise = np.asarray(mine.integrals["ise"])[0]
+    theirs, actuated = drake_ise(robot, gains, task, dt)
+    assert actuated == robot.n  # the paper arm's URDF has no <transmission>: added by the file
+    np.testing.assert_allclose(theirs.sum(), ise.sum(), rtol=1e-6)
+    np.testing.assert_allclose(theirs, ise, rtol=1e-5, atol=1e-12)
+
+
+def test_actuators_in_another_order_do_not_matter(ur5):
+    gains = pidga.robot_preset(ur5).baseline
+    task = default_task(ur5, duration=1.0)
+    forward, _ = drake_ise(ur5, gains, task, 1e-3)
+    backward, _ = drake_ise(ur5, gains, task, 1e-3, reverse=True)
+    np.testing.assert_allclose(backward, forward, rtol=1e-9)
+
+
+def test_anti_windup_gains_are_refused_unless_forced(arm):
+    gains = pidga.Gains.from_vector([97.47, 98.05, 13.46, 98.52, 70.24, 12.15], 2)
+    with pytest.raises(pidga.ConfigError, match="no anti-windup.*--force"):
+        export_gains("drake", gain_set(arm, gains, pidga.PIDConfig()))
+    _, notes = export_gains("drake", gain_set(arm, gains, pidga.PIDConfig()), force=True)
+    assert any("anti-windup" in n for n in notes)
+
+
+def test_a_plant_without_the_actuators_is_refused_in_one_line(arm):
+    gains = pidga.Gains.from_vector([97.47, 98.05, 13.46, 98.52, 70.24, 12.15], 2)
+    text, _ = export_gains("drake", gain_set(arm, gains, NO_WINDUP))
+    file: dict = {}
+    exec(compile(text, "drake_pid.py", "exec"), file)
+    plant = MultibodyPlant(0.0)
+    Parser(plant).AddModelsFromString(_plant_urdf(arm), "urdf")
+    file["weld_base"](plant)
+    plant.Finalize()
+    with pytest.raises(ValueError, match=r"no actuator for \['joint1', 'joint2'\]: call add_actuators"):
+        file["make_pid_controller"](plant)
+
+
+def test_euler_differs_from_drake_to_first_order(arm):
+    """pidga's semi-implicit Euler against Drake's accurate run: the ISE difference halves with
+    the step (0.32 % at 1 ms on the paper's arm, 0.16 % at 0.5 ms)."""
+    gains = pidga.Gains.from_vector([97.47, 98.05, 13.46, 98.52, 70.24, 12.15], 2)
+    task = pidga.paper_task()
+    reference, _ = drake_ise(arm, gains, task, 1e-3)
+    gaps = []
+    for dt in (1e-3, 5e-4):
+        mine = pidga.simulate(arm, gains, task, NO_WINDUP, pidga.SimConfig(dt=dt, integrator="euler"))
+        gaps.append(abs(float(np.sum(mine.integrals["ise"])) - reference.sum()) / reference.sum())
+    assert 1e-3 < gaps[0] < 1e-2
+    assert 1.7 < gaps[0] / gaps[1] < 2.3
