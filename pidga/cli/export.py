@@ -37,7 +37,9 @@ def parse_formats(text: str, field: str = "--export") -> list[str]:
 
 
 def run(args: argparse.Namespace) -> int:
-    fmt = parse_formats(args.format, "--format")
+    if args.format is None and args.into is None:
+        raise ConfigError("--format", "give the format to write (or --into FILE, an existing file to update)")
+    fmt = parse_formats(args.format, "--format") if args.format is not None else ["ros2-jtc"]
     if len(fmt) != 1:
         raise ConfigError("--format", "give one format (pidga tune --export takes several)")
     dt = None
@@ -58,6 +60,8 @@ def run(args: argparse.Namespace) -> int:
             problem.preset.robot, parse_gains(args.gains, problem), problem.controller, "given", problem.sim.integrator
         )
         dt = problem.sim.dt
+    if args.into is not None:
+        return _into(args, source, None if args.format is None else fmt[0], dt)
     text, notes = export_gains(fmt[0], source, distro=args.distro, force=bool(args.force), name=args.name, dt=dt)
     for note in notes:
         print(f"pidga: warning: {note}", file=sys.stderr)
@@ -71,10 +75,40 @@ def run(args: argparse.Namespace) -> int:
     return 0
 
 
+def _into(args: argparse.Namespace, source: GainSet, fmt: str | None, dt: float | None) -> int:
+    """``--into FILE``: the gains of controller ``--name`` updated in an existing ros2_control
+    file, everything else kept (:mod:`pidga.deploy.into`); written back in place, or to --out."""
+    from dataclasses import replace
+
+    from pidga.deploy.into import merge_ros2
+
+    if not args.name:
+        raise ConfigError("--name", "name the controller of the --into file whose gains to update")
+    if dt is not None and source.dt is None:
+        source = replace(source, dt=dt)
+    distro = args.distro or source.distro
+    # The law check of a plain export: the file's controller must run what was tuned.
+    probe = "ros2-jtc" if fmt is None else fmt
+    export_gains(probe, source, distro=distro, force=bool(args.force), name=args.name, dt=dt)
+    text, kind, notes = merge_ros2(args.into, source, args.name, distro)
+    if fmt is not None and kind != fmt:
+        raise ConfigError("--format", f"'{args.name}' in {args.into} is a {kind} controller, not {fmt}")
+    for note in notes:
+        print(f"pidga: warning: {note}", file=sys.stderr)
+    out = Path(args.out) if args.out is not None else Path(args.into)
+    print(f"wrote {atomic_write_text(out, text)} (gains of '{args.name}', {len(source.joint_names)} joints)")
+    return 0
+
+
 def add_parser(sub: Any) -> None:
     p = sub.add_parser("export", help="write gains as a ros2_control YAML, MuJoCo actuators or a Drake snippet")
     e = p.add_argument_group("export")
-    e.add_argument("--format", required=True, help=f"one of {', '.join(FORMATS)}")
+    e.add_argument("--format", help=f"one of {', '.join(FORMATS)} (with --into: that of the file's controller)")
+    e.add_argument(
+        "--into",
+        help="an existing ros2_control YAML: update the gains of controller --name in place (or into --out), "
+        "keeping every other key, comment and the layout",
+    )
     e.add_argument("--results", help="results.json (or its folder) of a tuning run; its law and limits are used")
     e.add_argument("--label", default="tuned", help="which gains of the results: tuned (default) or a baseline's label")
     e.add_argument("--gains", help="or gains Kp1,Ki1,Kd1,... with the robot and controller options below")

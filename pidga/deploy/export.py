@@ -40,6 +40,8 @@ from pidga.exceptions import ConfigError
 
 __all__ = [
     "FILENAME",
+    "extra_terms",
+    "pid_terms",
     "FORMATS",
     "LAW_OF_FORMAT",
     "NO_LIMIT",
@@ -139,7 +141,7 @@ def _update_rate(source: GainSet, dt: float | None, warnings: list[str]) -> int 
     return max(1, round(rate))
 
 
-def _pid_terms(source: GainSet, j: int, distro: str, fmt: str) -> list[tuple[str, float | str | bool]]:
+def pid_terms(source: GainSet, j: int, distro: str, fmt: str) -> list[tuple[str, float | str | bool]]:
     """The PID parameters of joint ``j`` as ``fmt``'s controller in ``distro`` declares them
     (the releases' parameter files are kept as test data: ``tests/deploy/data/upstream``).
 
@@ -181,6 +183,19 @@ def _pid_terms(source: GainSet, j: int, distro: str, fmt: str) -> list[tuple[str
     )
 
 
+def extra_terms(source: GainSet, distro: str, fmt: str) -> list[tuple[str, float | str | bool]]:
+    """The per-joint keys besides the PID's: the JTC's velocity feed-forward; the
+    pid_controller's (unused) feed-forward gain and, on Humble, ``antiwindup: false``, which
+    keeps the i-term unbounded and clamps its contribution as Humble's JTC does (the law
+    simulated)."""
+    if fmt == "ros2-jtc":
+        return [("ff_velocity_scale", float(source.ff_velocity_scale))]
+    extra: list[tuple[str, float | str | bool]] = [("feedforward_gain", 0.0)]
+    if distro == "humble":
+        extra.append(("antiwindup", False))
+    return extra
+
+
 def _yaml_value(value: float | str | bool) -> str:
     if isinstance(value, bool):
         return "true" if value else "false"
@@ -210,7 +225,7 @@ def _ros2_file(
 def _gains_block(source: GainSet, distro: str, fmt: str, extra: Sequence[tuple[str, float | str | bool]]) -> list[str]:
     lines = ["    gains:"]
     for j, joint in enumerate(source.joint_names):
-        terms = _pid_terms(source, j, distro, fmt) + list(extra)
+        terms = pid_terms(source, j, distro, fmt) + list(extra)
         lines.append(f"      {joint}:")
         lines += [f"        {key}: {_yaml_value(value)}" for key, value in terms]
     return lines
@@ -226,7 +241,7 @@ def _ros2_jtc(source: GainSet, distro: str, name: str | None, dt: float | None, 
         "      - position",
         "      - velocity",
     ]
-    body += _gains_block(source, distro, "ros2-jtc", [("ff_velocity_scale", float(source.ff_velocity_scale))])
+    body += _gains_block(source, distro, "ros2-jtc", extra_terms(source, distro, "ros2-jtc"))
     kind = "joint_trajectory_controller/JointTrajectoryController"
     return _ros2_file(source, "ros2-jtc", distro, name, kind, body, dt, warnings)
 
@@ -244,12 +259,7 @@ def _ros2_pid(source: GainSet, distro: str, name: str | None, dt: float | None, 
         "      - position",
         "      - velocity",
     ]
-    extra: list[tuple[str, float | str | bool]] = [("feedforward_gain", 0.0)]
-    if distro == "humble":
-        # Humble's pid_controller: antiwindup false keeps the i-term unbounded and clamps its
-        # contribution, as Humble's joint_trajectory_controller does (the law simulated).
-        extra.append(("antiwindup", False))
-    body += _gains_block(source, distro, "ros2-pid", extra)
+    body += _gains_block(source, distro, "ros2-pid", extra_terms(source, distro, "ros2-pid"))
     return _ros2_file(source, "ros2-pid", distro, name, "pid_controller/PidController", body, dt, warnings)
 
 
