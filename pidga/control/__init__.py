@@ -7,3 +7,7 @@ and the actuator (:mod:`~pidga.control.actuators`).
 
 Layer 2: may import :mod:`pidga.model` and :mod:`pidga.exceptions`.
 """
+
+from pidga.control.jit_cache import configure
+
+configure()  # before any kernel is defined: compiled code is cached per version of its sources

@@ -25,7 +25,7 @@ from numba import njit
 
 from pidga.control.actuators import ActuatorConfig
 from pidga.control.gains import Gains
-from pidga.control.laws import DEFAULT_DISTRO, DISTROS, LAWS, ROS2, law_code, ros2_law
+from pidga.control.laws import DEFAULT_DISTRO, DISTROS, LAWS, MJCF_POSITION, ROS2, law_code, ros2_law
 from pidga.control.sensors import SensorConfig
 from pidga.exceptions import ConfigError, real
 
@@ -167,7 +167,7 @@ _TWO_PI = 2.0 * math.pi
 Options = namedtuple(
     "Options",
     "period filter filter_alpha filter_time_constant saturate anti_windup feedforward"
-    " ros2 legacy conditional ff_velocity",
+    " ros2 legacy conditional ff_velocity held",
 )
 
 
@@ -221,6 +221,7 @@ def options(cfg) -> Options:  # pragma: no cover - compiled
         cfg.legacy != 0,
         cfg.conditional != 0,
         cfg.ff_velocity_scale,
+        cfg.law == MJCF_POSITION,  # the target held over a step's stages, as MuJoCo holds ctrl
     )
 
 

@@ -16,7 +16,8 @@ stability limit for damping, ``dt * c / m < 2``.
 
 ``"rk4"`` integrates the closed loop (the PID's integral and filter states included) with the
 controller evaluated at every stage; with a ``control_period`` longer than the step the
-torque is held (zero-order hold) and the controller runs on its own clock.
+torque is held (zero-order hold) and the controller runs on its own clock. Under the
+``"mjcf-position"`` law the target is held over the step's stages, as MuJoCo holds ``ctrl``.
 """
 
 from __future__ import annotations
@@ -285,6 +286,9 @@ def rk4_stage_law(
     cfg = constants(settings)
     ccfg = cfg.controller
     feedforward = ccfg.feedforward
+    # MuJoCo's position actuator: the target is the ctrl set at the step's start, held over its
+    # stages (MuJoCo's RK4 evaluates kp (ctrl - q) - kv v at every stage with that ctrl).
+    held = ccfg.held
     for b in range(state.shape[0]):
         alive = individuals[b].alive != 0
         for j in range(state.shape[1]):
@@ -294,7 +298,7 @@ def rk4_stage_law(
             vj = v_s[b, j]
             torque = state[b, j].applied
             if on_stages:
-                if s_idx == 0:
+                if s_idx == 0 or held:
                     ref = reference[k, j]
                 elif s_idx == 3:
                     ref = reference[k + 1, j]

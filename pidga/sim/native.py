@@ -31,6 +31,8 @@ from typing import Any
 import numpy as np
 import pinocchio as pin
 
+from pidga.control.jit_cache import cache_dir
+
 SOURCE = Path(__file__).with_name("csrc") / "batch_dynamics.cpp"
 #: Pinocchio's joint models the native model can hold, by ``shortname()``, and their codes.
 KINDS = {
@@ -277,15 +279,6 @@ def _command(prefix: Path, out: Path) -> list[str]:
         "-lpinocchio_default",
         f"-Wl,-rpath,{libs[0].parent}",
     ]
-
-
-def cache_dir() -> Path:
-    """Where built libraries are kept: ``$PIDGA_CACHE_DIR``, else ``$XDG_CACHE_HOME/pidga``,
-    else ``~/.cache/pidga``."""
-    if os.environ.get("PIDGA_CACHE_DIR"):
-        return Path(os.environ["PIDGA_CACHE_DIR"])
-    base = os.environ.get("XDG_CACHE_HOME") or str(Path.home() / ".cache")
-    return Path(base) / "pidga"
 
 
 def _build() -> Path:

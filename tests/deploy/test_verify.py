@@ -48,6 +48,16 @@ def test_sampled_and_actuator_laws_agree_exactly_under_rk4(arm, law):
         assert any("<position> actuators" in n for n in v.notes)
 
 
+def test_a_position_actuator_on_a_moving_reference_agrees_to_round_off(ur5):
+    """MuJoCo holds ``ctrl`` over an RK4 step and evaluates its position actuator at every
+    stage; pidga's ``mjcf-position`` law does the same (it evaluated the target at the stage
+    times, and held the torque: 0.78 % off on the UR5's default move, first order in dt)."""
+    preset = pidga.robot_preset(ur5)
+    law = PIDConfig(law="mjcf-position")
+    v = verify(ur5, preset.baseline, preset.task, law, pidga.SimConfig(integrator="rk4"), long_horizon=False)
+    assert v.rel_diff < 1e-9
+
+
 def test_mujoco_agrees_on_a_ur5(ur5):
     preset = pidga.robot_preset(ur5)
     v = verify(ur5, preset.baseline, preset.task, sim=pidga.SimConfig(integrator="rk4"))
