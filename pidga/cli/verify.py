@@ -4,7 +4,9 @@ Exit code 0 when the two engines agree on ISE within ``--tolerance``, the engine
 times the horizon neither grows nor sustains an oscillation and the gains meet the margins
 (``--min-phase-margin``, ...); 1 when any of that fails (each reason said); 2 for a user mistake.
 With ``--results DIR`` the robot, task and controller options of that run are
-used (any given on the command line win) and its tuned gains are checked.
+used (any given on the command line win) and its tuned gains are checked; with
+``--gains-from FILE`` as well, the gains of the deployed file are run, and each one that differs
+from the run's is a failure (a hand edit, or the file of another run).
 """
 
 from __future__ import annotations
@@ -88,11 +90,11 @@ def report(v: Any, label: str, robot: str) -> str:
 
 def run(args: argparse.Namespace) -> int:
     from pidga.cli.margin_options import requirements_from
-    from pidga.deploy.verify import DEFAULT_TOLERANCE, verify
+    from pidga.deploy.verify import verify
 
     data = options_from_results(args, args.results) if args.results is not None else None
-    tolerance = DEFAULT_TOLERANCE if args.tolerance is None else parse_number(args.tolerance, "--tolerance")
-    if tolerance < 0:
+    tolerance = None if args.tolerance is None else parse_number(args.tolerance, "--tolerance")
+    if tolerance is not None and tolerance < 0:
         raise ConfigError("--tolerance", f"must be >= 0 (a fraction: 0.02 is 2 %), got {tolerance:g}")
     problem = resolve_problem(args)
     label, gains = gains_to_check(args, problem, data)
@@ -106,11 +108,39 @@ def run(args: argparse.Namespace) -> int:
         tolerance=tolerance,
         requirements=requirements_from(args),
     )
+    edited = deployed_differences(data, gains, problem, args) if data is not None and args.gains_from else []
     if args.json:
-        print(json.dumps(jsonable({"gains": label, **result.as_dict()}), indent=2))
+        summary = result.as_dict()
+        if edited:
+            summary["ok"] = False
+            summary["failures"] = summary["failures"] + edited
+        print(json.dumps(jsonable({"gains": label, **summary, "deployed_differences": edited}), indent=2))
     else:
-        print(report(result, label, problem.preset.robot.name))
-    return 0 if result.ok else 1
+        text = report(result, label, problem.preset.robot.name)
+        if edited:
+            text = text.replace("\nPASS: ", "\nagree: ") + "\n" + "\n".join(f"FAIL: {line}" for line in edited)
+        print(text)
+    return 0 if result.ok and not edited else 1
+
+
+def deployed_differences(data: dict[str, Any], gains: Any, problem: Problem, args: argparse.Namespace) -> list[str]:
+    """Where the deployed file's gains (``--gains-from``) differ from the run's tuned ones, one
+    line each (a hand edit, or the file of another run). MJCF files carry no Ki."""
+    from pidga.control.controller import Gains
+
+    robot = problem.preset.robot
+    tuned = Gains.from_vector(data["best"].get("vector") or [], robot.n)
+    mjcf = str(args.gains_from).lower().endswith((".xml", ".mjcf"))
+    out = []
+    for j, name in enumerate(robot.joint_names):
+        for term in ("kp", "ki", "kd"):
+            if term == "ki" and mjcf:
+                continue
+            mine, theirs = float(getattr(tuned, term)[0, j]), float(getattr(gains, term)[0, j])
+            if abs(theirs - mine) > 1e-9 * max(abs(mine), 1.0):
+                change = f"{100 * (theirs - mine) / mine:+.3g} %" if mine else "from 0"
+                out.append(f"the deployed {name} {term} is {theirs:.6g}, the run's {mine:.6g} ({change})")
+    return out
 
 
 def add_gain_source_options(g: Any) -> None:
@@ -125,7 +155,9 @@ def add_parser(sub: Any) -> None:
     p = sub.add_parser("verify", help="check gains in a second physics engine (MuJoCo, pidga[verify])")
     g = p.add_argument_group("verification")
     g.add_argument("--engine", default="mujoco", choices=("mujoco",), help="the second engine (default mujoco)")
-    g.add_argument("--tolerance", help="pass when the ISEs differ by at most this fraction (default 0.02)")
+    g.add_argument(
+        "--tolerance", help="pass when the ISEs differ by at most this fraction (default 0.001 under RK4, 0.02 Euler)"
+    )
     add_gain_source_options(g)
     from pidga.cli.margin_options import add_margin_options
 

@@ -37,8 +37,12 @@ from pidga.sim.simulate import simulate
 from pidga.sim.task import Task
 
 ENGINES = ("mujoco",)
-#: Default pass/fail tolerance on the relative ISE difference.
-DEFAULT_TOLERANCE = 0.02
+#: Default pass/fail tolerance on the relative ISE difference: under RK4 the two engines run the
+#: same discrete loop (agreement to round-off on the paper's arm and the UR5), so 0.1 %; under
+#: semi-implicit Euler pidga's staggered first half step differs from MuJoCo's full one (a
+#: first-order difference, about 0.3 % at 1 ms), so 2 %.
+TOLERANCE = {"rk4": 1e-3, "euler": 0.02}
+DEFAULT_TOLERANCE = TOLERANCE["euler"]
 #: Metrics compared per joint.
 COMPARED = ("ise", "overshoot", "settling_time", "peak_torque")
 
@@ -137,11 +141,12 @@ def verify(
     sim: SimConfig | None = None,
     *,
     engine: str = "mujoco",
-    tolerance: float = DEFAULT_TOLERANCE,
+    tolerance: float | None = None,
     requirements: Requirements | None = None,
     long_horizon: bool = True,
 ) -> Verification:
-    """Run one gain set in pidga and in ``engine`` and compare.
+    """Run one gain set in pidga and in ``engine`` and compare (``tolerance``: the pass/fail
+    bound on the relative ISE difference, default :data:`TOLERANCE` of the integrator).
 
     Raises:
         ConfigError: More than one gain set, an unknown engine, or options the check does not
@@ -150,6 +155,7 @@ def verify(
     """
     controller = controller or PIDConfig()
     sim = sim or SimConfig()
+    tolerance = TOLERANCE.get(sim.integrator, DEFAULT_TOLERANCE) if tolerance is None else float(tolerance)
     if engine not in ENGINES:
         raise ConfigError("engine", f"must be one of {', '.join(ENGINES)}, got '{engine}'")
     if gains.batch != 1:

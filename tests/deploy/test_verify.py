@@ -160,3 +160,25 @@ def test_verify_cli_bad_input_is_one_line(capsys):
     assert code == 2 and "needs 6 values" in err and len(err.strip().splitlines()) == 1
     code, _, err = run(capsys, "verify", "--tolerance", "-1")
     assert code == 2 and "--tolerance" in err
+
+
+def test_verify_of_a_deployed_file_reports_a_hand_edit(tmp_path, capsys):
+    import re
+
+    from pidga.cli import main
+
+    out = tmp_path / "run"
+    code = main(["tune", "--law", "ros2-jtc", "--generations", "2", "--population", "4", "--workers", "0",
+                 "--out", str(out), "--export", "ros2-jtc"])  # fmt: skip
+    assert code == 0
+    capsys.readouterr()
+    deployed = out / "joint_trajectory_controller.yaml"
+    check = ["verify", "--results", str(out), "--gains-from", str(deployed), "--min-phase-margin", "0",
+             "--min-gain-margin", "0", "--integrator", "rk4"]  # fmt: skip
+    assert main(check) == 0
+    text = capsys.readouterr().out
+    assert "PASS" in text and "tolerance 0.1 %" in text  # RK4's default tolerance
+    deployed.write_text(re.sub(r"(\n        p: )[0-9.e+-]+", r"\g<1>55.5", deployed.read_text(), count=1))
+    assert main(check) == 1
+    text = capsys.readouterr().out
+    assert re.search(r"FAIL: the deployed joint1 kp is 55.5, the run's [0-9.]+ \([+-][0-9.]+ %\)", text)
