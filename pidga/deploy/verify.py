@@ -66,6 +66,8 @@ class Verification:
             horizon, checked for a growing or sustained oscillation (JSON-ready), or ``None``.
         stability: pidga's linear analysis of the gains (poles, margins) against
             ``requirements`` (JSON-ready), or ``None``.
+        outside: Each joint that leaves its URDF position limits in the engine's run (the
+            tuned horizon and the long one), one line each: on the robot it would hit a stop.
     """
 
     engine: str
@@ -81,6 +83,7 @@ class Verification:
     engine_result: SimResult
     growth: dict[str, Any] | None = None
     stability: dict[str, Any] | None = None
+    outside: tuple[str, ...] = ()
 
     @property
     def agree(self) -> bool:
@@ -93,7 +96,7 @@ class Verification:
         the gains meet the margins asked for."""
         grows = self.growth is not None and self.growth["verdict"] != "ok"
         marginal = self.stability is not None and self.stability["verdict"] != "ok"
-        return self.agree and not grows and not marginal
+        return self.agree and not grows and not marginal and not self.outside
 
     @property
     def failures(self) -> list[str]:
@@ -108,7 +111,7 @@ class Verification:
                        + (f" ({', '.join(g['failing'])})" if g["failing"] else ""))  # fmt: skip
         if self.stability is not None and self.stability["verdict"] != "ok":
             out += [f"margins: {f}" for f in self.stability["failures"]]
-        return out
+        return out + list(self.outside)
 
     def as_dict(self) -> dict[str, Any]:
         """JSON-ready summary (``pidga_ise``, ``engine_ise``, ``rel_diff``, ``ok``, per joint)."""
@@ -124,6 +127,7 @@ class Verification:
             "failures": self.failures,
             "growth": self.growth,
             "stability": self.stability,
+            "outside_limits": list(self.outside),
             "joints": {
                 name: {key: {"pidga": self.pidga[key][j], "engine": self.other[key][j]} for key in COMPARED}
                 for j, name in enumerate(self.joint_names)
@@ -182,12 +186,31 @@ def verify(
         grown = growth_of(longer.t, longer.tau[0], move_end(task) or 0.0, "gains", robot.joint_names,
                           bool(longer.diverged[0]))  # fmt: skip
         growth = grown.as_dict(robot.joint_names)
+        outside = _outside(robot, longer, engine)
+    else:
+        outside = _outside(robot, theirs, engine)
     if long_horizon:
         stability = analyze(robot, gains, task, controller, sim, requirements, label="gains").as_dict()
     return Verification(
         engine, controller.law, robot.joint_names, a, b, rel, tolerance, model_check, tuple(notes), ours, theirs,
-        growth, stability,
+        growth, stability, tuple(outside),
     )  # fmt: skip
+
+
+def _outside(robot: Robot, run: SimResult, engine: str) -> list[str]:
+    """The joints of ``run`` past their URDF position limits, one line each."""
+    out = []
+    assert run.q is not None
+    q = run.q[0]
+    for j, name in enumerate(robot.joint_names):
+        lo, hi = float(robot.lower[j]), float(robot.upper[j])
+        below = np.flatnonzero(q[:, j] < lo - 1e-9) if math.isfinite(lo) else np.zeros(0, int)
+        above = np.flatnonzero(q[:, j] > hi + 1e-9) if math.isfinite(hi) else np.zeros(0, int)
+        hits = np.union1d(below, above)
+        if hits.size:
+            k = int(hits[0])
+            out.append(f"{name} leaves its limits [{lo:.4g}, {hi:.4g}] in {engine}: {q[k, j]:.4g} at {run.t[k]:.3g} s")
+    return out
 
 
 def _summary(m: Metrics, result: SimResult) -> dict[str, Any]:

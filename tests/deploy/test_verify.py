@@ -182,3 +182,20 @@ def test_verify_of_a_deployed_file_reports_a_hand_edit(tmp_path, capsys):
     assert main(check) == 1
     text = capsys.readouterr().out
     assert re.search(r"FAIL: the deployed joint1 kp is 55.5, the run's [0-9.]+ \([+-][0-9.]+ %\)", text)
+
+
+def test_a_joint_past_its_limits_in_the_engine_fails(tmp_path):
+    """The paper's arm with joint2's range cut to end just past its target (pi): PID1's
+    overshoot carries it past 3.2 rad, which on a robot is a hit on the stop."""
+    import math
+
+    text = pidga.paper_robot().urdf_xml.replace('upper="6.283185307179586" effort="1000"', 'upper="3.2" effort="1000"')
+    path = tmp_path / "short_range.urdf"
+    path.write_text(text)
+    robot = pidga.load_robot(path)
+    assert math.isclose(robot.upper[1], 3.2)
+    gains = pidga.Gains.from_vector([30.0, 20.0, 12.0, 32.0, 30.0, 22.0], 2)  # PID1
+    v = verify(robot, gains, pidga.paper_task(), sim=pidga.SimConfig(integrator="rk4"))
+    assert v.agree and not v.ok
+    assert any(f.startswith("joint2 leaves its limits [-6.283, 3.2] in mujoco") for f in v.failures)
+    assert v.as_dict()["outside_limits"] == list(v.outside)
