@@ -282,14 +282,17 @@ def filter_rate(filtered: float, de: float, time_constant: float) -> float:  # p
 
 @njit(cache=True, nogil=True, error_model="numpy", inline="always")
 def control_sample(
-    c, opt, e: float, v_ref: float, v: float, feedforward: float, alive: bool, limit: float, update: bool
-) -> None:  # pragma: no cover - compiled
+    c, opt, e: float, v_ref: float, v: float, feedforward: float, alive: bool, limit: float, update: bool,
+    v_next: float,
+) -> None:  # fmt: skip  # pragma: no cover - compiled
     """The controller at one sample: error ``e`` in, ``c.torque`` out.
 
     ``c`` is a :data:`STATE` record, ``opt`` the :data:`Options`. With ``update`` (a
     control instant of the sampled controller) the derivative filter and the integral advance
     by one period; without it (a continuous-time integrator, which integrates them itself) the
-    law is only evaluated.
+    law is only evaluated. ``v_next`` is the reference velocity one controller period ahead:
+    Jazzy's and Kilted's joint_trajectory_controller take the velocity feed-forward from the
+    trajectory sampled at ``t + period`` (``command_next_``), Humble's from ``t``.
     """
     c.error = e
     de = v_ref - v
@@ -299,7 +302,8 @@ def control_sample(
         de = c.filtered
     if opt.ros2:
         torque, i_term = ros2_law(
-            c.kp, c.ki, c.kd, e, c.integral, de, opt.ff_velocity * v_ref, feedforward, alive, opt.legacy,
+            c.kp, c.ki, c.kd, e, c.integral, de, opt.ff_velocity * (v_ref if opt.legacy else v_next), feedforward,
+            alive, opt.legacy,
             opt.conditional, opt.saturate, limit, c.i_clamp, opt.period,
         )  # fmt: skip
         c.torque = torque
@@ -312,14 +316,15 @@ def control_sample(
 
 
 @njit(cache=True, nogil=True, error_model="numpy")
-def control_step(state, settings_record, e, v_ref, v, feedforward, limit, torque):  # pragma: no cover - compiled
+def control_step(state, settings_record, e, v_ref, v, feedforward, limit, torque, v_next):  # pragma: no cover
     """One control instant of the whole batch, for a loop pidga does not run (another engine,
     a real robot): ``state`` from :func:`initial_state`, ``settings_record`` from
     :func:`settings`; errors ``e`` and velocities ``v`` ``(B, n)``, reference velocities
-    ``v_ref`` and effort limits ``limit`` ``(n,)``; the torques are written to ``torque``."""
+    ``v_ref`` now and ``v_next`` one period ahead and effort limits ``limit`` ``(n,)``; the
+    torques are written to ``torque``."""
     opt = options(settings_record[0])
     for b in range(state.shape[0]):
         for j in range(state.shape[1]):
             c = state[b, j]
-            control_sample(c, opt, e[b, j], v_ref[j], v[b, j], feedforward[b, j], True, limit[j], True)
+            control_sample(c, opt, e[b, j], v_ref[j], v[b, j], feedforward[b, j], True, limit[j], True, v_next[j])
             torque[b, j] = c.torque

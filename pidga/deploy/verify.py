@@ -300,7 +300,8 @@ def _run_mujoco(
             mujoco.mj_forward(model, data)
             tau[0] = data.actuator_force
         elif k % per == 0:
-            control.control_step(state, settings, e[None], v_ref[k], v[None], zeros, limit, tau)
+            ahead = v_ref[min(k + per, steps)]
+            control.control_step(state, settings, e[None], v_ref[k], v[None], zeros, limit, tau, ahead)
             data.qfrc_applied[dadr] = tau[0]
         for key, value in (("q", q), ("v", v), ("tau", tau[0]), ("e", e)):
             rec[key][0, k] = value

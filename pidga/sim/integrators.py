@@ -113,6 +113,7 @@ def _sample_row(
     """
     t = k * cfg.dt
     feedforward = cfg.controller.feedforward
+    last = reference.shape[0] - 1
     for j in range(state.shape[1]):
         s = state[b, j]
         c = s.controller
@@ -131,7 +132,8 @@ def _sample_row(
                 em = tracking_error(ref.q, qm, continuous)
             else:
                 vm, em = vj, e
-            control_sample(c, cfg.controller, em, ref.v, vm, ff, alive, jp.plant.effort_limit, update)
+            ahead = reference[min(k + cfg.period_steps, last), j].v  # the reference one period on
+            control_sample(c, cfg.controller, em, ref.v, vm, ff, alive, jp.plant.effort_limit, update, ahead)
             if cfg.sensor.delay > 0:
                 s.command = delayed(history, b, j, k // cfg.period_steps, c.torque)
             else:

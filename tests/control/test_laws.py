@@ -103,3 +103,23 @@ def test_options_a_law_does_not_have_are_refused(kwargs, field):
     with pytest.raises(pidga.ConfigError) as info:
         PIDConfig(**kwargs)
     assert info.value.field == field
+
+
+@pytest.mark.parametrize("distro, ahead", [("humble", False), ("jazzy", True), ("kilted", True)])
+def test_velocity_feedforward_reads_the_reference_one_period_ahead_from_jazzy_on(ur5, distro, ahead):
+    """Jazzy's and Kilted's JTC add ``ff_velocity_scale * command_next_.velocities``, the
+    trajectory sampled at ``t + period`` (joint_trajectory_controller.cpp of 4.42.1 and 5.17.0);
+    Humble's adds ``state_desired_.velocities``, at ``t``. With zero gains the torque is the
+    feed-forward alone."""
+    task = pidga.default_task(ur5, duration=0.4)
+    period = 2e-3
+    law = PIDConfig(law="ros2-jtc", distro=distro, ff_velocity_scale=1.0, control_period=period)
+    zero = pidga.Gains.from_vector(np.zeros(3 * ur5.n), ur5.n)
+    result = pidga.simulate(ur5, zero, task, law, pidga.SimConfig(dt=DT, record=True))
+    instants = np.arange(0, len(result.t) - 2, 2)  # every control period (2 steps)
+    t = result.t[instants]
+    _, v_now = task.reference.sample(t)
+    _, v_next = task.reference.sample(np.minimum(t + period, result.t[-1]))
+    expected = np.clip(v_next if ahead else v_now, -ur5.effort_limit, ur5.effort_limit)
+    np.testing.assert_allclose(result.tau[0][instants], expected, rtol=0, atol=1e-12)
+    assert not np.allclose(v_now, v_next)  # the move is under way: the two readings differ
