@@ -209,7 +209,12 @@ def add_problem_options(p: argparse.ArgumentParser) -> None:
         choices=LAWS,
         help="control law simulated: paper (default), ros2-jtc (ros2_control's PID), mjcf-position (MuJoCo's)",
     )
-    c.add_argument("--distro", choices=DISTROS, help="ROS 2 distribution whose PID ros2-jtc runs (default jazzy)")
+    c.add_argument(
+        "--distro",
+        choices=DISTROS,
+        help="ROS 2 distribution whose PID ros2-jtc runs (default jazzy: ros2_controllers 4.27 or later; "
+        "jazzy-4.26 for earlier Jazzy releases, which run Humble's law)",
+    )
     c.add_argument("--ff-velocity-scale", help="ros2-jtc velocity feed-forward k_ff [N*m*s/rad] (default 0)")
     c.add_argument("--i-clamp", help="ros2-jtc integral clamp, as a fraction of the effort limit (default 1)")
     h = p.add_argument_group("sensors and actuator (default: the ideal loop); per joint as comma lists")

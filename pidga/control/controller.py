@@ -25,7 +25,7 @@ from numba import njit
 
 from pidga.control.actuators import ActuatorConfig
 from pidga.control.gains import Gains
-from pidga.control.laws import DEFAULT_DISTRO, DISTROS, LAWS, MJCF_POSITION, ROS2, law_code, ros2_law
+from pidga.control.laws import DEFAULT_DISTRO, DISTROS, LAWS, LEGACY, MJCF_POSITION, ROS2, law_code, ros2_law
 from pidga.control.sensors import SensorConfig
 from pidga.exceptions import ConfigError, real
 
@@ -185,7 +185,7 @@ def settings(config: PIDConfig, dt: float) -> np.ndarray:
     rec["anti_windup"] = config.saturate and config.anti_windup
     rec["gravity_feedforward"] = config.gravity_feedforward
     rec["law"] = law_code(config.law)
-    rec["legacy"] = config.distro == "humble"
+    rec["legacy"] = config.distro in LEGACY
     rec["conditional"] = config.anti_windup and config.saturate
     rec["ff_velocity_scale"] = config.ff_velocity_scale
     return rec

@@ -37,8 +37,15 @@ from numba import njit
 
 #: The laws pidga simulates: its own (the paper's), ros2_control's and MuJoCo's.
 LAWS = ("paper", "ros2-jtc", "mjcf-position")
-#: ROS 2 distributions whose ``control_toolbox`` PID ``"ros2-jtc"`` reproduces.
-DISTROS = ("humble", "jazzy", "kilted")
+#: ROS 2 distributions whose ``control_toolbox`` PID ``"ros2-jtc"`` reproduces. ``"jazzy"`` is
+#: Jazzy from ros2_controllers 4.27.0 / control_toolbox 4.5.0 on (mid 2025: ``i_clamp_max/min``,
+#: ``u_clamp_*``, ``antiwindup_strategy``); ``"jazzy-4.26"`` the Jazzy releases before that, whose
+#: joint_trajectory_controller reads only ``i_clamp`` and runs Humble's law.
+DISTROS = ("humble", "jazzy", "kilted", "jazzy-4.26")
+#: The distributions that run Humble's PID (the integral updated first, its contribution clamped).
+LEGACY = ("humble", "jazzy-4.26")
+#: The git ref of each distribution's parameter files (a release branch, or the last tag).
+REF = {"jazzy-4.26": "4.26.0"}
 #: The default distribution (the current long-term-support release).
 DEFAULT_DISTRO = "jazzy"
 
@@ -59,7 +66,8 @@ UPSTREAM = {
 
 def upstream(fmt: str, distro: str | None = None) -> str:
     """The link to ``fmt``'s parameter definitions, on ``distro``'s release branch."""
-    return UPSTREAM[fmt].format(branch=distro or DEFAULT_DISTRO)
+    distro = distro or DEFAULT_DISTRO
+    return UPSTREAM[fmt].format(branch=REF.get(distro, distro))
 
 
 def law_code(law: str) -> int:

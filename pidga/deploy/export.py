@@ -33,7 +33,7 @@ from __future__ import annotations
 import math
 from collections.abc import Sequence
 
-from pidga.control.laws import DISTROS
+from pidga.control.laws import DISTROS, LEGACY
 from pidga.deploy.gainset import GainSet, gain_set, gain_set_from_results, header
 from pidga.deploy.mjcf import actuator_xml
 from pidga.exceptions import ConfigError
@@ -120,7 +120,7 @@ def same_law(source: GainSet, target: str, distro: str) -> bool:
         return target != "ros2-jtc" or distro == source.distro
     # The paper's discrete PID is Jazzy's/Kilted's with no integral clamp (see the module docstring).
     sampled = source.integrator == "euler" or source.control_period is not None
-    return source.law == "paper" and target == "ros2-jtc" and distro != "humble" and source.plain and sampled
+    return source.law == "paper" and target == "ros2-jtc" and distro not in LEGACY and source.plain and sampled
 
 
 def _yaml_number(x: float) -> str:
@@ -150,6 +150,8 @@ def pid_terms(source: GainSet, j: int, distro: str, fmt: str) -> list[tuple[str,
     ============  =======================  ======================================  ==============
     humble        joint_trajectory (2.x)   ``i_clamp`` (symmetric)                 angle_wraparound
     humble        pid_controller (2.x)     ``i_clamp_max`` / ``i_clamp_min``       angle_wraparound
+    jazzy-4.26    joint_trajectory (4.26)  ``i_clamp`` (Humble's law)              (from the URDF)
+    jazzy-4.26    pid_controller (4.26)    ``i_clamp_max`` / ``i_clamp_min``       angle_wraparound
     jazzy 4.27+   both (4.x)               ``i_clamp_max`` / ``i_clamp_min``,      pid_controller:
     kilted        both (5.x)               ``u_clamp_*``, ``antiwindup_strategy``  angle_wraparound
     ============  =======================  ======================================  ==============
@@ -164,9 +166,10 @@ def pid_terms(source: GainSet, j: int, distro: str, fmt: str) -> list[tuple[str,
     terms: list[tuple[str, float | str | bool]] = [("p", g.kp[0, j]), ("i", g.ki[0, j]), ("d", g.kd[0, j])]
     wraps = bool(source.continuous[j]) if len(source.continuous) == len(source.joint_names) else False
     wrap: list[tuple[str, float | str | bool]] = [("angle_wraparound", wraps)]
-    if distro == "humble" and fmt == "ros2-jtc":
-        return terms + [("i_clamp", _clamp(i_clamp))] + wrap
-    if distro == "humble":
+    if distro in LEGACY and fmt == "ros2-jtc":
+        # Humble's JTC declares angle_wraparound; Jazzy's before 4.27 wraps from the URDF.
+        return terms + [("i_clamp", _clamp(i_clamp))] + (wrap if distro == "humble" else [])
+    if distro in LEGACY:
         # Humble's pid_controller reads the pair (an unset one defaults to 0: no integral).
         return terms + [("i_clamp_max", _clamp(i_clamp)), ("i_clamp_min", -_clamp(i_clamp))] + wrap
     conditional = source.anti_windup and source.saturate and math.isfinite(limit)
@@ -191,7 +194,7 @@ def extra_terms(source: GainSet, distro: str, fmt: str) -> list[tuple[str, float
     if fmt == "ros2-jtc":
         return [("ff_velocity_scale", float(source.ff_velocity_scale))]
     extra: list[tuple[str, float | str | bool]] = [("feedforward_gain", 0.0)]
-    if distro == "humble":
+    if distro in LEGACY:
         extra.append(("antiwindup", False))
     return extra
 

@@ -17,11 +17,12 @@ import yaml
 
 import pidga
 from pidga.control.controller import PIDConfig
+from pidga.control.laws import REF
 from pidga.deploy.export import export_gains, gain_set
 
 DATA = Path(__file__).parent / "data" / "upstream"
 #: The release each ``--distro`` targets (the newest of its branch checked here).
-RELEASE = {"humble": "2.54.0", "jazzy": "4.42.1", "kilted": "5.17.0"}
+RELEASE = {"humble": "2.54.0", "jazzy": "4.42.1", "kilted": "5.17.0", "jazzy-4.26": "4.26.0"}
 FILES = {"ros2-jtc": "joint_trajectory_controller_parameters.yaml", "ros2-pid": "pid_controller.yaml"}
 #: Keys read by the controller manager or the controller's base class, not the parameter file.
 FRAMEWORK = {"type"}
@@ -130,14 +131,19 @@ def test_the_header_links_the_release_it_is_for(kinova, fmt, distro):
     _, text = _export(kinova, fmt, distro)
     head = "\n".join(line for line in text.splitlines() if line.startswith("#"))
     assert "/blob/master/" not in head
-    assert f"/blob/{distro}/" in head
+    assert f"/blob/{REF.get(distro, distro)}/" in head
 
 
 def test_an_older_jazzy_release_would_ignore_the_new_clamps():
-    """Why the release matters: Jazzy's JTC before 4.27.0 reads only ``i_clamp``."""
+    """Why the release matters: Jazzy's JTC before 4.27.0 reads only ``i_clamp`` (hence
+    ``--distro jazzy-4.26``, which writes it and simulates Humble's law there)."""
     old, new = declared("4.26.0", "ros2-jtc"), declared("4.42.1", "ros2-jtc")
     assert ("gains", "*", "i_clamp_max") not in old and ("gains", "*", "i_clamp_max") in new
     assert ("gains", "*", "i_clamp") in old
+    law = PIDConfig(law="ros2-jtc", distro="jazzy-4.26")
+    from pidga.control.controller import settings
+
+    assert settings(law, 1e-3)["legacy"][0] == 1  # Humble's law
 
 
 def test_a_runs_results_carry_the_joint_kinds_to_the_export(tmp_path, capsys):
