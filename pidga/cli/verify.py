@@ -109,18 +109,49 @@ def run(args: argparse.Namespace) -> int:
         requirements=requirements_from(args),
     )
     edited = deployed_differences(data, gains, problem, args) if data is not None and args.gains_from else []
+    scenarios, failed = scenario_checks(data, problem, gains, tolerance) if data is not None else ([], [])
+    edited += failed
     if args.json:
         summary = result.as_dict()
         if edited:
             summary["ok"] = False
             summary["failures"] = summary["failures"] + edited
-        print(json.dumps(jsonable({"gains": label, **summary, "deployed_differences": edited}), indent=2))
+        extra = {"deployed_differences": edited, "scenarios": scenarios}
+        print(json.dumps(jsonable({"gains": label, **summary, **extra}), indent=2))
     else:
         text = report(result, label, problem.preset.robot.name)
+        if scenarios:
+            text += "\n" + "\n".join(scenarios)
         if edited:
             text = text.replace("\nPASS: ", "\nagree: ") + "\n" + "\n".join(f"FAIL: {line}" for line in edited)
         print(text)
     return 0 if result.ok and not edited else 1
+
+
+def scenario_checks(
+    data: dict[str, Any], problem: Problem, gains: Any, tolerance: float | None
+) -> tuple[list[str], list[str]]:
+    """A robust run's gains in MuJoCo on every other scenario of the run (each model variant
+    and task, over the tuned horizon): a line per scenario, and what fails (the engines
+    disagree, or a joint leaves its limits). Both empty for a run without scenarios."""
+    from pidga.cli.scenario_options import SCENARIO_DEFAULTS, robust_config_from
+    from pidga.deploy.verify import verify
+    from pidga.tuning.scenarios import draw, variant_robot
+
+    stored = data.get("config") or {}
+    values = {k: stored.get(k.replace("_", "-")) for k in SCENARIO_DEFAULTS}
+    robust = robust_config_from(argparse.Namespace(**values), problem)
+    if robust is None or not robust.space.active:
+        return [], []
+    robot = problem.preset.robot
+    lines, failed = [], []
+    for scenario in draw(robot, problem.task, robust.space)[1:]:  # the first is the check above
+        model = variant_robot(robot, scenario.variant)
+        v = verify(model, gains, scenario.task, problem.controller, problem.sim, tolerance=tolerance,
+                   long_horizon=False)  # fmt: skip
+        lines.append(f"scenario {scenario.name}: ISE differs by {100 * v.rel_diff:.3f} %")
+        failed += [f"scenario {scenario.name}: {f}" for f in v.failures]
+    return lines, failed
 
 
 def deployed_differences(data: dict[str, Any], gains: Any, problem: Problem, args: argparse.Namespace) -> list[str]:

@@ -199,3 +199,23 @@ def test_a_joint_past_its_limits_in_the_engine_fails(tmp_path):
     assert v.agree and not v.ok
     assert any(f.startswith("joint2 leaves its limits [-6.283, 3.2] in mujoco") for f in v.failures)
     assert v.as_dict()["outside_limits"] == list(v.outside)
+
+
+def test_verify_of_a_robust_run_checks_every_scenario(tmp_path, capsys):
+    import json
+
+    from pidga.cli import main
+
+    out = tmp_path / "robust"
+    code = main(["tune", "--robot", "ur5", "--mass-scale", "0.9:1.1", "--samples", "2", "--moves", "1",
+                 "--generations", "2", "--population", "4", "--duration", "1.0", "--workers", "0",
+                 "--out", str(out)])  # fmt: skip
+    assert code in (0, 4)
+    capsys.readouterr()
+    code = main(["verify", "--results", str(out), "--integrator", "rk4", "--json", "--min-phase-margin", "0",
+                 "--min-gain-margin", "0"])  # fmt: skip
+    data = json.loads(capsys.readouterr().out)
+    # 2 tasks (nominal, 1 move) x 3 models (nominal, 2 variants), the first checked above.
+    assert len(data["scenarios"]) == 5 and all("ISE differs by 0.000 %" in s for s in data["scenarios"])
+    assert any("model 2 (mass" in s for s in data["scenarios"])
+    assert code == (0 if data["ok"] else 1)
