@@ -80,12 +80,22 @@ def _into(args: argparse.Namespace, source: GainSet, fmt: str | None, dt: float 
     file, everything else kept (:mod:`pidga.deploy.into`); written back in place, or to --out."""
     from dataclasses import replace
 
-    from pidga.deploy.into import merge_ros2
+    from pidga.deploy.into import merge_mjcf, merge_ros2
 
-    if not args.name:
-        raise ConfigError("--name", "name the controller of the --into file whose gains to update")
     if dt is not None and source.dt is None:
         source = replace(source, dt=dt)
+    if _is_mjcf(Path(args.into)):
+        if fmt not in (None, "mjcf"):
+            raise ConfigError("--format", f"{args.into} is an MJCF file: --format mjcf, or leave --format out")
+        export_gains("mjcf", source, force=bool(args.force))  # the law check of a plain export
+        text, notes = merge_mjcf(args.into, source)
+        for note in notes:
+            print(f"pidga: warning: {note}", file=sys.stderr)
+        out = Path(args.out) if args.out is not None else Path(args.into)
+        print(f"wrote {atomic_write_text(out, text)} (position actuators of {len(source.joint_names)} joints)")
+        return 0
+    if not args.name:
+        raise ConfigError("--name", "name the controller of the --into file whose gains to update")
     distro = args.distro or source.distro
     # The law check of a plain export: the file's controller must run what was tuned.
     probe = "ros2-jtc" if fmt is None else fmt
@@ -100,14 +110,25 @@ def _into(args: argparse.Namespace, source: GainSet, fmt: str | None, dt: float 
     return 0
 
 
+def _is_mjcf(path: Path) -> bool:
+    """An MJCF file: by its suffix, else by its root element ``<mujoco>``."""
+    if path.suffix.lower() in (".xml", ".mjcf"):
+        return True
+    try:
+        head = path.read_text(encoding="utf-8", errors="replace")[:2000]
+    except OSError:
+        return False
+    return "<mujoco" in head
+
+
 def add_parser(sub: Any) -> None:
     p = sub.add_parser("export", help="write gains as a ros2_control YAML, MuJoCo actuators or a Drake snippet")
     e = p.add_argument_group("export")
     e.add_argument("--format", help=f"one of {', '.join(FORMATS)} (with --into: that of the file's controller)")
     e.add_argument(
         "--into",
-        help="an existing ros2_control YAML: update the gains of controller --name in place (or into --out), "
-        "keeping every other key, comment and the layout",
+        help="an existing ros2_control YAML (update the gains of controller --name) or MJCF file (the position "
+        "actuators of the tuned joints), in place or into --out, keeping everything else",
     )
     e.add_argument("--results", help="results.json (or its folder) of a tuning run; its law and limits are used")
     e.add_argument("--label", default="tuned", help="which gains of the results: tuned (default) or a baseline's label")

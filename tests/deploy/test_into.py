@@ -109,3 +109,58 @@ def test_into_writes_the_keys_of_the_distro(tmp_path, capsys):
     entry = g["$(var tf_prefix)elbow_joint"]
     assert entry["i_clamp"] == 150.0 and "i_clamp_max" not in entry and "angle_wraparound" in entry
     np.testing.assert_array_equal([entry["p"], entry["i"], entry["d"]], [500.0, 50.0, 20.0])
+
+
+MENAGERIE_STYLE = """<mujoco model="two_link">
+  <!-- In Menagerie's style: gains in a default class, actuators inherit them. -->
+  <default>
+    <default class="arm">
+      <joint armature="0.1" damping="1"/>
+      <general dyntype="none" biastype="affine" gainprm="4500" biasprm="0 -4500 -450" forcerange="-87 87"/>
+    </default>
+  </default>
+  <worldbody>
+    <body name="link1">
+      <joint name="joint1" class="arm" axis="0 0 1"/>
+      <geom type="capsule" size="0.05" fromto="0 0 0 0.5 0 0" mass="1"/>
+      <body name="link2" pos="0.5 0 0">
+        <joint name="joint2" class="arm" axis="0 0 1"/>
+        <geom type="capsule" size="0.05" fromto="0 0 0 0.5 0 0" mass="1"/>
+      </body>
+    </body>
+  </worldbody>
+  <actuator>
+    <general class="arm" name="actuator1" joint="joint1"/>
+    <position name='actuator2' joint='joint2' kp='10' kv='1' forcerange="-50 50"/>
+  </actuator>
+</mujoco>
+"""
+
+
+def test_mjcf_into_sets_only_the_servo_gains(tmp_path, capsys):
+    import mujoco
+
+    path = tmp_path / "arm.xml"
+    path.write_text(MENAGERIE_STYLE)
+    code, out, err = run(capsys, "export", "--law", "mjcf-position", "--gains", "97.5,0,13.5,98.5,0,12.2",
+                         "--into", path)  # fmt: skip
+    assert code == 0, err
+    after = path.read_text()
+    changed = [d for d in difflib.ndiff(MENAGERIE_STYLE.splitlines(), after.splitlines()) if d[:1] in "+-"]
+    assert len(changed) == 4 and all("actuator" in d for d in changed)  # the two actuator lines
+    model = mujoco.MjModel.from_xml_string(after)
+    a1, a2 = model.actuator("actuator1"), model.actuator("actuator2")
+    assert a1.gainprm[0] == 97.5 and list(a1.biasprm[:3]) == [0.0, -97.5, -13.5]
+    assert a2.gainprm[0] == 98.5 and list(a2.biasprm[:3]) == [0.0, -98.5, -12.2]
+    assert list(a1.forcerange) == [-87.0, 87.0] and list(a2.forcerange) == [-50.0, 50.0]  # kept
+    assert "kp='98.5'" in after  # its own quotes
+
+
+def test_mjcf_into_refuses_a_joint_without_a_servo_and_another_law(tmp_path, capsys):
+    path = tmp_path / "arm.xml"
+    path.write_text(MENAGERIE_STYLE.replace('    <general class="arm" name="actuator1" joint="joint1"/>\n', ""))
+    code, _, err = run(capsys, "export", "--law", "mjcf-position", "--gains", "97.5,0,13.5,98.5,0,12.2",
+                       "--into", path)  # fmt: skip
+    assert code == 2 and "has no position actuator on joint1" in err
+    code, _, err = run(capsys, "export", "--gains", "97.5,1,13.5,98.5,1,12.2", "--into", path)  # paper law
+    assert code == 2 and "--force" in err
