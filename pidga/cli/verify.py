@@ -73,8 +73,9 @@ def report(v: Any, label: str, robot: str) -> str:
             rel = abs(b - a) / abs(a) if a not in (None, 0) and b is not None else None
             rows.append(f"{name:<22} {key + ' [' + unit + ']':<14} {_fmt(a):>12} {_fmt(b):>12} {_fmt(rel):>10}")
     rows.append(f"{'total':<22} {'ISE':<14} {_fmt(v.pidga['ise_total']):>12} {_fmt(v.other['ise_total']):>12}")
-    check = ", ".join(f"{k} {x:.1e}" for k, x in v.model_check.items())
-    rows.append(f"models at the start pose (largest relative difference): {check}")
+    if v.model_check:
+        check = ", ".join(f"{k} {x:.1e}" for k, x in v.model_check.items())
+        rows.append(f"models at the start pose (largest relative difference): {check}")
     rows += [f"note: {n}" for n in v.notes]
     if v.growth is not None:
         rows.append(f"over {v.growth['horizon']:g} s in {v.engine}: torque oscillation {v.growth['verdict']}")
@@ -107,6 +108,7 @@ def run(args: argparse.Namespace) -> int:
         engine=args.engine,
         tolerance=tolerance,
         requirements=requirements_from(args),
+        exported=_drake_file(args),
     )
     edited = deployed_differences(data, gains, problem, args) if data is not None and args.gains_from else []
     scenarios, failed = scenario_checks(data, problem, gains, tolerance) if data is not None else ([], [])
@@ -126,6 +128,14 @@ def run(args: argparse.Namespace) -> int:
             text = text.replace("\nPASS: ", "\nagree: ") + "\n" + "\n".join(f"FAIL: {line}" for line in edited)
         print(text)
     return 0 if result.ok and not edited else 1
+
+
+def _drake_file(args: argparse.Namespace) -> str | None:
+    """The text of ``--gains-from drake_pid.py`` for ``--engine drake`` (``None``: the file
+    pidga would write)."""
+    if args.engine != "drake" or args.gains_from is None or not str(args.gains_from).endswith(".py"):
+        return None
+    return Path(args.gains_from).read_text(encoding="utf-8")
 
 
 def scenario_checks(
@@ -185,7 +195,13 @@ def add_gain_source_options(g: Any) -> None:
 def add_parser(sub: Any) -> None:
     p = sub.add_parser("verify", help="check gains in a second physics engine (MuJoCo, pidga[verify])")
     g = p.add_argument_group("verification")
-    g.add_argument("--engine", default="mujoco", choices=("mujoco",), help="the second engine (default mujoco)")
+    g.add_argument(
+        "--engine",
+        default="mujoco",
+        choices=("mujoco", "drake"),
+        help="the second engine: mujoco (default), or drake, which runs the Drake export (--gains-from "
+        "drake_pid.py, else the file pidga writes for the gains) on a Drake plant",
+    )
     g.add_argument(
         "--tolerance", help="pass when the ISEs differ by at most this fraction (default 0.001 under RK4, 0.02 Euler)"
     )

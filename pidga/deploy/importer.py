@@ -47,7 +47,10 @@ def _read(p: Path, joint_names: Sequence[str]) -> Gains:
         text = p.read_text(encoding="utf-8")
     except (OSError, UnicodeDecodeError) as exc:
         raise ConfigError(FIELD, f"{p}: cannot be read ({exc})") from None
-    if p.suffix.lower() in (".xml", ".mjcf") or text.lstrip().startswith("<"):
+    if p.suffix.lower() == ".py":
+        table = _drake_gains(text, p)
+        what = "gains"
+    elif p.suffix.lower() in (".xml", ".mjcf") or text.lstrip().startswith("<"):
         from pidga.deploy.mjcf import read_actuators
 
         table = {j: (kp, 0.0, kv) for j, (kp, kv) in read_actuators(text, str(p)).items()}
@@ -108,6 +111,37 @@ def _controllers(data: Any) -> dict[str, dict[str, Any]]:
         if isinstance(params, dict) and isinstance(params.get("gains"), dict):
             found[str(name)] = params
     return found
+
+
+def _drake_gains(text: str, p: Path) -> dict[str, tuple[float, float, float]]:
+    """``{joint: (kp, ki, kd)}`` of a Drake file as pidga exports it, read without running it:
+    the literal ``JOINTS`` list and ``KP``/``KI``/``KD`` ``np.array([...])`` assignments."""
+    import ast
+
+    try:
+        tree = ast.parse(text)
+    except SyntaxError as exc:
+        raise ConfigError(FIELD, f"{p} is not Python ({exc.msg}, line {exc.lineno})") from None
+    found: dict[str, Any] = {}
+    for node in tree.body:
+        if isinstance(node, ast.Assign) and len(node.targets) == 1 and isinstance(node.targets[0], ast.Name):
+            name, value = node.targets[0].id, node.value
+            if isinstance(value, ast.Call) and value.args:  # np.array([...])
+                value = value.args[0]
+            try:
+                found[name] = ast.literal_eval(value)
+            except (ValueError, SyntaxError, TypeError):
+                continue
+    missing = [k for k in ("JOINTS", "KP", "KI", "KD") if not isinstance(found.get(k), list)]
+    if missing:
+        raise ConfigError(FIELD, f"{p} is not a pidga Drake export (no literal {', '.join(missing)})")
+    joints, kp, ki, kd = found["JOINTS"], found["KP"], found["KI"], found["KD"]
+    if not len(joints) == len(kp) == len(ki) == len(kd):
+        raise ConfigError(FIELD, f"{p}: JOINTS, KP, KI and KD have different lengths")
+    try:
+        return {str(j): (float(a), float(b), float(c)) for j, a, b, c in zip(joints, kp, ki, kd, strict=True)}
+    except (TypeError, ValueError):
+        raise ConfigError(FIELD, f"{p}: KP, KI and KD must be numbers") from None
 
 
 def _by_name(table: dict[str, tuple[float, float, float]], joint_names: Sequence[str], path: Path, what: str) -> Gains:

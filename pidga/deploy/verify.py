@@ -36,7 +36,7 @@ from pidga.sim.result import SimResult
 from pidga.sim.simulate import simulate
 from pidga.sim.task import Task
 
-ENGINES = ("mujoco",)
+ENGINES = ("mujoco", "drake")
 #: Default pass/fail tolerance on the relative ISE difference: under RK4 the two engines run the
 #: same discrete loop (agreement to round-off on the paper's arm and the UR5), so 0.1 %; under
 #: semi-implicit Euler pidga's staggered first half step differs from MuJoCo's full one (a
@@ -148,9 +148,14 @@ def verify(
     tolerance: float | None = None,
     requirements: Requirements | None = None,
     long_horizon: bool = True,
+    exported: str | None = None,
 ) -> Verification:
     """Run one gain set in pidga and in ``engine`` and compare (``tolerance``: the pass/fail
     bound on the relative ISE difference, default :data:`TOLERANCE` of the integrator).
+
+    With ``engine="drake"`` the exported Drake file runs on a Drake plant
+    (:func:`pidga.deploy.drake_run.run_exported`): ``exported``, the text of a ``drake_pid.py``
+    (default: the one ``pidga export --format drake`` writes for these gains).
 
     Raises:
         ConfigError: More than one gain set, an unknown engine, or options the check does not
@@ -168,6 +173,8 @@ def verify(
         raise ConfigError("sensors", "verify compares the plants: run it with ideal sensors and actuator")
     if controller.gravity_feedforward:
         raise ConfigError("gravity_feedforward", "verify does not cover gravity feed-forward (MuJoCo has no RNEA term)")
+    if engine == "drake":
+        return _verify_drake(robot, gains, task, controller, sim, tolerance, requirements, long_horizon, exported)
     notes: list[str] = []
     if sim.integrator == "rk4" and controller.law != "mjcf-position" and controller.control_period is None:
         controller = replace(controller, control_period=sim.dt)
@@ -193,6 +200,49 @@ def verify(
         stability = analyze(robot, gains, task, controller, sim, requirements, label="gains").as_dict()
     return Verification(
         engine, controller.law, robot.joint_names, a, b, rel, tolerance, model_check, tuple(notes), ours, theirs,
+        growth, stability, tuple(outside),
+    )  # fmt: skip
+
+
+def _verify_drake(
+    robot: Robot,
+    gains: Gains,
+    task: Task,
+    controller: PIDConfig,
+    sim: SimConfig,
+    tolerance: float,
+    requirements: Requirements | None,
+    long_horizon: bool,
+    exported: str | None,
+) -> Verification:
+    """:func:`verify` against the exported Drake file on a Drake plant."""
+    from pidga.deploy.drake_run import run_exported
+    from pidga.deploy.export import export_gains, gain_set
+
+    if exported is None:
+        exported, _ = export_gains("drake", gain_set(robot, gains, controller, integrator=sim.integrator))
+    notes = [
+        "Drake runs the exported file: its PidController and Saturation on a continuous MultibodyPlant "
+        "of the URDF (geometry dropped), fixed-step fifth-order Runge-Kutta at pidga's step (pydrake has no RK4)"
+    ]
+    if sim.integrator != "rk4":
+        notes.append("pidga ran semi-implicit Euler: expect a first-order difference (0.3 % on the paper arm at 1 ms)")
+    ours = simulate(robot, gains, task, controller, replace(sim, record=True))
+    theirs = run_exported(robot, exported, task, sim.dt)
+    a, b = _summary(compute_metrics(ours), ours), _summary(compute_metrics(theirs), theirs)
+    rel = abs(b["ise_total"] - a["ise_total"]) / abs(a["ise_total"]) if a["ise_total"] else math.inf
+    growth = stability = None
+    outside = _outside(robot, theirs, "drake")
+    if long_horizon and move_end(task) is not None:
+        longer = run_exported(robot, exported, long_task(task), sim.dt)
+        assert longer.tau is not None
+        grown = growth_of(longer.t, longer.tau[0], move_end(task) or 0.0, "gains", robot.joint_names, False)
+        growth = grown.as_dict(robot.joint_names)
+        outside = _outside(robot, longer, "drake")
+    if long_horizon:
+        stability = analyze(robot, gains, task, controller, sim, requirements, label="gains").as_dict()
+    return Verification(
+        "drake", controller.law, robot.joint_names, a, b, rel, tolerance, {}, tuple(notes), ours, theirs,
         growth, stability, tuple(outside),
     )  # fmt: skip
 

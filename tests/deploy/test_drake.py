@@ -16,89 +16,36 @@ import pytest
 
 import pidga
 from pidga.deploy.export import export_gains, gain_set
-from pidga.deploy.mjcf import dynamics_urdf
 from pidga.sim.task import default_task
 
 pydrake = pytest.importorskip("pydrake", reason="the drake package (a test extra) is not installed here")
 
 from pydrake.multibody.parsing import Parser  # noqa: E402
 from pydrake.multibody.plant import MultibodyPlant  # noqa: E402
-from pydrake.systems.analysis import ResetIntegratorFromFlags, Simulator  # noqa: E402
-from pydrake.systems.framework import BasicVector, DiagramBuilder, LeafSystem  # noqa: E402
-from pydrake.systems.primitives import LogVectorOutput  # noqa: E402
+
+from pidga.deploy.drake_run import plant_urdf, run_exported  # noqa: E402
 
 NO_WINDUP = pidga.PIDConfig(anti_windup=False)
 
 
-class Reference(LeafSystem):
-    """pidga's reference as the PID's desired state, in the plant's actuator order."""
-
-    def __init__(self, task, order):
-        super().__init__()
-        self.task, self.order = task, order
-        self.DeclareVectorOutputPort("desired", BasicVector(2 * len(order)), self._calc)
-
-    def _calc(self, context, output):
-        q, v = self.task.reference.sample(np.array([context.get_time()]))
-        output.SetFromVector(np.concatenate([q[0][self.order], v[0][self.order]]))
-
-
-def _plant_urdf(robot) -> str:
-    """The robot's URDF as Drake parses it: geometry and MuJoCo options dropped."""
-    root = ET.fromstring(dynamics_urdf(robot))
-    for extra in root.findall("mujoco"):
-        root.remove(extra)
+def _reversed_actuators(robot) -> str:
+    """The robot's URDF for Drake with its transmissions declared in the reverse joint order."""
+    root = ET.fromstring(plant_urdf(robot))
+    for old in root.findall("transmission"):
+        root.remove(old)
+    for name in reversed(robot.joint_names):
+        t = ET.SubElement(root, "transmission", name=f"t_{name}")
+        ET.SubElement(t, "type").text = "transmission_interface/SimpleTransmission"
+        ET.SubElement(ET.SubElement(t, "joint", name=name), "hardwareInterface").text = "EffortJointInterface"
+        a = ET.SubElement(t, "actuator", name=f"m_{name}")
+        ET.SubElement(a, "mechanicalReduction").text = "1"
     return ET.tostring(root, encoding="unicode")
 
 
 def drake_ise(robot, gains, task, dt, reverse=False):
     text, _ = export_gains("drake", gain_set(robot, gains, NO_WINDUP))
-    file: dict = {}
-    exec(compile(text, "drake_pid.py", "exec"), file)
-    builder = DiagramBuilder()
-    plant = builder.AddSystem(MultibodyPlant(0.0))
-    xml = _plant_urdf(robot)
-    if reverse:  # actuators declared in the reverse of the joint order
-        root = ET.fromstring(xml)
-        for old in root.findall("transmission"):
-            root.remove(old)
-        for name in reversed(robot.joint_names):
-            t = ET.SubElement(root, "transmission", name=f"t_{name}")
-            ET.SubElement(t, "type").text = "transmission_interface/SimpleTransmission"
-            ET.SubElement(ET.SubElement(t, "joint", name=name), "hardwareInterface").text = "EffortJointInterface"
-            a = ET.SubElement(t, "actuator", name=f"m_{name}")
-            ET.SubElement(a, "mechanicalReduction").text = "1"
-        xml = ET.tostring(root, encoding="unicode")
-    Parser(plant).AddModelsFromString(xml, "urdf")
-    file["weld_base"](plant)
-    file["add_actuators"](plant)
-    plant.Finalize()
-    order = file["actuator_order"](plant)
-    pid, saturation = file["make_pid_controller"](plant)
-    builder.AddSystem(pid)
-    builder.AddSystem(saturation)
-    reference = builder.AddSystem(Reference(task, order))
-    builder.Connect(plant.get_state_output_port(), pid.get_input_port_estimated_state())
-    builder.Connect(reference.get_output_port(), pid.get_input_port_desired_state())
-    builder.Connect(pid.get_output_port_control(), saturation.get_input_port())
-    builder.Connect(saturation.get_output_port(), plant.get_actuation_input_port())
-    log = LogVectorOutput(plant.get_state_output_port(), builder, dt)
-    diagram = builder.Build()
-    simulator = Simulator(diagram)
-    context = simulator.get_mutable_context()
-    plant_context = plant.GetMyMutableContextFromRoot(context)
-    q0 = np.zeros(plant.num_positions())
-    for name, value in zip(robot.joint_names, task.q0, strict=True):
-        q0[plant.GetJointByName(name).position_start()] = value
-    plant.SetPositions(plant_context, q0)
-    integrator = ResetIntegratorFromFlags(simulator, "runge_kutta5", dt)
-    integrator.set_fixed_step_mode(True)
-    simulator.AdvanceTo(task.duration)
-    data = log.FindLog(context)
-    t, x = data.sample_times(), data.data()
-    q = np.stack([x[plant.GetJointByName(n).position_start()] for n in robot.joint_names], axis=1)
-    q_ref, _ = task.reference.sample(t)
-    return np.trapezoid((q_ref - q) ** 2, t, axis=0), len(order)
+    run = run_exported(robot, text, task, dt, urdf=_reversed_actuators(robot) if reverse else None)
+    return np.asarray(run.integrals["ise"])[0], robot.n
 
 
 @pytest.mark.parametrize("name", ["paper", "ur5"])
@@ -113,7 +60,7 @@ def test_the_exported_controller_on_a_drake_plant_gives_pidgas_ise(name, arm, ur
     mine = pidga.simulate(robot, gains, task, NO_WINDUP, pidga.SimConfig(dt=dt, integrator="rk4"))
     ise = np.asarray(mine.integrals["ise"])[0]
     theirs, actuated = drake_ise(robot, gains, task, dt)
-    assert actuated == robot.n  # the paper arm's URDF has no <transmission>: added by the file
+    assert actuated == robot.n
     np.testing.assert_allclose(theirs.sum(), ise.sum(), rtol=1e-6)
     np.testing.assert_allclose(theirs, ise, rtol=1e-5, atol=1e-12)
 
@@ -140,7 +87,7 @@ def test_a_plant_without_the_actuators_is_refused_in_one_line(arm):
     file: dict = {}
     exec(compile(text, "drake_pid.py", "exec"), file)
     plant = MultibodyPlant(0.0)
-    Parser(plant).AddModelsFromString(_plant_urdf(arm), "urdf")
+    Parser(plant).AddModelsFromString(plant_urdf(arm), "urdf")
     file["weld_base"](plant)
     plant.Finalize()
     with pytest.raises(ValueError, match=r"no actuator for \['joint1', 'joint2'\]: call add_actuators"):
@@ -159,3 +106,25 @@ def test_euler_differs_from_drake_to_first_order(arm):
         gaps.append(abs(float(np.sum(mine.integrals["ise"])) - reference.sum()) / reference.sum())
     assert 1e-3 < gaps[0] < 1e-2
     assert 1.7 < gaps[0] / gaps[1] < 2.3
+
+
+def test_verify_runs_the_exported_drake_file(tmp_path, capsys):
+    import re
+
+    from pidga.cli import main
+
+    out = tmp_path / "run"
+    code = main(["tune", "--no-anti-windup", "--generations", "2", "--population", "4", "--workers", "0",
+                 "--out", str(out), "--export", "drake"])  # fmt: skip
+    assert code == 0
+    capsys.readouterr()
+    deployed = out / "drake_pid.py"
+    check = ["verify", "--results", str(out), "--engine", "drake", "--gains-from", str(deployed),
+             "--integrator", "rk4", "--min-phase-margin", "0", "--min-gain-margin", "0"]  # fmt: skip
+    assert main(check) == 0
+    text = capsys.readouterr().out
+    assert "Drake runs the exported file" in text and "PASS: ISE differs by 0.000 % (tolerance 0.1 %)" in text
+    # One gain changed by hand: the file still runs, and the difference is said.
+    deployed.write_text(re.sub(r"KP = np.array\(\[[0-9.e+-]+", "KP = np.array([55.5", deployed.read_text()))
+    assert main(check) == 1
+    assert re.search(r"FAIL: the deployed joint1 kp is 55.5, the run's", capsys.readouterr().out)
