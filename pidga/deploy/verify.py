@@ -1,18 +1,15 @@
-"""Check pidga's simulation in a second, independent physics engine (MuJoCo).
+"""Check pidga's simulation in a second, independent physics engine (MuJoCo or Drake).
 
-The same URDF is loaded into MuJoCo (geometry stripped, locked joints made fixed: see
-:func:`pidga.deploy.mjcf.dynamics_urdf`), the same task is run with the same gains and control law,
-and the metrics of both runs are set side by side. MuJoCo computes its own dynamics from the
-URDF's inertias (its own parser, its own recursive algorithms and integrator); pidga's
-controller runs in MuJoCo's loop (:func:`pidga.control.controller.control_step`), except under the
-``"mjcf-position"`` law, where MuJoCo's own ``<position>`` actuators, parsed from the file
-``pidga export --format mjcf`` writes, do the control.
-
-Where the two engines' defaults differ, MuJoCo is set to pidga's physics and the output says
-so (:attr:`Verification.notes`): joint limits are not constraints in pidga (a joint past its
-range only stops the run), contacts are off (no geometry), joint damping is integrated
-explicitly (MuJoCo's Euler integrates it implicitly by default), gravity is pidga's, and under
-RK4 the torque is held over the step as MuJoCo holds ``ctrl``.
+The same URDF is loaded into the engine, the same task is run with the same gains and control
+law, and the metrics of both runs are set side by side. MuJoCo (:mod:`pidga.deploy.mujoco_run`)
+computes its own dynamics from the URDF's inertias (its own parser, recursive algorithms and
+integrator); the controller is MuJoCo's own ``<position>`` actuators under the
+``"mjcf-position"`` law, pidga's continuous PID at every RK4 stage under the ``"paper"`` law
+with RK4 (:mod:`pidga.deploy.mujoco_stages`), else pidga's controller once per control period.
+Drake (:mod:`pidga.deploy.drake_run`) runs the exported Drake file itself. Where the engines'
+defaults differ, they are set to pidga's physics and the output says so
+(:attr:`Verification.notes`). Beyond the ISE, a verification FAILs on a growing or sustained
+oscillation over a longer horizon, on a missed margin and on a joint leaving its limits.
 """
 
 from __future__ import annotations
@@ -25,13 +22,13 @@ import numpy as np
 
 from pidga.analysis.growth import growth_of, long_task, move_end
 from pidga.analysis.stability import Requirements, analyze
-from pidga.control import controller as control
 from pidga.control.controller import Gains, PIDConfig
-from pidga.deploy.mjcf import actuator_xml, dynamics_urdf, import_mujoco
-from pidga.exceptions import ConfigError, PidgaError
+from pidga.deploy import mujoco_stages as stages
+from pidga.deploy.mujoco_run import run_mujoco
+from pidga.exceptions import ConfigError
 from pidga.model.robot import Robot
 from pidga.sim.config import SimConfig
-from pidga.sim.metrics import Metrics, compute_metrics, ise
+from pidga.sim.metrics import Metrics, compute_metrics
 from pidga.sim.result import SimResult
 from pidga.sim.simulate import simulate
 from pidga.sim.task import Task
@@ -176,11 +173,16 @@ def verify(
     if engine == "drake":
         return _verify_drake(robot, gains, task, controller, sim, tolerance, requirements, long_horizon, exported)
     notes: list[str] = []
-    if sim.integrator == "rk4" and controller.law != "mjcf-position" and controller.control_period is None:
+    if (
+        sim.integrator == "rk4"
+        and controller.law != "mjcf-position"
+        and controller.control_period is None
+        and not stages.supports(controller, sim.integrator)
+    ):
         controller = replace(controller, control_period=sim.dt)
         notes.append("RK4: MuJoCo holds the torque over a step, so pidga's controller ran sampled once per step")
     ours = simulate(robot, gains, task, controller, replace(sim, record=True))
-    theirs, model_check, more = _run_mujoco(robot, gains, task, controller, sim)
+    theirs, model_check, more = run_mujoco(robot, gains, task, controller, sim)
     notes += more
     a, b = _summary(compute_metrics(ours), ours), _summary(compute_metrics(theirs), theirs)
     rel = abs(b["ise_total"] - a["ise_total"]) / abs(a["ise_total"]) if a["ise_total"] else math.inf
@@ -188,7 +190,7 @@ def verify(
     if long_horizon and move_end(task) is not None:
         # The same gains in the engine for longer: a loop on its stability boundary settles
         # over the tuned horizon and then grows.
-        longer, _, _ = _run_mujoco(robot, gains, long_task(task), controller, sim)
+        longer, _, _ = run_mujoco(robot, gains, long_task(task), controller, sim)
         assert longer.tau is not None
         grown = growth_of(longer.t, longer.tau[0], move_end(task) or 0.0, "gains", robot.joint_names,
                           bool(longer.diverged[0]))  # fmt: skip
@@ -273,136 +275,3 @@ def _summary(m: Metrics, result: SimResult) -> dict[str, Any]:
     out["ise_total"] = float(result.ise[0]) if not result.diverged[0] else math.inf
     out["diverged"] = bool(result.diverged[0])
     return out
-
-
-def _run_mujoco(
-    robot: Robot, gains: Gains, task: Task, controller: PIDConfig, sim: SimConfig
-) -> tuple[SimResult, dict[str, float], list[str]]:
-    """The task in MuJoCo: the trajectories as a :class:`SimResult`, the model check, notes."""
-    mujoco = import_mujoco()
-    spec = mujoco.MjSpec.from_string(dynamics_urdf(robot))
-    notes = ["geometry stripped from the URDF (only the inertias matter); contacts off"]
-    if robot.locked:
-        notes.append(f"locked joints made fixed at their positions: {', '.join(robot.locked)}")
-    position = controller.law == "mjcf-position"
-    if position:
-        # The actuators exactly as `pidga export --format mjcf` writes them, read by MuJoCo's parser.
-        limit = robot.effort_limit if controller.saturate else None
-        text = actuator_xml(robot.joint_names, gains.kp[0], gains.kd[0], limit)
-        for parsed in mujoco.MjSpec.from_string(text).actuators:
-            added = spec.add_actuator()
-            for name in ("name", "target", "trntype", "gaintype", "gainprm", "biastype", "biasprm"):
-                setattr(added, name, getattr(parsed, name))
-            added.forcerange, added.forcelimited = parsed.forcerange, parsed.forcelimited
-        notes.append("control by MuJoCo's own <position> actuators, parsed from pidga's MJCF export")
-    try:
-        model = spec.compile()
-    except ValueError as exc:  # MuJoCo's compiler refuses the model (e.g. a massless moving body)
-        raise PidgaError(f"MuJoCo cannot compile {robot.name}'s URDF: {str(exc).strip().splitlines()[0]}") from None
-    notes.append(
-        "MuJoCo keeps the URDF's inertias as given (balanceinertia and fusestatic off, no inertia "
-        "from geometry) and adds no armature, as pidga"
-    )
-    model.opt.timestep = sim.dt
-    model.opt.integrator = (
-        mujoco.mjtIntegrator.mjINT_RK4 if sim.integrator == "rk4" else mujoco.mjtIntegrator.mjINT_EULER
-    )
-    model.opt.gravity[:] = robot.model.gravity.linear
-    bits = mujoco.mjtDisableBit
-    model.opt.disableflags |= int(bits.mjDSBL_LIMIT) | int(bits.mjDSBL_CONTACT) | int(bits.mjDSBL_EULERDAMP)
-    notes.append("MuJoCo's joint limits off: pidga treats a range only as a divergence bound")
-    if sim.integrator == "euler":
-        notes.append("MuJoCo's implicit Euler damping off: pidga integrates joint damping explicitly")
-        notes.append("Euler: pidga's first velocity update is a half step (staggered grid), MuJoCo's a full step")
-    if np.any(np.asarray(robot.friction) != 0):
-        rough = ", ".join(n for n, f in zip(robot.joint_names, robot.friction, strict=True) if f != 0)
-        notes.append(
-            f"Coulomb friction on {rough} is NOT made equal: pidga's is smoothed, friction*tanh(v/vs), "
-            "MuJoCo's an exact frictionloss constraint; expect a difference where a joint sticks or reverses"
-        )
-    data = mujoco.MjData(model)
-    qadr = np.array([model.joint(name).qposadr[0] for name in robot.joint_names])
-    dadr = np.array([model.joint(name).dofadr[0] for name in robot.joint_names])
-    data.qpos[qadr], data.qvel[dadr] = task.q0, task.v0
-    mujoco.mj_forward(model, data)
-    check = _model_check(mujoco, model, data, robot, task.q0, dadr)
-
-    steps = int(round(task.duration / sim.dt))
-    t = np.arange(steps + 1) * sim.dt
-    q_ref, v_ref = task.reference.sample(t)
-    n = robot.n
-    rec = {key: np.zeros((1, steps + 1, n)) for key in ("q", "v", "tau", "e")}
-    state = control.initial_state(gains, controller, robot.effort_limit)
-    settings = control.settings(controller, sim.dt)
-    if not np.isfinite(robot.effort_limit).any():
-        settings["saturate"] = settings["anti_windup"] = settings["conditional"] = 0
-    per = controller.steps_per_update(sim.dt)
-    limit = np.ascontiguousarray(robot.effort_limit, dtype=float)
-    zeros = np.zeros((1, n))
-    tau = np.zeros((1, n))
-    diverged_at = None
-    for k in range(steps + 1):
-        q, v = data.qpos[qadr].copy(), data.qvel[dadr].copy()
-        e = q_ref[k] - q
-        e = np.where(robot.continuous, (e + math.pi) % (2 * math.pi) - math.pi, e)
-        if position:
-            data.ctrl[:] = q_ref[k]
-            mujoco.mj_forward(model, data)
-            tau[0] = data.actuator_force
-        elif k % per == 0:
-            ahead = v_ref[min(k + per, steps)]
-            control.control_step(state, settings, e[None], v_ref[k], v[None], zeros, limit, tau, ahead)
-            data.qfrc_applied[dadr] = tau[0]
-        for key, value in (("q", q), ("v", v), ("tau", tau[0]), ("e", e)):
-            rec[key][0, k] = value
-        if k == steps:
-            break
-        mujoco.mj_step(model, data)
-        v_next = data.qvel[dadr]
-        if not (np.all(np.isfinite(data.qpos)) and np.all(np.abs(v_next) <= sim.max_velocity)):
-            diverged_at = k
-            break
-    end = steps if diverged_at is None else diverged_at
-    sl = slice(0, end + 1)
-    result = SimResult(
-        t=t[sl],
-        q_ref=q_ref[sl],
-        v_ref=v_ref[sl],
-        q=rec["q"][:, sl],
-        v=rec["v"][:, sl],
-        tau=rec["tau"][:, sl],
-        e=rec["e"][:, sl],
-        diverged=np.array([diverged_at is not None]),
-        diverged_time=np.array([t[end]]),
-        integrals={"ise": ise(t[sl], rec["e"][:, sl])},
-        peak_tau=np.abs(rec["tau"][:, sl]).max(axis=1),
-        final_error=rec["e"][:, end],
-        peak_excursion=np.maximum(((rec["q"][:, sl] - q_ref[-1]) * np.sign(q_ref[-1] - task.q0)).max(axis=1), 0.0),
-        step=q_ref[-1] - task.q0,
-        joint_names=robot.joint_names,
-        dt=sim.dt,
-    )
-    return result, check, notes
-
-
-def _model_check(
-    mujoco: Any, model: Any, data: Any, robot: Robot, q0: np.ndarray, dadr: np.ndarray
-) -> dict[str, float]:
-    """Largest relative differences of M(q0) and G(q0) between MuJoCo and Pinocchio."""
-    full = np.zeros((model.nv, model.nv))
-    try:
-        mujoco.mj_fullM(model, data, full)
-    except TypeError:  # MuJoCo 3.x: mj_fullM(m, dst, qM)
-        mujoco.mj_fullM(model, full, data.qM)
-    ours_m = robot.mass_matrix(q0)
-    ours_g = robot.gravity(q0)
-    saved = data.qvel.copy()
-    data.qvel[:] = 0.0
-    mujoco.mj_forward(model, data)
-    theirs_g = data.qfrc_bias[dadr].copy()
-    data.qvel[:] = saved
-    mujoco.mj_forward(model, data)
-    m_diff = float(np.abs(full[np.ix_(dadr, dadr)] - ours_m).max() / max(np.abs(ours_m).max(), 1e-300))
-    g_scale = np.abs(ours_g).max()
-    g_diff = float(np.abs(theirs_g - ours_g).max() / g_scale) if g_scale > 0 else float(np.abs(theirs_g).max())
-    return {"mass_matrix": m_diff, "gravity": g_diff}

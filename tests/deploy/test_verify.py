@@ -219,3 +219,16 @@ def test_verify_of_a_robust_run_checks_every_scenario(tmp_path, capsys):
     assert len(data["scenarios"]) == 5 and all("ISE differs by 0.000 %" in s for s in data["scenarios"])
     assert any("model 2 (mass" in s for s in data["scenarios"])
     assert code == (0 if data["ok"] else 1)
+
+
+@pytest.mark.parametrize("controller", [PIDConfig(), PIDConfig(derivative_filter=0.01)], ids=["plain", "filtered"])
+def test_the_continuous_law_that_was_tuned_runs_at_every_rk4_stage_in_mujoco(arm, controller):
+    """Under RK4 the paper's law is continuous: MuJoCo runs it at every stage of its own RK4
+    (mjcb_control), the integral and filter as actuator activations, so the run checked is the
+    run tuned, not a once-per-step sample of it."""
+    v = verify(arm, PAPER_GA, pidga.paper_task(), controller, pidga.SimConfig(integrator="rk4"), long_horizon=False)
+    tuned = pidga.simulate(arm, PAPER_GA, pidga.paper_task(), controller, pidga.SimConfig(integrator="rk4"))
+    assert v.pidga["ise_total"] == pytest.approx(float(tuned.ise[0]), rel=1e-15)  # pidga's side: the tuned run
+    assert v.rel_diff < 1e-12
+    assert any("every stage of MuJoCo's RK4" in n for n in v.notes)
+    assert not any("sampled once per step" in n for n in v.notes)
