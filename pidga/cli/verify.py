@@ -181,6 +181,42 @@ def deployed_differences(data: dict[str, Any], gains: Any, problem: Problem, arg
             if abs(theirs - mine) > 1e-9 * max(abs(mine), 1.0):
                 change = f"{100 * (theirs - mine) / mine:+.3g} %" if mine else "from 0"
                 out.append(f"the deployed {name} {term} is {theirs:.6g}, the run's {mine:.6g} ({change})")
+    if str(args.gains_from).lower().endswith((".yaml", ".yml")):
+        out += _deployed_keys(Path(args.gains_from), args)
+    return out
+
+
+def _deployed_keys(path: Path, args: argparse.Namespace) -> list[str]:
+    """Where a deployed ros2_control file's other PID keys (clamps, anti-windup, feed-forward,
+    wrap-around) differ from what ``pidga export`` writes for the run and its distro, or are
+    missing (a missing clamp defaults to 0 on the robot: no integral)."""
+    import yaml
+
+    from pidga.deploy.export import extra_terms, gain_set_from_results, pid_terms
+
+    source = gain_set_from_results(args.results)
+    try:
+        data = yaml.safe_load(path.read_text(encoding="utf-8"))
+    except yaml.YAMLError:
+        return []
+    out = []
+    for name, entry in (data or {}).items():
+        params = (entry or {}).get("ros__parameters") if isinstance(entry, dict) else None
+        if not isinstance(params, dict) or not isinstance(params.get("gains"), dict):
+            continue
+        fmt = "ros2-jtc" if "joints" in params else "ros2-pid"
+        distro = args.distro or source.distro
+        for j, joint in enumerate(source.joint_names):
+            have = next((g for k, g in params["gains"].items() if str(k).endswith(joint)), None)
+            if not isinstance(have, dict):
+                continue
+            for key, value in pid_terms(source, j, distro, fmt)[3:] + extra_terms(source, distro, fmt):
+                if key not in have:
+                    out.append(f"{name}: {joint} has no {key} (the run's {value!r})")
+                elif have[key] != value and not (
+                    isinstance(value, float) and isinstance(have[key], (int, float)) and math.isclose(have[key], value)
+                ):
+                    out.append(f"{name}: {joint}'s {key} is {have[key]!r}, the run's {value!r}")
     return out
 
 

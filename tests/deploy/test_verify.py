@@ -232,3 +232,26 @@ def test_the_continuous_law_that_was_tuned_runs_at_every_rk4_stage_in_mujoco(arm
     assert v.rel_diff < 1e-12
     assert any("every stage of MuJoCo's RK4" in n for n in v.notes)
     assert not any("sampled once per step" in n for n in v.notes)
+
+
+def test_verify_of_a_deployed_file_checks_its_clamps_too(tmp_path, capsys):
+    import re
+
+    from pidga.cli import main
+
+    out = tmp_path / "run"
+    code = main(["tune", "--law", "ros2-jtc", "--generations", "2", "--population", "4", "--workers", "0",
+                 "--out", str(out), "--export", "ros2-jtc"])  # fmt: skip
+    assert code == 0
+    capsys.readouterr()
+    deployed = out / "joint_trajectory_controller.yaml"
+    text = deployed.read_text()
+    text = re.sub(r"i_clamp_max: [0-9.e+]+", "i_clamp_max: 0.0", text, count=1)  # the integral off
+    text = text.replace('        antiwindup_strategy: "conditional_integration"\n', "", 1)
+    deployed.write_text(text)
+    check = ["verify", "--results", str(out), "--gains-from", str(deployed), "--min-phase-margin", "0",
+             "--min-gain-margin", "0"]  # fmt: skip
+    assert main(check) == 1
+    report = capsys.readouterr().out
+    assert "FAIL: joint_trajectory_controller: joint1's i_clamp_max is 0.0, the run's 1000.0" in report
+    assert "FAIL: joint_trajectory_controller: joint1 has no antiwindup_strategy" in report
