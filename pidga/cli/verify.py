@@ -108,7 +108,7 @@ def run(args: argparse.Namespace) -> int:
         engine=args.engine,
         tolerance=tolerance,
         requirements=requirements_from(args),
-        exported=_drake_file(args),
+        exported=_deployed_file(args, problem),
     )
     edited = deployed_differences(data, gains, problem, args) if data is not None and args.gains_from else []
     scenarios, failed = scenario_checks(data, problem, gains, tolerance) if data is not None else ([], [])
@@ -130,12 +130,16 @@ def run(args: argparse.Namespace) -> int:
     return 0 if result.ok and not edited else 1
 
 
-def _drake_file(args: argparse.Namespace) -> str | None:
-    """The text of ``--gains-from drake_pid.py`` for ``--engine drake`` (``None``: the file
-    pidga would write)."""
-    if args.engine != "drake" or args.gains_from is None or not str(args.gains_from).endswith(".py"):
+def _deployed_file(args: argparse.Namespace, problem: Problem) -> str | None:
+    """The deployed file's text when the engine runs it as it is: ``--gains-from drake_pid.py``
+    for ``--engine drake``, an MJCF file under the ``mjcf-position`` law in MuJoCo (``None``: the
+    file pidga would write)."""
+    if args.gains_from is None:
         return None
-    return Path(args.gains_from).read_text(encoding="utf-8")
+    name = str(args.gains_from).lower()
+    drake = args.engine == "drake" and name.endswith(".py")
+    mjcf = args.engine == "mujoco" and problem.controller.law == "mjcf-position" and name.endswith((".xml", ".mjcf"))
+    return Path(args.gains_from).read_text(encoding="utf-8") if drake or mjcf else None
 
 
 def scenario_checks(

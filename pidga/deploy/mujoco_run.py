@@ -32,9 +32,13 @@ from pidga.sim.task import Task
 
 
 def run_mujoco(
-    robot: Robot, gains: Gains, task: Task, controller: PIDConfig, sim: SimConfig
+    robot: Robot, gains: Gains, task: Task, controller: PIDConfig, sim: SimConfig, actuators: str | None = None
 ) -> tuple[SimResult, dict[str, float], list[str]]:
-    """The task in MuJoCo: the trajectories as a :class:`SimResult`, the model check, notes."""
+    """The task in MuJoCo: the trajectories as a :class:`SimResult`, the model check, notes.
+
+    ``actuators``: under the ``"mjcf-position"`` law, the text of a deployed MJCF file whose
+    actuators on the controlled joints are used as they are (gains, force ranges, classes
+    resolved by MuJoCo's own parser); default: the file ``pidga export --format mjcf`` writes."""
     mujoco = import_mujoco()
     spec = mujoco.MjSpec.from_string(dynamics_urdf(robot))
     notes = ["geometry stripped from the URDF (only the inertias matter); contacts off"]
@@ -44,13 +48,17 @@ def run_mujoco(
     if position:
         # The actuators exactly as `pidga export --format mjcf` writes them, read by MuJoCo's parser.
         limit = robot.effort_limit if controller.saturate else None
-        text = actuator_xml(robot.joint_names, gains.kp[0], gains.kd[0], limit)
+        text = actuators or actuator_xml(robot.joint_names, gains.kp[0], gains.kd[0], limit)
+        wanted = set(robot.joint_names)
         for parsed in mujoco.MjSpec.from_string(text).actuators:
+            if parsed.target not in wanted:
+                continue
             added = spec.add_actuator()
             for name in ("name", "target", "trntype", "gaintype", "gainprm", "biastype", "biasprm"):
                 setattr(added, name, getattr(parsed, name))
             added.forcerange, added.forcelimited = parsed.forcerange, parsed.forcelimited
-        notes.append("control by MuJoCo's own <position> actuators, parsed from pidga's MJCF export")
+        origin = "the deployed MJCF file" if actuators else "pidga's MJCF export"
+        notes.append(f"control by MuJoCo's own position actuators, parsed from {origin}")
     per_stage = stages.supports(controller, sim.integrator)
     if per_stage:
         stages.add_state_actuators(mujoco, spec, robot.joint_names, controller.derivative_filter > 0)

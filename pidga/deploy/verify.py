@@ -150,9 +150,10 @@ def verify(
     """Run one gain set in pidga and in ``engine`` and compare (``tolerance``: the pass/fail
     bound on the relative ISE difference, default :data:`TOLERANCE` of the integrator).
 
-    With ``engine="drake"`` the exported Drake file runs on a Drake plant
-    (:func:`pidga.deploy.drake_run.run_exported`): ``exported``, the text of a ``drake_pid.py``
-    (default: the one ``pidga export --format drake`` writes for these gains).
+    ``exported``: the deployed file's text, run as it is. With ``engine="drake"`` a
+    ``drake_pid.py`` on a Drake plant (:func:`pidga.deploy.drake_run.run_exported`; default: the
+    one ``pidga export --format drake`` writes for these gains); under the ``"mjcf-position"``
+    law in MuJoCo, an MJCF file whose actuators on the controlled joints are used as written.
 
     Raises:
         ConfigError: More than one gain set, an unknown engine, or options the check does not
@@ -182,7 +183,7 @@ def verify(
         controller = replace(controller, control_period=sim.dt)
         notes.append("RK4: MuJoCo holds the torque over a step, so pidga's controller ran sampled once per step")
     ours = simulate(robot, gains, task, controller, replace(sim, record=True))
-    theirs, model_check, more = run_mujoco(robot, gains, task, controller, sim)
+    theirs, model_check, more = run_mujoco(robot, gains, task, controller, sim, exported)
     notes += more
     a, b = _summary(compute_metrics(ours), ours), _summary(compute_metrics(theirs), theirs)
     rel = abs(b["ise_total"] - a["ise_total"]) / abs(a["ise_total"]) if a["ise_total"] else math.inf
@@ -190,7 +191,7 @@ def verify(
     if long_horizon and move_end(task) is not None:
         # The same gains in the engine for longer: a loop on its stability boundary settles
         # over the tuned horizon and then grows.
-        longer, _, _ = run_mujoco(robot, gains, long_task(task), controller, sim)
+        longer, _, _ = run_mujoco(robot, gains, long_task(task), controller, sim, exported)
         assert longer.tau is not None
         grown = growth_of(longer.t, longer.tau[0], move_end(task) or 0.0, "gains", robot.joint_names,
                           bool(longer.diverged[0]))  # fmt: skip

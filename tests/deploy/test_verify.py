@@ -45,7 +45,7 @@ def test_sampled_and_actuator_laws_agree_exactly_under_rk4(arm, law):
     v = verify(arm, PAPER_GA, pidga.paper_task(), PIDConfig(law=law), pidga.SimConfig(integrator="rk4"))
     assert v.rel_diff < 1e-6
     if law == "mjcf-position":
-        assert any("<position> actuators" in n for n in v.notes)
+        assert any("own position actuators, parsed from pidga" in n for n in v.notes)
 
 
 def test_a_position_actuator_on_a_moving_reference_agrees_to_round_off(ur5):
@@ -255,3 +255,22 @@ def test_verify_of_a_deployed_file_checks_its_clamps_too(tmp_path, capsys):
     report = capsys.readouterr().out
     assert "FAIL: joint_trajectory_controller: joint1's i_clamp_max is 0.0, the run's 1000.0" in report
     assert "FAIL: joint_trajectory_controller: joint1 has no antiwindup_strategy" in report
+
+
+def test_verify_runs_a_deployed_mjcf_files_own_actuators(tmp_path, arm, capsys):
+    """Under the position law MuJoCo runs the deployed file's actuators as written: a force
+    range tightened by hand in the file changes MuJoCo's run, and verify sees it."""
+    from pidga.cli import main
+    from pidga.deploy.export import export_gains, gain_set
+
+    gains = pidga.Gains.from_vector([97.47, 0.0, 13.46, 98.52, 0.0, 12.15], 2)
+    text, _ = export_gains("mjcf", gain_set(arm, gains, PIDConfig(law="mjcf-position")))
+    deployed = tmp_path / "pidga_actuators.xml"
+    deployed.write_text(text)
+    check = ["verify", "--law", "mjcf-position", "--gains-from", str(deployed), "--integrator", "rk4",
+             "--min-phase-margin", "0", "--min-gain-margin", "0"]  # fmt: skip
+    assert main(check) == 0
+    assert "parsed from the deployed MJCF file" in capsys.readouterr().out
+    deployed.write_text(text.replace('forcerange="-1000.0 1000.0"', 'forcerange="-20.0 20.0"'))
+    assert main(check) == 1
+    assert "FAIL: ISE differs by" in capsys.readouterr().out
