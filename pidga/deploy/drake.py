@@ -47,11 +47,6 @@ def differences(source: GainSet) -> list[str]:
     return out
 
 
-def _comment(line: str) -> str:
-    """``line`` safe inside a Python comment: no line breaks or other control characters."""
-    return "".join(ch if ch.isprintable() else repr(ch)[1:-1] for ch in line)
-
-
 def snippet(source: GainSet) -> str:
     """The text of ``drake_pid.py`` for ``source``."""
     g = source.gains
@@ -60,7 +55,7 @@ def snippet(source: GainSet) -> str:
         return "np.array([" + ", ".join(repr(float(v)) for v in values) + "])"
 
     limits = ", ".join("math.inf" if not math.isfinite(x) else repr(float(x)) for x in source.limits)
-    lines = ["# " + _comment(line) for line in header(source, "drake", "")]
+    lines = ["# " + line for line in header(source, "drake", "")]
     lines += [
         "# The law: u = kp (q_d - q) + ki int(q_d - q) dt + kd (v_d - v) per joint, continuous in",
         "# time, clipped at EFFORT_LIMIT by a Saturation; no anti-windup (Drake has none).",

@@ -30,11 +30,13 @@ header (:func:`pidga.control.laws.upstream`).
 
 from __future__ import annotations
 
+import json
 import math
+import re
 from collections.abc import Sequence
 
 from pidga.control.laws import DISTROS, LEGACY
-from pidga.deploy.gainset import GainSet, gain_set, gain_set_from_results, header
+from pidga.deploy.gainset import GainSet, gain_set, gain_set_from_results, header, printable
 from pidga.deploy.mjcf import actuator_xml
 from pidga.exceptions import ConfigError
 
@@ -90,6 +92,10 @@ def export_gains(
     """
     if fmt not in FORMATS:
         raise ConfigError("format", f"must be one of {', '.join(FORMATS)}, got '{fmt}'")
+    if name is not None and not CONTROLLER_NAME.match(str(name)):
+        raise ConfigError(
+            "--name", f"{str(name)!r} is not a ROS 2 controller name (letters, digits and _, not starting with a digit)"
+        )
     distro = distro or source.distro
     if distro not in DISTROS:
         raise ConfigError("distro", f"must be one of {', '.join(DISTROS)}, got '{distro}'")
@@ -121,6 +127,26 @@ def same_law(source: GainSet, target: str, distro: str) -> bool:
     # The paper's discrete PID is Jazzy's/Kilted's with no integral clamp (see the module docstring).
     sampled = source.integrator == "euler" or source.control_period is not None
     return source.law == "paper" and target == "ros2-jtc" and distro not in LEGACY and source.plain and sampled
+
+
+#: A ROS 2 controller (node) name.
+CONTROLLER_NAME = re.compile(r"^[A-Za-z_][A-Za-z0-9_]*$")
+#: A name written as a plain YAML scalar; anything else is written double-quoted.
+PLAIN_NAME = re.compile(r"^[A-Za-z_][A-Za-z0-9_./-]*$")
+#: Plain words YAML 1.1 reads as booleans or null.
+YAML_WORDS = ("true", "false", "null", "yes", "no", "on", "off", "y", "n", "~")
+
+
+def yaml_key(name: str) -> str:
+    """``name`` as a YAML scalar that reads back as exactly ``name``: plain when it is a plain
+    identifier, else a double-quoted string with every special character escaped (a newline
+    in a joint or controller name would otherwise start new keys)."""
+    text = str(name)
+    return (
+        text
+        if PLAIN_NAME.match(text) and text.lower() not in ("true", "false", "null", "yes", "no", "on", "off")
+        else json.dumps(text)
+    )
 
 
 def _yaml_number(x: float) -> str:
@@ -214,14 +240,15 @@ def _ros2_file(
     lines.append(f"# ROS 2 {distro}: the keys its control_toolbox PID reads.")
     unlimited = [n for n, x in zip(source.joint_names, source.limits, strict=True) if not math.isfinite(x)]
     if unlimited:
-        lines.append(f"# No effort clamp for {', '.join(unlimited)}: {NO_LIMIT:g} stands for none.")
+        lines.append(printable(f"# No effort clamp for {', '.join(unlimited)}: {NO_LIMIT:g} stands for none."))
     if source.law == "paper":
         lines.append(f"# pidga's paper law is this PID with no integral clamp: i_clamp {NO_LIMIT:g} stands for none.")
     rate = _update_rate(source, dt, warnings)
     lines += ["controller_manager:", "  ros__parameters:"]
     if rate is not None:
         lines.append(f"    update_rate: {rate}  # Hz: the controller period the gains were tuned at")
-    lines += [f"    {name}:", f"      type: {kind}", "", f"{name}:", "  ros__parameters:", f"    type: {kind}"]
+    key = yaml_key(name)
+    lines += [f"    {key}:", f"      type: {kind}", "", f"{key}:", "  ros__parameters:", f"    type: {kind}"]
     return "\n".join(lines + body) + "\n"
 
 
@@ -229,14 +256,14 @@ def _gains_block(source: GainSet, distro: str, fmt: str, extra: Sequence[tuple[s
     lines = ["    gains:"]
     for j, joint in enumerate(source.joint_names):
         terms = pid_terms(source, j, distro, fmt) + list(extra)
-        lines.append(f"      {joint}:")
+        lines.append(f"      {yaml_key(joint)}:")
         lines += [f"        {key}: {_yaml_value(value)}" for key, value in terms]
     return lines
 
 
 def _ros2_jtc(source: GainSet, distro: str, name: str | None, dt: float | None, warnings: list[str]) -> str:
     name = name or "joint_trajectory_controller"
-    body = ["    joints:"] + [f"      - {j}" for j in source.joint_names]
+    body = ["    joints:"] + [f"      - {yaml_key(j)}" for j in source.joint_names]
     body += [
         "    command_interfaces:",
         "      - effort",
@@ -255,7 +282,7 @@ def _ros2_pid(source: GainSet, distro: str, name: str | None, dt: float | None, 
         warnings.append(
             f"pid_controller has no velocity feed-forward: ff_velocity_scale {source.ff_velocity_scale:g} is dropped"
         )
-    body = ["    dof_names:"] + [f"      - {j}" for j in source.joint_names]
+    body = ["    dof_names:"] + [f"      - {yaml_key(j)}" for j in source.joint_names]
     body += [
         "    command_interface: effort",
         "    reference_and_state_interfaces:",

@@ -178,4 +178,12 @@ def header(source: GainSet, fmt: str, prefix: str, distro: str | None = None) ->
         f"Written by pidga {version}: {source.label} gains of {source.robot or 'the robot'}, tuned for law '{law}'.",
         f"Format: {fmt}; parameters defined at {upstream(fmt, distro)}",
     ]
-    return [f"{prefix}{line}" for line in lines]
+    return [f"{prefix}{printable(line)}" for line in lines]
+
+
+def printable(text: str) -> str:
+    """``text`` as one line of a comment in any exported file: control characters (a newline
+    would end the comment and start code, YAML keys or XML) written as escapes, and ``--``
+    (which ends an XML comment) split."""
+    out = "".join(ch if ch.isprintable() else repr(ch)[1:-1] for ch in str(text))
+    return out.replace("--", "- -")

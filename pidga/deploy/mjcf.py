@@ -17,6 +17,7 @@ import math
 import xml.etree.ElementTree as ET
 from collections.abc import Sequence
 from typing import Any
+from xml.sax.saxutils import quoteattr
 
 import numpy as np
 import pinocchio as pin
@@ -106,11 +107,12 @@ def actuator_xml(
     lines = ['<?xml version="1.0"?>']
     if comment:
         lines.append("<!--")
-        lines += ["  " + line for line in comment.strip().splitlines()]
+        lines += ["  " + line.replace("--", "- -") for line in comment.strip().splitlines()]
         lines.append("-->")
-    lines += [f'<mujoco model="{model}">', "  <actuator>"]
+    lines += [f"<mujoco model={quoteattr(str(model))}>", "  <actuator>"]
     for j, name in enumerate(joint_names):
-        attrs = f'name="{name}_position" joint="{name}" kp="{float(kp[j])!r}" kv="{float(kv[j])!r}"'
+        attrs = f"name={quoteattr(f'{name}_position')} joint={quoteattr(str(name))}"
+        attrs += f' kp="{float(kp[j])!r}" kv="{float(kv[j])!r}"'
         limit = None if forcerange is None else float(forcerange[j])
         if limit is not None and math.isfinite(limit):
             attrs += f' forcelimited="true" forcerange="{-limit!r} {limit!r}"'
