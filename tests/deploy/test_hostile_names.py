@@ -11,7 +11,6 @@ import pytest
 import yaml
 
 import pidga
-from pidga.control.controller import PIDConfig
 from pidga.deploy.export import export_gains
 from pidga.deploy.gainset import GainSet
 
