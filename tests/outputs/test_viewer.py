@@ -8,6 +8,7 @@ import signal
 import subprocess
 import sys
 import time
+from pathlib import Path
 
 import pytest
 
@@ -121,12 +122,20 @@ def test_live_server_serves_renders_and_stops():
         # The default (non-clean) scene has a grey background: compare against it loosely.
         assert changed_fraction(shot, background=(0.85, 0.85, 0.85)) > 0.01
     finally:
+        # This pidga's own server processes (not those of another test running beside it).
+        children = subprocess.run(["pgrep", "-P", str(proc.pid)], capture_output=True, text=True).stdout.split()
         proc.send_signal(signal.SIGINT)
         proc.wait(timeout=30)
     assert proc.returncode == 0
-    time.sleep(0.5)
-    out = subprocess.run(["pgrep", "-f", "pidga.outputs.meshcat_server"], capture_output=True, text=True)
-    assert out.stdout.strip() == "", "the meshcat server outlived pidga"
+    assert children, "pidga view started no server process"
+    # Gone with pidga; on a loaded machine the exit can take a moment (bounded, 10 s).
+    deadline = time.monotonic() + 10.0
+    alive = children
+    while alive and time.monotonic() < deadline:
+        time.sleep(0.1)
+        alive = [pid for pid in alive if Path(f"/proc/{pid}").exists()
+                 and "zombie" not in Path(f"/proc/{pid}/status").read_text(errors="ignore").lower()]  # fmt: skip
+    assert not alive, f"the meshcat server outlived pidga: {alive}"
 
 
 def test_port_in_use_is_a_clear_error(capsys):
