@@ -46,16 +46,16 @@ def run(args: argparse.Namespace) -> int:
             "warnings": notes,
             "stability": entry,
         }
+    robust = robust_config_from(args, problem)
+    table = scenarios_of(problem, robust, gains, label) if robust is not None else None
+    if args.json:
+        # Exactly one JSON document on stdout, the scenarios inside it.
+        out["scenarios"] = table
         print(json.dumps(jsonable(out), indent=2))
     else:
         print(format_table(metrics, 0, f"{robot.name}: {label}; {problem.task.describe()} at dt={problem.sim.dt:g} s"))
         print(stability_table(entry))
-    robust = robust_config_from(args, problem)
-    if robust is not None:
-        table = scenarios_of(problem, robust, gains, label)
-        if args.json:
-            print(json.dumps(jsonable({"scenarios": table}), indent=2))
-        else:
+        if table is not None:
             print(scenario_text(table, label))
     for note in notes:
         print(f"pidga: warning: {note}", file=sys.stderr)

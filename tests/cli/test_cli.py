@@ -142,3 +142,17 @@ def test_threads_and_workers_options(capsys, tmp_path):
     data = json.loads(out)
     assert data["config"]["threads"] == "1" and data["config"]["workers"] == "0"
     assert data["best"]["vector"] == json.loads((serial / "results.json").read_text())["best"]["vector"]
+
+
+@pytest.mark.parametrize(
+    "extra", [("--payload", "0:2", "--samples", "2"), ("--moves", "1"), ()], ids=["payload", "moves", "nominal"]
+)
+def test_simulate_json_is_exactly_one_document(capsys, extra):
+    """With scenarios too, stdout holds one JSON document (the table was a second one)."""
+    code, out, _ = run(capsys, "simulate", "--robot", "ur5", "--duration", "0.5", "--json", *extra)
+    assert code in (0, 4)
+    data = json.loads(out)  # raises on "Extra data"
+    if extra:
+        assert data["scenarios"] is not None
+    else:
+        assert data["scenarios"] is None
