@@ -71,6 +71,8 @@ def run(args: argparse.Namespace) -> int:
         out = Path(args.out)
         if out.is_dir():
             out = out / FILENAME[fmt[0]]
+        if out.exists() and not args.force:
+            raise ConfigError("--out", f"{out} exists: pass --force to overwrite it (or --into to update it)")
         print(f"wrote {atomic_write_text(out, text)}")
     return 0
 
@@ -134,7 +136,9 @@ def add_parser(sub: Any) -> None:
     e.add_argument("--label", default="tuned", help="which gains of the results: tuned (default) or a baseline's label")
     e.add_argument("--gains", help="or gains Kp1,Ki1,Kd1,... with the robot and controller options below")
     e.add_argument("--name", help="controller name in a ROS 2 file (default: its type's name)")
-    e.add_argument("--force", action="store_true", help="write even if the format runs another law than the gains'")
+    e.add_argument(
+        "--force", action="store_true", help="write even if the format runs another law than the gains', or over --out"
+    )
     e.add_argument("--out", help="file to write (or a folder: the format's file name); default: standard output")
     add_problem_options(p)
     for action in p._actions:

@@ -197,6 +197,7 @@ def _deployed_keys(path: Path, args: argparse.Namespace) -> list[str]:
     import yaml
 
     from pidga.deploy.export import extra_terms, gain_set_from_results, pid_terms
+    from pidga.deploy.importer import number
 
     source = gain_set_from_results(args.results)
     try:
@@ -217,9 +218,10 @@ def _deployed_keys(path: Path, args: argparse.Namespace) -> list[str]:
             for key, value in pid_terms(source, j, distro, fmt)[3:] + extra_terms(source, distro, fmt):
                 if key not in have:
                     out.append(f"{name}: {joint} has no {key} (the run's {value!r})")
-                elif have[key] != value and not (
-                    isinstance(value, float) and isinstance(have[key], (int, float)) and math.isclose(have[key], value)
-                ):
+                    continue
+                mine = number(have[key]) if isinstance(value, float) else have[key]
+                same = math.isclose(mine, value) if isinstance(value, float) and mine is not None else mine == value
+                if not same:
                     out.append(f"{name}: {joint}'s {key} is {have[key]!r}, the run's {value!r}")
     return out
 

@@ -150,7 +150,13 @@ def yaml_key(name: str) -> str:
 
 
 def _yaml_number(x: float) -> str:
-    return repr(float(x))
+    """``x`` as a YAML float every reader takes as one: YAML 1.1 (PyYAML) reads ``1e-05`` as a
+    string, ``1.0e-05`` as the float; ROS 2 reads both."""
+    text = repr(float(x))
+    if "e" in text and "." not in text.split("e")[0]:
+        mantissa, exponent = text.split("e")
+        text = f"{mantissa}.0e{exponent}"
+    return text
 
 
 def _clamp(value: float) -> float:

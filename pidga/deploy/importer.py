@@ -87,10 +87,11 @@ def _ros2_gains(text: str, path: Path) -> dict[str, tuple[float, float, float]]:
             raise ConfigError(FIELD, f"{path}: {name}.gains.{joint} must be a table of p, i, d")
         values = []
         for key in ("p", "i", "d"):
-            value = terms.get(key, 0.0)  # ros2_control's default for an absent gain
-            if isinstance(value, bool) or not isinstance(value, (int, float)) or not np.isfinite(value):
-                raise ConfigError(FIELD, f"{path}: {name}.gains.{joint}.{key} must be a finite number, got {value!r}")
-            values.append(float(value))
+            raw = terms.get(key, 0.0)  # ros2_control's default for an absent gain
+            value = number(raw)
+            if value is None:
+                raise ConfigError(FIELD, f"{path}: {name}.gains.{joint}.{key} must be a finite number, got {raw!r}")
+            values.append(value)
         table[str(joint)] = (values[0], values[1], values[2])
     if declared is not None:
         without = [j for j in declared if j not in table]
@@ -111,6 +112,21 @@ def _controllers(data: Any) -> dict[str, dict[str, Any]]:
         if isinstance(params, dict) and isinstance(params.get("gains"), dict):
             found[str(name)] = params
     return found
+
+
+def number(value: Any) -> float | None:
+    """A finite number from a YAML value; YAML 1.1 (PyYAML) reads ``1e-05`` and ``1e3``, which
+    ROS 2 reads as doubles, as strings: those are numbers too."""
+    if isinstance(value, bool):
+        return None
+    if isinstance(value, str):
+        try:
+            value = float(value.strip())
+        except ValueError:
+            return None
+    if not isinstance(value, (int, float)) or not np.isfinite(value):
+        return None
+    return float(value)
 
 
 def _drake_gains(text: str, p: Path) -> dict[str, tuple[float, float, float]]:

@@ -156,3 +156,16 @@ def test_simulate_json_is_exactly_one_document(capsys, extra):
         assert data["scenarios"] is not None
     else:
         assert data["scenarios"] is None
+
+
+def test_export_refuses_to_overwrite_a_file_without_force(capsys, tmp_path):
+    target = tmp_path / "mine.yaml"
+    target.write_text("# the user's own file\n")
+    gains = "97.5,98,13.5,98.5,70.2,12.2"
+    code, _, err = run(capsys, "export", "--format", "ros2-jtc", "--law", "ros2-jtc", "--gains", gains,
+                       "--out", str(target))  # fmt: skip
+    assert code == 2 and "exists: pass --force" in err and err.count("\n") == 1
+    assert target.read_text() == "# the user's own file\n"
+    code, out, _ = run(capsys, "export", "--format", "ros2-jtc", "--law", "ros2-jtc", "--gains", gains,
+                       "--out", str(target), "--force")  # fmt: skip
+    assert code == 0 and "joint_trajectory_controller:" in target.read_text()

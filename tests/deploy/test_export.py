@@ -189,3 +189,18 @@ def test_import_mistakes_are_one_line_errors(arm, tmp_path, capsys, text, needle
     code = main(["tune", "--baseline-from", str(path), "--generations", "1"])
     err = capsys.readouterr().err
     assert code == 2 and needle.split("'")[0] in err and len(err.strip().splitlines()) == 1
+
+
+def test_every_float_round_trips_through_the_ros2_file(arm, tmp_path):
+    """YAML 1.1 (PyYAML) reads 1e-05 as a string: pidga writes 1.0e-05, and reads a hand-written
+    1e3 as the number ROS 2 reads."""
+    tiny = pidga.Gains(np.array([[1e-05, 2.5e-12]]), np.array([[1e20, 3.0]]), np.array([[0.1, 1e-7]]))
+    text, _ = export_gains("ros2-jtc", gain_set(arm, tiny, PIDConfig(law="ros2-jtc")))
+    path = tmp_path / "gains.yaml"
+    path.write_text(text)
+    back = read_gains(path, arm.joint_names)
+    for term in ("kp", "ki", "kd"):
+        np.testing.assert_array_equal(getattr(back, term), getattr(tiny, term))
+    assert "1.0e-05" in text
+    path.write_text(text.replace("p: 1.0e-05", "p: 1e3"))
+    assert read_gains(path, arm.joint_names).kp[0, 0] == 1000.0
