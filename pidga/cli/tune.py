@@ -300,11 +300,15 @@ def widened_bounds(args: argparse.Namespace, problem: Problem, config: Any, x: n
     for j, t, side in hits:
         lo, hi = float(config.lower[j, t]), float(config.upper[j, t])
         lo, hi = (lo, hi * WIDEN if hi > 0 else 1.0) if side == "upper" else (lo / WIDEN, hi)
-        items.append(f"{names[j]}.{TERMS[t]}={lo:.12g}:{hi:.12g}")
+        items.append(f"{names[j]}.{TERMS[t]}={lo:.6g}:{hi:.6g}")
     given = option(args, "bounds", TUNE_DEFAULTS)
     if given is not None and "=" not in str(given):  # one box for every gain: spell it per term first
         given = ",".join(f"{term}={given}" for term in TERMS)
-    return ",".join(([str(given)] if given else []) + items)
+    # A JOINT.TERM the user gave and the re-run widens is written once, widened.
+    widened = {item.split("=", 1)[0] for item in items}
+    parts = [part for part in str(given or "").split(",") if part.strip()]
+    kept = [part for part in parts if part.split("=", 1)[0].strip() not in widened]
+    return ",".join(kept + items)
 
 
 def rerun_wider(args: argparse.Namespace, parser: argparse.ArgumentParser, bounds: str) -> int:

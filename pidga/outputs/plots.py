@@ -93,7 +93,7 @@ def plot_joints(runs: Sequence[Run], kind: str, title: str | None = None) -> Fig
                 for sign in (1.0, -1.0):
                     ax.axhline(sign * limits[j], color="r", ls=":", lw=1.0, label="URDF limit" if sign > 0 else None)
             else:  # far off the data: say it instead of squashing the curves
-                ax.text(0.99, 0.03, f"URDF limit +-{limits[j]:.3g}, off scale", transform=ax.transAxes,
+                ax.text(0.99, 0.03, f"URDF limit ±{limits[j]:.3g}, off scale", transform=ax.transAxes,
                         ha="right", va="bottom", fontsize=7, color="r")  # fmt: skip
         for run in runs:
             data = getattr(run.result, kind)

@@ -169,3 +169,28 @@ def test_export_refuses_to_overwrite_a_file_without_force(capsys, tmp_path):
     code, out, _ = run(capsys, "export", "--format", "ros2-jtc", "--law", "ros2-jtc", "--gains", gains,
                        "--out", str(target), "--force")  # fmt: skip
     assert code == 0 and "joint_trajectory_controller:" in target.read_text()
+
+
+def test_widen_bounds_with_per_joint_bounds_widens_each_bound_once():
+    """A JOINT.TERM bound given and hit is widened in place, not given twice (the re-run then
+    failed with "'joint1.kp' is given twice" after the first stage), with short numbers."""
+    import argparse
+
+    import numpy as np
+
+    from pidga.cli.options import parse_bounds
+    from pidga.cli.tune import widened_bounds
+
+    preset = __import__("pidga").paper_preset()
+    robot = preset.robot
+    lower, upper = np.zeros((2, 3)), np.full((2, 3), 100.0)
+    upper[0, 0], upper[1, 2] = 5.0, 1.0 / 0.7  # joint1.kp 0:5, joint2.kd 0:1.42857...
+    config = argparse.Namespace(lower=lower, upper=upper)
+    problem = argparse.Namespace(preset=preset)
+    x = np.array([5.0, 50.0, 50.0, 50.0, 50.0, 1.0 / 0.7])  # both on their upper bound
+    args = argparse.Namespace(bounds="joint1.kp=0:5,joint2.kd=0:1.4285714285714286")
+    text = widened_bounds(args, problem, config, x)
+    assert text.count("joint1.kp=") == 1 and "joint1.kp=0:20" in text
+    assert "joint2.kd=0:5.71429" in text  # six significant digits
+    lo, hi = parse_bounds(text, robot.n, joint_names=robot.joint_names)  # the re-run's parse
+    assert hi[0, 0] == 20.0
