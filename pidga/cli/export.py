@@ -14,7 +14,7 @@ from pathlib import Path
 from typing import Any
 
 from pidga.cli.options import PROBLEM_DEFAULTS, add_problem_options, parse_gains, resolve_problem
-from pidga.deploy.export import FILENAME, FORMATS, GainSet, export_gains, gain_set, gain_set_from_results
+from pidga.deploy.export import FILENAME, FORMATS, GainSet, export_gains, gain_set, gain_set_from_results, law_check
 from pidga.exceptions import ConfigError
 from pidga.outputs.results import atomic_write_text
 
@@ -89,8 +89,9 @@ def _into(args: argparse.Namespace, source: GainSet, fmt: str | None, dt: float 
     if _is_mjcf(Path(args.into)):
         if fmt not in (None, "mjcf"):
             raise ConfigError("--format", f"{args.into} is an MJCF file: --format mjcf, or leave --format out")
-        export_gains("mjcf", source, force=bool(args.force))  # the law check of a plain export
-        text, notes = merge_mjcf(args.into, source)
+        notes = law_check("mjcf", source, source.distro, bool(args.force))
+        text, more = merge_mjcf(args.into, source)
+        notes += more
         for note in notes:
             print(f"pidga: warning: {note}", file=sys.stderr)
         out = Path(args.out) if args.out is not None else Path(args.into)
@@ -99,12 +100,10 @@ def _into(args: argparse.Namespace, source: GainSet, fmt: str | None, dt: float 
     if not args.name:
         raise ConfigError("--name", "name the controller of the --into file whose gains to update")
     distro = args.distro or source.distro
-    # The law check of a plain export: the file's controller must run what was tuned.
-    probe = "ros2-jtc" if fmt is None else fmt
-    export_gains(probe, source, distro=distro, force=bool(args.force), name=args.name, dt=dt)
     text, kind, notes = merge_ros2(args.into, source, args.name, distro)
     if fmt is not None and kind != fmt:
         raise ConfigError("--format", f"'{args.name}' in {args.into} is a {kind} controller, not {fmt}")
+    notes = law_check(kind, source, distro, bool(args.force)) + notes  # the file's controller runs the tuned law
     for note in notes:
         print(f"pidga: warning: {note}", file=sys.stderr)
     out = Path(args.out) if args.out is not None else Path(args.into)

@@ -215,7 +215,8 @@ def _deployed_keys(path: Path, args: argparse.Namespace) -> list[str]:
             have = next((g for k, g in params["gains"].items() if str(k).endswith(joint)), None)
             if not isinstance(have, dict):
                 continue
-            for key, value in pid_terms(source, j, distro, fmt)[3:] + extra_terms(source, distro, fmt):
+            terms = pid_terms(source, j, distro, fmt) + extra_terms(source, distro, fmt)
+            for key, value in [(k, v) for k, v in terms if k not in ("p", "i", "d")]:  # the gains: above
                 if key not in have:
                     out.append(f"{name}: {joint} has no {key} (the run's {value!r})")
                     continue

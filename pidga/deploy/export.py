@@ -42,6 +42,7 @@ from pidga.exceptions import ConfigError
 
 __all__ = [
     "FILENAME",
+    "law_check",
     "extra_terms",
     "pid_terms",
     "FORMATS",
@@ -99,7 +100,14 @@ def export_gains(
     distro = distro or source.distro
     if distro not in DISTROS:
         raise ConfigError("distro", f"must be one of {', '.join(DISTROS)}, got '{distro}'")
-    warnings: list[str] = []
+    warnings = law_check(fmt, source, distro, force)
+    writer = {"ros2-jtc": _ros2_jtc, "ros2-pid": _ros2_pid, "mjcf": _mjcf, "drake": _drake}[fmt]
+    return writer(source, distro, name, dt, warnings), warnings
+
+
+def law_check(fmt: str, source: GainSet, distro: str, force: bool = False) -> list[str]:
+    """Whether ``fmt``'s controller (in ``distro``) runs the law ``source`` was tuned for: a
+    refusal naming both when it does not, or with ``force`` the warnings saying so."""
     target = LAW_OF_FORMAT[fmt]
     if fmt == "drake":
         from pidga.deploy.drake import differences
@@ -107,17 +115,16 @@ def export_gains(
         problems = differences(source)
         if problems and not force:
             raise ConfigError("format", "; ".join(problems) + "; pass --force to write them anyway")
-        warnings += [p + ": the controller will not behave as simulated" for p in problems]
-    elif not same_law(source, target, distro):
-        tuned = source.law + (f" ({source.distro})" if source.law == "ros2-jtc" else "")
-        runs = target + (f" ({distro})" if target == "ros2-jtc" else "")
-        problem = f"the gains were tuned for law '{tuned}', but {fmt} runs '{runs}'"
-        if not force:
-            hint = f"--law {target}" + (f" --distro {distro}" if target == "ros2-jtc" else "")
-            raise ConfigError("format", f"{problem}; tune with {hint}, or pass --force to write them anyway")
-        warnings.append(problem + ": the controller will not behave as simulated")
-    writer = {"ros2-jtc": _ros2_jtc, "ros2-pid": _ros2_pid, "mjcf": _mjcf, "drake": _drake}[fmt]
-    return writer(source, distro, name, dt, warnings), warnings
+        return [p + ": the controller will not behave as simulated" for p in problems]
+    if same_law(source, target, distro):
+        return []
+    tuned = source.law + (f" ({source.distro})" if source.law == "ros2-jtc" else "")
+    runs = target + (f" ({distro})" if target == "ros2-jtc" else "")
+    problem = f"the gains were tuned for law '{tuned}', but {fmt} runs '{runs}'"
+    if not force:
+        hint = f"--law {target}" + (f" --distro {distro}" if target == "ros2-jtc" else "")
+        raise ConfigError("format", f"{problem}; tune with {hint}, or pass --force to write them anyway")
+    return [problem + ": the controller will not behave as simulated"]
 
 
 def same_law(source: GainSet, target: str, distro: str) -> bool:

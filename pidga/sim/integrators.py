@@ -114,6 +114,7 @@ def _sample_row(
     t = k * cfg.dt
     feedforward = cfg.controller.feedforward
     last = reference.shape[0] - 1
+    reads_ahead = cfg.controller.ros2 and not cfg.controller.legacy and cfg.controller.ff_velocity != 0.0
     for j in range(state.shape[1]):
         s = state[b, j]
         c = s.controller
@@ -132,7 +133,8 @@ def _sample_row(
                 em = tracking_error(ref.q, qm, continuous)
             else:
                 vm, em = vj, e
-            ahead = reference[min(k + cfg.period_steps, last), j].v  # the reference one period on
+            # Jazzy's/Kilted's feed-forward reads the reference one period on; no other law does.
+            ahead = reference[min(k + cfg.period_steps, last), j].v if reads_ahead else ref.v
             control_sample(c, cfg.controller, em, ref.v, vm, ff, alive, jp.plant.effort_limit, update, ahead)
             if cfg.sensor.delay > 0:
                 s.command = delayed(history, b, j, k // cfg.period_steps, c.torque)

@@ -113,7 +113,13 @@ class RobustCost:
         objective: Any,
         executor: Executor | None = None,
     ) -> None:
-        self.robots = [variant_robot(robot, s.variant) for s in scenarios]
+        loaded: dict[Any, Robot] = {}
+        for s in scenarios:  # one model per variant, shared by the tasks run on it
+            if s.variant not in loaded:
+                loaded[s.variant] = variant_robot(robot, s.variant)
+        #: Every scenario model, once each (the nominal one first).
+        self.models = list(loaded.values())
+        self.robots = [loaded[s.variant] for s in scenarios]
         self.scenarios, self.config = scenarios, config
         self.controller, self.sim, self.objective, self.executor = controller, sim, objective, executor
 

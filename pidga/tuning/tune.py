@@ -60,7 +60,7 @@ def make_cost(
 
         scenarios = draw(robot, task, config.robust.space)
         robust = RobustCost(robot, scenarios, config.robust, config.controller, sim, config.objective, executor)
-        return _screened(robust, robot, task, config)
+        return _screened(robust, robot, task, config, robust.models)
     if executor is not None:
         from pidga.tuning.distributed import DistributedCost
 
@@ -77,32 +77,30 @@ def make_cost(
     return _screened(cost, robot, task, config)
 
 
-def _screened(cost: CostFunction, robot: Robot, task: Task, config: TuneConfig) -> CostFunction:
+def _screened(
+    cost: CostFunction, robot: Robot, task: Task, config: TuneConfig, models: list[Robot] | None = None
+) -> CostFunction:
     """``cost`` behind the stability screen of ``config.stability`` (``None`` or ``"off"``:
-    none; :func:`tune` resolves ``None`` from the preset first)."""
+    none; :func:`tune` resolves ``None`` from the preset first), on ``models`` (default: the
+    nominal robot; a robust run's every scenario model, at the nominal task's poses)."""
     if config.stability in (None, "off"):
         return cost
     from pidga.analysis.screen import Screen
     from pidga.tuning.screening import Screened
 
     margins = config.stability == "margins"
-    screen = Screen(_models(robot, task, config), task, config.controller, config.sim, margins=margins)
+    screen = Screen(models or [robot], task, config.controller, config.sim, margins=margins)
     requirements = config.requirements if margins else None
     return Screened(cost, screen, config.objective.divergence_penalty, requirements)
 
 
-def _models(robot: Robot, task: Task, config: TuneConfig) -> list[Robot]:
-    """The models the margins must hold on: the nominal one and every scenario model (at the
-    nominal task's poses)."""
-    if config.robust is None or not config.robust.space.active:
-        return [robot]
-    from pidga.tuning.scenarios import draw, variant_robot
+def _models(cost: CostFunction) -> list[Robot] | None:
+    """A robust run's scenario models, as its cost loaded them (``None``: the nominal one)."""
+    from pidga.tuning.screening import Screened
 
-    seen: list = []
-    for scenario in draw(robot, task, config.robust.space):
-        if scenario.variant not in seen:
-            seen.append(scenario.variant)
-    return [variant_robot(robot, v) for v in seen]
+    inner = cost.cost if isinstance(cost, Screened) else cost
+    models = getattr(inner, "models", None)
+    return models if models is not None and len(models) > 1 else None
 
 
 def _screening(cost: CostFunction, config: TuneConfig) -> dict[str, object] | None:
@@ -205,9 +203,8 @@ def tune(
     labels = ["tuned", *baselines]
     evaluated = evaluate(robot, task, Gains.stack([best_gains, *baselines.values()]), config, labels)
     notes = _diagnose(preset, task, config, history, evaluated) if opt.generation else []
-    models = _models(robot, task, config) if config.robust is not None and config.robust.space.active else None
     stability = assess(robot, [(e.label, e.gains) for e in evaluated], task, config.controller, config.sim,
-                       config.requirements, models)  # fmt: skip
+                       config.requirements, _models(cost))  # fmt: skip
     for label, entry in stability.items():
         notes += problems(label, entry)
     robust = None

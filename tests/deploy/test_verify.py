@@ -162,9 +162,8 @@ def test_verify_cli_bad_input_is_one_line(capsys):
     assert code == 2 and "--tolerance" in err
 
 
-def test_verify_of_a_deployed_file_reports_a_hand_edit(tmp_path, capsys):
-    import re
-
+def _short_ros2_run(tmp_path, capsys):
+    """A two-generation ros2-jtc tune of the paper's arm with its JTC export, in ``tmp_path/run``."""
     from pidga.cli import main
 
     out = tmp_path / "run"
@@ -172,6 +171,15 @@ def test_verify_of_a_deployed_file_reports_a_hand_edit(tmp_path, capsys):
                  "--out", str(out), "--export", "ros2-jtc"])  # fmt: skip
     assert code == 0
     capsys.readouterr()
+    return out
+
+
+def test_verify_of_a_deployed_file_reports_a_hand_edit(tmp_path, capsys):
+    import re
+
+    from pidga.cli import main
+
+    out = _short_ros2_run(tmp_path, capsys)
     deployed = out / "joint_trajectory_controller.yaml"
     check = ["verify", "--results", str(out), "--gains-from", str(deployed), "--min-phase-margin", "0",
              "--min-gain-margin", "0", "--integrator", "rk4"]  # fmt: skip
@@ -239,11 +247,7 @@ def test_verify_of_a_deployed_file_checks_its_clamps_too(tmp_path, capsys):
 
     from pidga.cli import main
 
-    out = tmp_path / "run"
-    code = main(["tune", "--law", "ros2-jtc", "--generations", "2", "--population", "4", "--workers", "0",
-                 "--out", str(out), "--export", "ros2-jtc"])  # fmt: skip
-    assert code == 0
-    capsys.readouterr()
+    out = _short_ros2_run(tmp_path, capsys)
     deployed = out / "joint_trajectory_controller.yaml"
     text = deployed.read_text()
     text = re.sub(r"i_clamp_max: [0-9.e+]+", "i_clamp_max: 0.0", text, count=1)  # the integral off

@@ -142,14 +142,14 @@ def test_a_margins_tune_selects_gains_that_meet_them(ur5):
 def test_a_robust_tune_screens_and_judges_every_scenario_model(ur5):
     from pidga.tuning.robust import RobustConfig
     from pidga.tuning.scenarios import ScenarioSpace
-    from pidga.tuning.tune import _models
+    from pidga.tuning.tune import _models, make_cost
 
     preset = pidga.robot_preset(ur5, pidga.default_task(ur5, duration=0.5))
     space = ScenarioSpace(payload=(0.0, 2.0), samples=2)
     config = TuneConfig(
         preset.lower, preset.upper, ga=pidga.GAConfig(population=8, max_generations=2), robust=RobustConfig(space=space)
     )
-    models = _models(ur5, preset.task, config)
+    models = _models(make_cost(ur5, preset.task, config))
     assert len(models) == 3 and models[0] is ur5  # the nominal model and two variants
     result = tune(preset, config)
     assert result.stability["tuned"]["linear"]["models"] == 3
