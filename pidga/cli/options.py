@@ -145,6 +145,7 @@ class Problem:
 PROBLEM_DEFAULTS: dict[str, Any] = {
     "robot": "paper",
     "joints": None,
+    "armature": None,
     "q0": None,
     "target": None,
     "duration": None,
@@ -180,6 +181,11 @@ def add_problem_options(p: argparse.ArgumentParser) -> None:
         help="URDF file, URDF XML text, an example-robot-data name (ur5, panda, z1, ...), or 'paper' (default)",
     )
     g.add_argument("--joints", help="comma-separated joints to control; the others are locked")
+    g.add_argument(
+        "--armature",
+        help="rotor inertia [kg*m^2] reflected at each joint: one value, or a comma list per joint "
+        "(default: the robot's own, from MJCF or `pidga identify`; URDF: none)",
+    )
     g.add_argument("--q0", help="initial joint positions [rad or m], e.g. 'pi,pi/2'")
     g.add_argument("--target", help="held target positions [rad or m], e.g. 'pi/2,pi'")
     g.add_argument("--duration", help="horizon [s] (paper: 5; other robots: 3)")
@@ -242,10 +248,12 @@ def resolve_problem(args: argparse.Namespace) -> Problem:
     if joints is not None and not joints:
         raise ConfigError("--joints", f"'{joints_text}' names no joint (give comma-separated joint names)")
     source = str(option(args, "robot", d))
-    if source == "paper" and joints is None:
+    armature_text = option(args, "armature", d)
+    armature = None if armature_text is None else parse_list(armature_text, "--armature")
+    if source == "paper" and joints is None and armature is None:
         preset = paper_preset()
     else:
-        robot = load_robot(str(PAPER_URDF) if source == "paper" else source, joints=joints)
+        robot = load_robot(str(PAPER_URDF) if source == "paper" else source, joints=joints, armature=armature)
         preset = robot_preset(robot)
     robot = preset.robot
     for note in robot.warnings:

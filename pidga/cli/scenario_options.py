@@ -20,7 +20,7 @@ from pidga.sim.reference import QuinticMove, Sinusoid
 from pidga.sim.task import Task, retarget
 from pidga.tuning.constraints import Constraints
 from pidga.tuning.robust import AGGREGATES, RobustConfig
-from pidga.tuning.scenarios import ModelVariant, ScenarioSpace
+from pidga.tuning.scenarios import RANGES, ModelVariant, ScenarioSpace
 
 SCENARIO_DEFAULTS: dict[str, Any] = {
     "scenarios": None,
@@ -31,6 +31,8 @@ SCENARIO_DEFAULTS: dict[str, Any] = {
     "mass_scale": None,
     "damping_scale": None,
     "friction_scale": None,
+    "armature_scale": None,
+    "scenarios_from": None,
     "moves": "0",
     "trajectory": None,
     "samples": None,
@@ -58,6 +60,11 @@ def add_scenario_options(p: argparse.ArgumentParser) -> None:
     g.add_argument("--mass-scale", help="range LOW:HIGH of each link's mass and inertia factor")
     g.add_argument("--damping-scale", help="range LOW:HIGH of the joints' damping factor")
     g.add_argument("--friction-scale", help="range LOW:HIGH of the joints' friction factor")
+    g.add_argument("--armature-scale", help="range LOW:HIGH of the joints' armature factor")
+    g.add_argument(
+        "--scenarios-from",
+        help="folder of `pidga identify`: model ranges centred on the identified values, +-2 standard errors",
+    )
     g.add_argument("--moves", help="random reachable point-to-point moves added to the tasks (seeded)")
     g.add_argument("--trajectory", help="CSV reference to follow: header t,<joint>,... (every controlled joint)")
     g.add_argument("--samples", help="model variants drawn from the ranges (Latin hypercube; default 8 with a range)")
@@ -126,6 +133,8 @@ MODEL_KEYS = (
     "mass_scale",
     "damping_scale",
     "friction_scale",
+    "armature",
+    "armature_scale",
 )
 
 
@@ -140,7 +149,9 @@ def _models(entries: Any, path: str) -> tuple[ModelVariant, ...]:
         bad = [k for k in entry if k not in MODEL_KEYS]
         if bad:
             raise ConfigError(f"{where} key '{bad[0]}'", f"unknown (valid: {', '.join(MODEL_KEYS)})")
-        for key in ("payload", "mass_scale", "damping_scale", "friction_scale"):
+        if "armature" in entry:
+            entry["armature"] = _armature(entry["armature"], f"{where} armature")
+        for key in ("payload", "mass_scale", "damping_scale", "friction_scale", "armature_scale"):
             value = entry.get(key)
             if value is not None and not (
                 isinstance(value, (int, float)) and not isinstance(value, bool) and value >= 0
@@ -152,6 +163,13 @@ def _models(entries: Any, path: str) -> tuple[ModelVariant, ...]:
             entry["payload_inertia"] = _triple(entry["payload_inertia"], f"{where} payload_inertia")
         out.append(ModelVariant(**entry))
     return tuple(out)
+
+
+def _armature(value: Any, field: str) -> float | tuple[float, ...]:
+    values = value if isinstance(value, (list, tuple)) else [value]
+    if not values or not all(isinstance(v, (int, float)) and not isinstance(v, bool) and v >= 0 for v in values):
+        raise ConfigError(field, f"must be a number >= 0 or a list of them (one per joint), got {value!r}")
+    return float(values[0]) if not isinstance(value, (list, tuple)) else tuple(float(v) for v in values)
 
 
 def _tasks(entries: Any, problem: Problem, path: str) -> tuple[Task, ...]:
@@ -206,10 +224,15 @@ def robust_config_from(args: argparse.Namespace, problem: Problem) -> RobustConf
             values["scenario_seed"] = data["seed"]
         tasks = _tasks(data.get("task"), problem, str(values["scenarios"]))
         models = _models(data.get("model"), str(values["scenarios"]))
-    ranges = {
-        k: _span(values[k], "--" + k.replace("_", "-"))
-        for k in ("payload", "mass_scale", "damping_scale", "friction_scale")
-    }
+    ranges = {k: _span(values[k], "--" + k.replace("_", "-")) for k in RANGES}
+    if values["scenarios_from"] is not None:
+        from pidga.ident.store import scenario_ranges
+
+        for key, span in scenario_ranges(str(values["scenarios_from"]), problem.preset.robot).items():
+            if key == "payload_com":
+                values["payload_com"] = values["payload_com"] or list(span)
+            elif ranges.get(key) is None:
+                ranges[key] = span
     varied = any(r is not None for r in ranges.values())
     samples = values["samples"]
     samples = (8 if varied else 0) if samples is None else parse_int(samples, "--samples")

@@ -23,6 +23,7 @@ import numpy as np
 import pinocchio as pin
 
 from pidga.exceptions import ConfigError, PidgaError
+from pidga.model.mjcf_robot import mjcf_defaults
 from pidga.model.robot import Robot
 
 #: What to install when MuJoCo is missing.
@@ -135,7 +136,7 @@ def read_actuators(xml: str, source: str = "MJCF") -> dict[str, tuple[float, flo
         root = ET.fromstring(xml)
     except ET.ParseError as exc:
         raise ConfigError("baseline_from", f"{source} is not valid XML: {exc}") from None
-    defaults = _defaults(root)
+    defaults = mjcf_defaults(root)
     found: dict[str, tuple[float, float]] = {}
     for block in root.iter("actuator"):
         for element in block:
@@ -162,22 +163,3 @@ def read_actuators(xml: str, source: str = "MJCF") -> dict[str, tuple[float, flo
             "baseline_from", f"{source} has no <position> (or position-servo <general>) actuator on a joint"
         )
     return found
-
-
-def _defaults(root: ET.Element) -> dict[str, dict[str, dict[str, str]]]:
-    """``{class: {tag: attributes}}`` of the ``<default>`` tree, inheritance applied."""
-    out: dict[str, dict[str, dict[str, str]]] = {}
-
-    def walk(element: ET.Element, inherited: dict[str, dict[str, str]]) -> None:
-        name = element.get("class", "main")
-        own = {tag: dict(inherited.get(tag, {})) for tag in ("position", "general")}
-        for child in element:
-            if child.tag in own:
-                own[child.tag].update(child.attrib)
-        out[name] = own
-        for child in element.findall("default"):
-            walk(child, own)
-
-    for top in root.findall("default"):
-        walk(top, {})
-    return out

@@ -15,6 +15,7 @@ from __future__ import annotations
 
 import math
 from contextlib import nullcontext
+from pathlib import Path
 from typing import Any
 
 import numpy as np
@@ -40,10 +41,7 @@ def run_mujoco(
     actuators on the controlled joints are used as they are (gains, force ranges, classes
     resolved by MuJoCo's own parser); default: the file ``pidga export --format mjcf`` writes."""
     mujoco = import_mujoco()
-    spec = mujoco.MjSpec.from_string(dynamics_urdf(robot))
-    notes = ["geometry stripped from the URDF (only the inertias matter); contacts off"]
-    if robot.locked:
-        notes.append(f"locked joints made fixed at their positions: {', '.join(robot.locked)}")
+    spec, notes = _spec(mujoco, robot)
     position = controller.law == "mjcf-position"
     if position:
         # The actuators exactly as `pidga export --format mjcf` writes them, read by MuJoCo's parser.
@@ -70,10 +68,13 @@ def run_mujoco(
         model = spec.compile()
     except ValueError as exc:  # MuJoCo's compiler refuses the model (e.g. a massless moving body)
         raise PidgaError(f"MuJoCo cannot compile {robot.name}'s URDF: {str(exc).strip().splitlines()[0]}") from None
-    notes.append(
-        "MuJoCo keeps the URDF's inertias as given (balanceinertia and fusestatic off, no inertia "
-        "from geometry) and adds no armature, as pidga"
-    )
+    if not robot.mjcf_xml:
+        notes.append(
+            "MuJoCo keeps the URDF's inertias as given (balanceinertia and fusestatic off, no inertia from geometry)"
+        )
+    if np.any(robot.armature):
+        notes.append("each joint's armature set to pidga's: " + ", ".join(
+            f"{n} {a:g}" for n, a in zip(robot.joint_names, robot.armature, strict=True)))  # fmt: skip
     model.opt.timestep = sim.dt
     model.opt.integrator = (
         mujoco.mjtIntegrator.mjINT_RK4 if sim.integrator == "rk4" else mujoco.mjtIntegrator.mjINT_EULER
@@ -136,6 +137,27 @@ def run_mujoco(
         dt=sim.dt,
     )
     return result, check, notes
+
+
+def _spec(mujoco: Any, robot: Robot) -> tuple[Any, list[str]]:
+    """MuJoCo's model of ``robot`` before compiling, and what was done to it: an MJCF robot's own
+    file (its actuators and keyframes removed: pidga's controller drives it), else the URDF."""
+    if robot.mjcf_xml and not robot.locked:
+        path = Path(robot.source)
+        spec = mujoco.MjSpec.from_file(str(path)) if path.is_file() else mujoco.MjSpec.from_string(robot.mjcf_xml)
+        for element in list(spec.actuators) + list(spec.keys):
+            spec.delete(element)
+        notes = ["the robot's own MJCF file, its actuators and keyframes removed; contacts off"]
+    else:
+        spec = mujoco.MjSpec.from_string(dynamics_urdf(robot))
+        notes = ["geometry stripped from the URDF (only the inertias matter); contacts off"]
+        if robot.mjcf_xml:
+            notes.append("locked joints need the URDF form of the MJCF robot (pidga's reading of it)")
+        if robot.locked:
+            notes.append(f"locked joints made fixed at their positions: {', '.join(robot.locked)}")
+    for name, value in zip(robot.joint_names, robot.armature, strict=True):
+        spec.joint(name).armature = float(value)
+    return spec, notes
 
 
 def _loop(mujoco, model, data, robot, sim, rec, law, position, state, settings, per, limit, zeros, tau, q_ref,

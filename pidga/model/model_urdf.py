@@ -51,15 +51,18 @@ def _limit(value: float) -> float:
     return value if math.isfinite(value) and abs(value) < 1e300 else math.copysign(_UNBOUNDED, value)
 
 
-def urdf_from_model(model: pin.Model, name: str = "robot", label: str = "<pinocchio model>") -> str:
+def urdf_from_model(
+    model: pin.Model, name: str = "robot", label: str = "<pinocchio model>", continuous: set[str] | None = None
+) -> str:
     """URDF text of ``model``'s kinematic tree and dynamics (see the module docstring).
 
     A free-flyer root joint is welded to the world (as pidga does for example-robot-data's
-    floating bases). Raises :class:`RobotError` for joints pidga cannot control (spherical,
-    planar, ...) and for a non-zero armature, which URDF cannot hold.
+    floating bases); the joints named in ``continuous`` (revolute without limits) are written
+    as ``continuous``. The armature is not written (URDF cannot hold it: see
+    :func:`model_armature`). Raises :class:`RobotError` for joints pidga cannot control
+    (spherical, planar, ...).
     """
-    if np.any(np.asarray(model.armature) != 0):
-        raise RobotError(label, "has a non-zero armature, which a URDF cannot carry; set model.armature to 0")
+    continuous = continuous or set()
     link = ["world"] + [f"{model.names[j]}_body" for j in range(1, model.njoints)]
     lines = [f'<robot name="{name}">', '  <link name="world"/>']
     for j in range(1, model.njoints):
@@ -84,6 +87,8 @@ def urdf_from_model(model: pin.Model, name: str = "robot", label: str = "<pinocc
             lines += [f'    <child link="{link[j]}"/>', f"    {origin}", "  </joint>"]
             continue
         kind, axis = _kind(joint, jname, label)
+        if jname in continuous and kind == "revolute":
+            kind = "continuous"
         iq, iv = joint.idx_q, joint.idx_v
         lines += [
             f'  <joint name="{jname}" type="{kind}">',
@@ -107,9 +112,19 @@ def urdf_from_model(model: pin.Model, name: str = "robot", label: str = "<pinocc
     return "\n".join(lines) + "\n"
 
 
+def model_armature(model: pin.Model) -> dict[str, float]:
+    """The armature of each 1-DoF joint of ``model`` by name (zeros included)."""
+    return {
+        model.names[j]: float(model.armature[model.joints[j].idx_v])
+        for j in range(1, model.njoints)
+        if model.joints[j].nv == 1
+    }
+
+
 def from_pinocchio(source: Any, visual: Any = None, collision: Any = None) -> tuple[str, str, Any, Any]:
     """``(label, urdf_xml, display_model, geometry)`` of a ``pinocchio.Model`` or a
-    ``RobotWrapper`` (whose geometry models are used unless others are given).
+    ``RobotWrapper`` (whose geometry models are used unless others are given). The model's
+    armature is read by :func:`model_armature`.
 
     ``display_model`` is the user's own model when geometry comes with it (the viewer draws
     that model's geometry by its frames), else ``None``; ``geometry`` is ``(visual, collision)``

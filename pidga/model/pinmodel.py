@@ -61,7 +61,7 @@ def default_effort(model: pin.Model, q_pin: np.ndarray) -> np.ndarray:
     limits (unbounded joints: a full turn): enough to accelerate the joint's own inertia
     briskly and to hold gravity twice over anywhere, the range of a real arm's drive."""
     data = model.createData()
-    inertia = np.diag(pin.crba(model, data, q_pin)) + np.asarray(model.armature)
+    inertia = np.diag(pin.crba(model, data, q_pin))  # Pinocchio's CRBA holds the armature
     gravity = np.abs(pin.computeGeneralizedGravity(model, data, q_pin))
     lo, hi = np.asarray(model.lowerPositionLimit), np.asarray(model.upperPositionLimit)
     bounded = (np.abs(lo) < 1e6) & (np.abs(hi) < 1e6) & (hi > lo)  # else unset: a full turn
@@ -83,7 +83,7 @@ def check_inertia(
 ) -> None:
     """Refuse a model whose mass matrix is singular: some joint would move nothing."""
     m = pin.crba(model, model.createData(), configuration(model, q, simple, cont))
-    m = np.triu(m) + np.triu(m, 1).T + np.diag(np.asarray(model.armature))
+    m = np.triu(m) + np.triu(m, 1).T  # the armature is in it (Pinocchio's CRBA adds it)
     diag = np.diag(m)
     scale = max(float(np.abs(diag).max()), 1e-300)
     for j, name in enumerate(names):

@@ -1,9 +1,5 @@
-"""The robot: a Pinocchio model built from a URDF, reduced to the joints pidga controls.
-
-Everything outside this module and :mod:`pidga.sim.simulate` speaks in *joint coordinates*: one
-number per controlled joint, the angle [rad] of a revolute or continuous joint or the
-displacement [m] of a prismatic one. Pinocchio stores a continuous joint as ``(cos, sin)``
-(``nq != nv``); :meth:`Robot.to_pin_q` maps joint coordinates to Pinocchio's configuration.
+"""Loading a robot: from a URDF, an MJCF, example-robot-data or Pinocchio objects, reduced to
+the joints pidga controls (:class:`~pidga.model.robot_model.Robot`, re-exported here).
 """
 
 from __future__ import annotations
@@ -12,14 +8,13 @@ import math
 import os
 import warnings
 from collections.abc import Mapping, Sequence
-from dataclasses import dataclass, field
 from typing import Any
 
 import numpy as np
 import pinocchio as pin
 
 from pidga.exceptions import JointError, PidgaWarning, RobotError
-from pidga.model.model_urdf import from_pinocchio
+from pidga.model.model_urdf import from_pinocchio, model_armature
 from pidga.model.pinmodel import (
     check_inertia,
     configuration,
@@ -28,204 +23,15 @@ from pidga.model.pinmodel import (
     distinct_frame_names,
     into_limits,
 )
+from pidga.model.robot_model import Robot, RobotSpec
 from pidga.model.sources import joint_positions, modelling_notes, resolve_source
 from pidga.model.urdf import CONTROLLABLE_TYPES, captured_stderr, check_urdf, joint_table, parse_urdf
+
+__all__ = ["GRIPPER_WORDS", "Robot", "RobotSpec", "load_robot"]
 
 #: Joints whose name contains one of these words are locked unless asked for: a gripper's
 #: fingers are not arm joints, and their tiny masses would force a much smaller time step.
 GRIPPER_WORDS = ("finger", "gripper")
-
-
-@dataclass(frozen=True)
-class RobotSpec:
-    """Plain data from which :func:`load_robot` rebuilds a robot (e.g. in a worker process).
-
-    Attributes:
-        urdf_xml: The URDF text.
-        source: Where it came from (a path, an example-robot-data name or ``"<urdf string>"``).
-        joints: Controlled joints, in model order.
-        locked: Positions of the locked joints [rad or m].
-        home: Home position of the controlled joints [rad or m].
-        package_dirs: Folders where ``package://`` mesh paths resolve.
-    """
-
-    urdf_xml: str
-    source: str
-    joints: tuple[str, ...]
-    locked: tuple[tuple[str, float], ...]
-    home: tuple[float, ...]
-    package_dirs: tuple[str, ...] = ()
-
-
-@dataclass(frozen=True, eq=False)
-class Robot:
-    """A fixed-base robot reduced to its controlled joints.
-
-    Attributes:
-        name: The robot's name in its URDF.
-        source: File path, example-robot-data name, or ``"<urdf string>"``.
-        urdf_xml: The URDF text the model was built from.
-        model: Pinocchio model of the controlled joints (the others locked).
-        full_model: Pinocchio model of the whole URDF.
-        joint_names: Controlled joints, in model order (the order of all per-joint arrays).
-        joint_types: URDF type of each controlled joint.
-        lower: Lower position limits [rad or m] (``-inf`` for continuous joints).
-        upper: Upper position limits [rad or m] (``+inf`` for continuous joints).
-        effort_limit: Torque/force limits [N*m or N]; where the URDF gives none, pidga's
-            default bound :func:`pidga.model.pinmodel.default_effort` (said in ``warnings``).
-        velocity_limit: Velocity limits [rad/s or m/s] (``inf`` where the URDF gives none).
-        damping: Viscous friction [N*m*s/rad or N*s/m] from the URDF's ``<dynamics>``.
-        friction: Coulomb friction [N*m or N] from the URDF's ``<dynamics>``.
-        home: Home position [rad or m]: the reference posture for example-robot-data robots,
-            otherwise zero clipped into the limits.
-        locked: Positions of the locked joints [rad or m].
-        package_dirs: Folders where ``package://`` mesh paths resolve.
-        warnings: What pidga does differently from the robot's own description (a floating
-            base held fixed, mimic joints controlled on their own), one sentence each.
-        geometry: ``(visual, collision)`` Pinocchio geometry models given with a Pinocchio
-            model (then ``full_model`` is that model), or ``None``: from the URDF.
-    """
-
-    name: str
-    source: str
-    urdf_xml: str
-    model: pin.Model
-    full_model: pin.Model
-    joint_names: tuple[str, ...]
-    joint_types: tuple[str, ...]
-    lower: np.ndarray
-    upper: np.ndarray
-    effort_limit: np.ndarray
-    velocity_limit: np.ndarray
-    damping: np.ndarray
-    friction: np.ndarray
-    home: np.ndarray
-    locked: Mapping[str, float]
-    package_dirs: tuple[str, ...] = ()
-    warnings: tuple[str, ...] = ()
-    geometry: tuple[Any, Any] | None = field(default=None, repr=False)
-    _q_simple: tuple[np.ndarray, np.ndarray] = field(default=(np.zeros(0, int), np.zeros(0, int)), repr=False)
-    _q_cont: tuple[np.ndarray, np.ndarray] = field(default=(np.zeros(0, int), np.zeros(0, int)), repr=False)
-
-    def __repr__(self) -> str:
-        # One line: the URDF text and the models are kept, not printed (they ran to 17 KB).
-        joints = ", ".join(self.joint_names)
-        return f"Robot(name={self.name!r}, joints=[{joints}], source={self.source!r})"
-
-    @property
-    def n(self) -> int:
-        """Number of controlled joints."""
-        return len(self.joint_names)
-
-    @property
-    def nq(self) -> int:
-        """Size of Pinocchio's configuration vector for the controlled joints."""
-        return int(self.model.nq)
-
-    @property
-    def continuous(self) -> np.ndarray:
-        """Boolean mask of the continuous (unbounded) joints."""
-        return np.array([t == "continuous" for t in self.joint_types], dtype=bool)
-
-    @property
-    def q_index(self) -> np.ndarray:
-        """Index of each joint's first entry in Pinocchio's configuration vector ``(n,)``."""
-        index = np.zeros(self.n, dtype=np.int64)
-        index[self._q_simple[1]] = self._q_simple[0]
-        index[self._q_cont[1]] = self._q_cont[0]
-        return index
-
-    @property
-    def has_continuous(self) -> bool:
-        """Whether any controlled joint is continuous (so ``nq != nv``)."""
-        return bool(self.continuous.any())
-
-    def spec(self) -> RobotSpec:
-        """Plain data that rebuilds this robot with :func:`load_robot`."""
-        return RobotSpec(
-            urdf_xml=self.urdf_xml,
-            source=self.source,
-            joints=self.joint_names,
-            locked=tuple(sorted((k, float(v)) for k, v in self.locked.items())),
-            home=tuple(float(x) for x in self.home),
-            package_dirs=self.package_dirs,
-        )
-
-    def to_pin_q(self, q: np.ndarray, out: np.ndarray | None = None) -> np.ndarray:
-        """Map joint coordinates ``(..., n)`` to Pinocchio configurations ``(..., nq)``."""
-        q = np.asarray(q, dtype=float)
-        if not self.has_continuous:
-            if out is None:
-                return q.copy()
-            out[...] = q
-            return out
-        if out is None:
-            out = np.empty(q.shape[:-1] + (self.nq,))
-        (sq, st) = self._q_simple
-        (cq, ct) = self._q_cont
-        out[..., sq] = q[..., st]
-        out[..., cq] = np.cos(q[..., ct])
-        out[..., cq + 1] = np.sin(q[..., ct])
-        return out
-
-    def from_pin_q(self, q_pin: np.ndarray) -> np.ndarray:
-        """Map Pinocchio configurations ``(..., nq)`` to joint coordinates ``(..., n)``."""
-        q_pin = np.asarray(q_pin, dtype=float)
-        if not self.has_continuous:
-            return q_pin.copy()
-        out = np.empty(q_pin.shape[:-1] + (self.n,))
-        (sq, st) = self._q_simple
-        (cq, ct) = self._q_cont
-        out[..., st] = q_pin[..., sq]
-        out[..., ct] = np.arctan2(q_pin[..., cq + 1], q_pin[..., cq])
-        return out
-
-    def mass_matrix(self, q: Sequence[float] | np.ndarray) -> np.ndarray:
-        """Joint-space inertia matrix M(q) ``(n, n)`` [kg*m^2] at one configuration."""
-        data = self.model.createData()
-        m = pin.crba(self.model, data, self.to_pin_q(np.asarray(q, dtype=float)))
-        return np.triu(m) + np.triu(m, 1).T
-
-    def inverse_mass_matrix(self, q: Sequence[float] | np.ndarray) -> np.ndarray:
-        """Inverse joint-space inertia M(q)^-1 ``(n, n)`` at one configuration."""
-        data = self.model.createData()
-        m = pin.computeMinverse(self.model, data, self.to_pin_q(np.asarray(q, dtype=float)))
-        return np.triu(m) + np.triu(m, 1).T
-
-    def gravity(self, q: Sequence[float] | np.ndarray) -> np.ndarray:
-        """Gravity torque G(q) ``(n,)`` [N*m or N]: what holds the robot still at ``q``."""
-        data = self.model.createData()
-        return np.array(pin.computeGeneralizedGravity(self.model, data, self.to_pin_q(np.asarray(q, dtype=float))))
-
-    def nonlinear_effects(self, q: Sequence[float] | np.ndarray, v: Sequence[float] | np.ndarray) -> np.ndarray:
-        """Coriolis, centrifugal and gravity torques C(q, v) v + G(q) ``(n,)``."""
-        data = self.model.createData()
-        return np.array(
-            pin.nonLinearEffects(self.model, data, self.to_pin_q(np.asarray(q, dtype=float)), np.asarray(v, float))
-        )
-
-    def to_full_q(self, q: Sequence[float] | np.ndarray) -> np.ndarray:
-        """Pinocchio configuration of the *full* model: ``q`` on the controlled joints, the
-        locked joints at their positions (for display)."""
-        q = np.asarray(q, dtype=float)
-        full = self.full_model
-        out = pin.neutral(full)
-        values = dict(self.locked)
-        values.update(zip(self.joint_names, q.tolist(), strict=True))
-        for jid in range(1, full.njoints):
-            joint = full.joints[jid]
-            value = values.get(full.names[jid])
-            if value is None or joint.nv != 1:
-                continue
-            if joint.nq == 2:
-                out[joint.idx_q], out[joint.idx_q + 1] = math.cos(value), math.sin(value)
-            else:
-                out[joint.idx_q] = value
-        return out
-
-    def clip_to_limits(self, q: np.ndarray) -> np.ndarray:
-        """Clip joint coordinates into the position limits."""
-        return np.clip(q, self.lower, self.upper)
 
 
 def load_robot(
@@ -237,20 +43,28 @@ def load_robot(
     package_dirs: Sequence[str | os.PathLike[str]] | None = None,
     visual_model: Any = None,
     collision_model: Any = None,
+    armature: float | Sequence[float] | Mapping[str, float] | None = None,
 ) -> Robot:
-    """Load a robot from a URDF path or text, an example-robot-data name, or Pinocchio objects.
+    """Load a robot from a URDF or MJCF path or text, an example-robot-data name, an
+    identified robot's folder, or Pinocchio objects.
 
     Args:
-        source: A path to a ``.urdf`` file, URDF XML text, the name of a robot that
-            example-robot-data ships (``"ur5"``, ``"panda"``, ...), a :class:`RobotSpec`, a
-            ``pinocchio.Model`` or a ``pinocchio.RobotWrapper`` (written out as its URDF,
-            :mod:`pidga.model.model_urdf`; its geometry, or ``visual_model``/``collision_model``,
-            is what the viewer draws: a bare model works everywhere but there).
+        source: A path to a ``.urdf`` file, URDF XML text, a MuJoCo MJCF file or text (root
+            element ``<mujoco>``, :mod:`pidga.model.mjcf_robot`), the folder ``pidga identify``
+            wrote (:mod:`pidga.ident.store`), the name of a robot that example-robot-data
+            ships (``"ur5"``, ``"panda"``, ...), a :class:`RobotSpec`, a ``pinocchio.Model``
+            or a ``pinocchio.RobotWrapper`` (written out as its URDF,
+            :mod:`pidga.model.model_urdf`, its armature kept; its geometry, or
+            ``visual_model``/``collision_model``, is what the viewer draws: a bare model works
+            everywhere but there).
         package_dirs: Folders where ``package://`` mesh paths resolve (default: beside the file).
         joints: Joints to control. Default: every revolute, continuous and prismatic joint
             except gripper joints (names containing "finger" or "gripper").
         locked: Positions [rad or m] of joints that are not controlled. Default: the home pose.
         home: Home position of the controlled joints [rad or m]; default from the robot.
+        armature: Rotor inertia of the controlled joints [kg*m^2 or kg]: one value for every
+            joint, one per joint, or ``{joint: value}`` (the others keep the source's). Default:
+            the source's (MJCF, Pinocchio model, identified robot), else none.
 
     Raises:
         RobotError: The description is missing, malformed or physically invalid.
@@ -260,15 +74,22 @@ def load_robot(
     dirs: tuple[str, ...]
     display, geometry = None, None
     posture: dict[str, float] = {}
+    given_armature: dict[str, float] | tuple[float, ...] = {}
+    mjcf_xml = ""
     if isinstance(source, RobotSpec):
         label, xml, dirs = source.source, source.urdf_xml, source.package_dirs
         joints = source.joints if joints is None else joints
         locked = dict(source.locked) if locked is None else locked
         home = source.home if home is None else home
+        given_armature, mjcf_xml = source.armature, source.mjcf_xml
     elif isinstance(source, (str, os.PathLike)):
-        label, xml, dirs, posture = resolve_source(source)
+        found = resolve_source(source)
+        label, xml, dirs, posture = found.label, found.xml, found.package_dirs, found.posture
+        given_armature, mjcf_xml = found.armature, found.mjcf_xml
+        display, geometry = found.display, found.geometry
     else:
         label, xml, display, geometry = from_pinocchio(source, visual_model, collision_model)
+        given_armature = model_armature(source if isinstance(source, pin.Model) else source.model)
         dirs = ()
     if package_dirs is not None:
         dirs = tuple(str(d) for d in package_dirs)
@@ -350,6 +171,11 @@ def load_robot(
         arr = np.array(pairs, dtype=int).reshape(-1, 2)
         return arr[:, 0].copy(), arr[:, 1].copy()
 
+    if isinstance(given_armature, Mapping):
+        given_armature = {k: v for k, v in given_armature.items() if k in names}
+    _set_armature(model, names, given_armature, label)
+    if armature is not None:
+        _set_armature(model, names, armature, "--armature")
     check_inertia(model, names, home_arr if home_arr.size else np.zeros(len(names)), simple, cont, label)
 
     # Model order is v-order; joint coordinates follow it.
@@ -386,6 +212,29 @@ def load_robot(
         package_dirs=dirs,
         warnings=notes,
         geometry=geometry,
+        mjcf_xml=mjcf_xml,
         _q_simple=_pairs(simple),
         _q_cont=_pairs(cont),
     )
+
+
+def _set_armature(
+    model: pin.Model, names: tuple[str, ...], value: float | Sequence[float] | Mapping[str, float], label: str
+) -> None:
+    """Write the armature of the controlled joints into ``model`` (see :func:`load_robot`)."""
+    if isinstance(value, Mapping):
+        unknown = [k for k in value if k not in names]
+        if unknown:
+            raise JointError(unknown[0], f"has an armature in {label} but is not a controlled joint", list(names))
+        values = {k: float(v) for k, v in value.items()}
+    else:
+        arr = np.atleast_1d(np.asarray(value, dtype=float))
+        if arr.size == 0:
+            return
+        if arr.size not in (1, len(names)):
+            raise JointError("armature", f"needs 1 value or {len(names)} (one per joint), got {arr.size}")
+        values = dict(zip(names, np.broadcast_to(arr, (len(names),)).tolist(), strict=True))
+    for name, v in values.items():
+        if not (math.isfinite(v) and v >= 0):
+            raise JointError(name, f"armature must be a finite number >= 0 [kg*m^2 or kg], got {v:g}")
+        model.armature[model.joints[model.getJointId(name)].idx_v] = v

@@ -10,14 +10,18 @@ from __future__ import annotations
 import difflib
 import math
 import os
+import warnings
 from collections.abc import Sequence
+from dataclasses import dataclass, field
 from pathlib import Path
+from typing import Any
 
 import numpy as np
 import pinocchio as pin
 
-from pidga.exceptions import RobotError
-from pidga.model.urdf import read_urdf_file
+from pidga.exceptions import PidgaWarning, RobotError
+from pidga.model.mjcf_robot import is_mjcf, mjcf_file, read_mjcf
+from pidga.model.urdf import captured_stderr, read_urdf_file
 
 #: The label of a robot given as URDF text rather than a file or a name.
 URDF_LABEL = "<urdf string>"
@@ -85,22 +89,67 @@ def joint_positions(model: pin.Model, q: np.ndarray) -> dict[str, float]:
     return out
 
 
-def resolve_source(source: str | os.PathLike[str]) -> tuple[str, str, tuple[str, ...], dict[str, float]]:
-    """Turn a path, URDF text or example-robot-data name into (label, xml, package dirs, posture)."""
-    if isinstance(source, os.PathLike):
-        path = Path(source)
-        return str(path), read_urdf_file(path), (str(path.parent.resolve()),), {}
-    if not isinstance(source, str) or not source.strip():
-        raise RobotError(str(source), "robot must be a URDF path, URDF text or example-robot-data name")
-    text = source.strip()
+@dataclass(frozen=True)
+class Source:
+    """What a robot source resolves to.
+
+    Attributes:
+        label: How pidga names the source in messages (a path, a name, ``"<urdf string>"``).
+        xml: URDF text (an MJCF robot's tree written as URDF).
+        package_dirs: Folders where ``package://`` mesh paths resolve.
+        posture: Reference posture by joint name (example-robot-data's SRDF, an MJCF ``home``
+            keyframe), possibly empty.
+        armature: Armature by joint name, from an MJCF or an identified robot.
+        mjcf_xml: The MJCF text of an MJCF robot, else empty.
+        display: A Pinocchio model the viewer draws ``geometry`` by, or ``None``.
+        geometry: ``(visual, collision)`` geometry models, or ``None`` (from the URDF).
+    """
+
+    label: str
+    xml: str
+    package_dirs: tuple[str, ...] = ()
+    posture: dict[str, float] = field(default_factory=dict)
+    armature: dict[str, float] = field(default_factory=dict)
+    mjcf_xml: str = ""
+    display: Any = None
+    geometry: Any = None
+
+
+def resolve_source(source: str | os.PathLike[str]) -> Source:
+    """Turn a path (URDF, MJCF, an identified robot's folder), URDF or MJCF text or an
+    example-robot-data name into a :class:`Source`."""
+    if not isinstance(source, (str, os.PathLike)) or not str(source).strip():
+        raise RobotError(str(source), "robot must be a URDF or MJCF path or text, or an example-robot-data name")
+    text = str(source).strip()
     if text.startswith("<"):
-        return URDF_LABEL, source, (), {}
+        return _mjcf(source, "<mjcf string>", None) if is_mjcf(text) else Source(URDF_LABEL, str(source))
     path = Path(text).expanduser()
+    if path.is_dir():
+        from pidga.ident.store import identified_source
+
+        return identified_source(path)
     looks_like_path = os.sep in text or text.lower().endswith((".urdf", ".xml")) or text.startswith(".")
-    if path.exists() or looks_like_path:
-        return str(path), read_urdf_file(path), (str(path.parent.resolve()),), {}
-    label, xml, dirs, posture = example_robot(text)
-    return text, xml, dirs, posture
+    if isinstance(source, os.PathLike) or path.exists() or looks_like_path:
+        mjcf = mjcf_file(path) if path.is_file() else None
+        if mjcf is not None:
+            return _mjcf(mjcf, str(path), str(path))
+        return Source(str(path), read_urdf_file(path), (str(path.parent.resolve()),))
+    _, xml, dirs, posture = example_robot(text)
+    return Source(text, xml, dirs, posture)
+
+
+def _mjcf(xml: str, label: str, path: str | None) -> Source:
+    robot = read_mjcf(xml, label, path)
+    display, geometry = None, None
+    if path is not None:
+        try:
+            with captured_stderr():
+                visual = pin.buildGeomFromMJCF(robot.model, path, pin.GeometryType.VISUAL)
+                collision = pin.buildGeomFromMJCF(robot.model, path, pin.GeometryType.COLLISION)
+            display, geometry = robot.model, (visual, collision)
+        except Exception as exc:  # the viewer then draws nothing of it, and says so
+            warnings.warn(f"{label}: the viewer cannot load this MJCF's geometry ({exc})", PidgaWarning, stacklevel=3)
+    return Source(label, robot.urdf_xml, robot.package_dirs, robot.posture, robot.armature, xml, display, geometry)
 
 
 #: example-robot-data names whose loader gave another robot, and what pidga loaded instead.

@@ -104,9 +104,14 @@ def geometry_model(robot: Robot, kind: str = "auto") -> pin.GeometryModel:
 def _geometry(robot: Robot, kind: str = "auto") -> tuple[pin.GeometryModel, str]:
     if kind not in GEOMETRIES:
         raise ViewerError(f"geometry must be one of {', '.join(GEOMETRIES)}, got '{kind}'")
-    if robot.source.startswith("<pinocchio model"):
+    if robot.geometry is not None or robot.source.startswith("<pinocchio model") or robot.mjcf_xml:
         visual_given, collision_given = robot.geometry or (None, None)
         if visual_given is None and collision_given is None:
+            if robot.mjcf_xml:
+                raise ViewerError(
+                    f"{robot.source}: Pinocchio could not load this MJCF's geometry (an MJCF given as text, "
+                    "or its meshes missing): the motion runs, the viewer has nothing to draw"
+                )
             raise ViewerError(
                 f"{robot.source} has no geometry to draw: pass visual_model= or collision_model= to "
                 "load_robot (or load a RobotWrapper)"

@@ -137,7 +137,7 @@ def acceleration_limits(robot: Robot, q: Sequence[np.ndarray]) -> np.ndarray:
     joint's own inertia ``M_jj``; ``inf`` for a joint without an effort limit. URDFs carry no
     acceleration limits; this is what the drive can give the joint alone."""
     gravity = np.max([np.abs(robot.gravity(x)) for x in q], axis=0)
-    inertia = np.min([np.diag(robot.mass_matrix(x)) for x in q], axis=0) + np.asarray(robot.model.armature)
+    inertia = np.min([robot.joint_inertia(x) for x in q], axis=0)
     effort = np.asarray(robot.effort_limit, dtype=float)
     with np.errstate(invalid="ignore"):
         spare = np.where(np.isfinite(effort), np.maximum(effort - gravity, 0.1 * effort), np.inf)

@@ -92,8 +92,7 @@ def inertia_range(robot: Robot, samples: int = WORKSPACE_SAMPLES, seed: int = 0)
     lo = np.where(np.isfinite(robot.lower), robot.lower, robot.home - math.pi)
     hi = np.where(np.isfinite(robot.upper), robot.upper, robot.home + math.pi)
     poses = np.vstack([robot.home[None], lo + (hi - lo) * rng.random((samples, robot.n))])
-    armature = np.asarray(robot.model.armature, dtype=float)
-    locked = np.array([np.diag(robot.mass_matrix(q)) for q in poses]) + armature[None, :]
+    locked = np.array([robot.joint_inertia(q) for q in poses])
     free = np.array([1.0 / np.diag(robot.inverse_mass_matrix(q)) for q in poses])
     return np.stack([np.maximum(free.min(axis=0), 1e-9), np.maximum(locked.max(axis=0), 1e-9)], axis=1)
 

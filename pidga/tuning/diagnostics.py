@@ -113,7 +113,7 @@ def stable_dt(robot: Any, q: np.ndarray, upper: np.ndarray) -> float:
     damping rate ``c`` = the largest of ``M^-1 (Kd + D)``; the scheme is stable for
     ``w^2 dt^2 + 2 c dt < 4``, i.e. ``dt < (sqrt(c^2 + 4 w^2) - c) / w^2``.
     """
-    m = robot.mass_matrix(q) + np.diag(np.asarray(robot.model.armature))
+    m = robot.mass_matrix(q)  # with the armature (Pinocchio's CRBA adds it)
     w2 = float(np.max(np.real(np.linalg.eigvals(np.linalg.solve(m, np.diag(upper[:, 0]))))))
     c = float(np.max(np.real(np.linalg.eigvals(np.linalg.solve(m, np.diag(upper[:, 2] + np.asarray(robot.damping)))))))
     if w2 <= 0:

@@ -115,12 +115,12 @@ def default_gains(robot: Robot, q: np.ndarray | None = None, bandwidth: float = 
     """Baseline PID gains for a robot without a preset: a triple pole at ``-bandwidth``.
 
     Each joint is treated as a decoupled inertia ``m = M_jj(q)`` (the diagonal of Pinocchio's
-    mass matrix at ``q``, default the home pose, plus the joint's armature). Placing the three
+    mass matrix at ``q``, default the home pose, which holds the joint's armature). Placing the three
     closed-loop poles of ``m s^3 + Kd s^2 + Kp s + Ki`` at ``-w`` gives
     ``Kp = 3 w^2 m``, ``Ki = w^3 m``, ``Kd = 3 w m``.
     """
     q = robot.home if q is None else np.asarray(q, dtype=float)
-    inertia = np.diag(robot.mass_matrix(q)) + np.asarray(robot.model.armature)
+    inertia = robot.joint_inertia(q)
     inertia = np.maximum(inertia, 1e-6)
     w = float(bandwidth)
     return Gains(kp=3 * w**2 * inertia, ki=w**3 * inertia, kd=3 * w * inertia)

@@ -28,7 +28,7 @@ from pidga.sim.metrics import compute_metrics
 from pidga.sim.simulate import simulate
 from pidga.sim.task import Task
 from pidga.tuning.constraints import Constraints, feasibility_key, margins, violation
-from pidga.tuning.scenarios import Scenario, ScenarioSpace, draw, variant_robot
+from pidga.tuning.scenarios import RANGES, Scenario, ScenarioSpace, draw, variant_robot
 
 AGGREGATES = ("mean", "worst", "cvar")
 #: Seed offset of the held-out draw.
@@ -195,7 +195,7 @@ def holdout(
     if not config.holdout:
         return None
     space = config.space
-    ranged = any(getattr(space, k) is not None for k in ("payload", "mass_scale", "damping_scale", "friction_scale"))
+    ranged = any(getattr(space, k) is not None for k in RANGES)
     fresh = replace(space, samples=config.holdout if ranged else 0, seed=space.seed + HOLDOUT_SEED)
     scenarios = draw(robot, nominal, fresh)
     table = scenario_table(robot, scenarios, config, controller, sim, objective, labelled)

@@ -22,11 +22,12 @@ import numpy as np
 
 from pidga.exceptions import ConfigError
 from pidga.model.robot import Robot, RobotSpec, load_robot
+from pidga.model.urdf_edit import add_payload, child_link
 from pidga.sim.reference import QuinticMove, Sampled
 from pidga.sim.task import SETTLE_TIME, Task, move_time
 
-#: The name of the link a payload becomes in a variant's URDF.
-PAYLOAD_LINK = "pidga_payload"
+#: The model parameters a :class:`ScenarioSpace` can draw from ``(low, high)`` ranges.
+RANGES = ("payload", "mass_scale", "damping_scale", "friction_scale", "armature_scale")
 
 
 @dataclass(frozen=True)
@@ -41,6 +42,9 @@ class ModelVariant:
         mass_scale: Factor on each link's mass and inertia: one number for every link, or one
             per link of the URDF in file order.
         damping_scale, friction_scale: Factors on every joint's URDF damping and friction.
+        armature: Each controlled joint's armature [kg*m^2 or kg] (one value for all, or one
+            per joint); ``None``: the robot's.
+        armature_scale: Factor on every joint's armature (after ``armature``).
     """
 
     payload: float = 0.0
@@ -50,12 +54,15 @@ class ModelVariant:
     mass_scale: float | tuple[float, ...] = 1.0
     damping_scale: float = 1.0
     friction_scale: float = 1.0
+    armature: float | tuple[float, ...] | None = None
+    armature_scale: float = 1.0
 
     @property
     def nominal(self) -> bool:
         """The URDF itself."""
         scales = np.atleast_1d(np.asarray(self.mass_scale, dtype=float))
-        return bool(self.payload == 0 and np.all(scales == 1) and self.damping_scale == 1 and self.friction_scale == 1)
+        same = self.damping_scale == 1 and self.friction_scale == 1 and self.armature_scale == 1
+        return bool(self.payload == 0 and np.all(scales == 1) and same and self.armature is None)
 
     def describe(self) -> str:
         if self.nominal:
@@ -70,6 +77,11 @@ class ModelVariant:
             parts.append(f"damping x{self.damping_scale:.3g}")
         if self.friction_scale != 1:
             parts.append(f"friction x{self.friction_scale:.3g}")
+        if self.armature is not None:
+            values = np.atleast_1d(np.asarray(self.armature, dtype=float))
+            parts.append(f"armature {values.min():.3g}" + (f"..{values.max():.3g}" if np.ptp(values) > 0 else ""))
+        if self.armature_scale != 1:
+            parts.append(f"armature x{self.armature_scale:.3g}")
         return ", ".join(parts)
 
 
@@ -90,8 +102,8 @@ class ScenarioSpace:
         tasks: Tasks given explicitly; default: the robot's nominal task.
         moves: Number of random reachable point-to-point moves added (seeded).
         trajectory: CSV file ``t,<joint>...`` (header with the joint names) of a reference to add.
-        payload, mass_scale, damping_scale, friction_scale: ``(low, high)`` ranges; ``None``:
-            not varied.
+        payload, mass_scale, damping_scale, friction_scale, armature_scale: ``(low, high)``
+            ranges; ``None``: not varied.
         payload_frame: Link the payload is fixed to (default: the last controlled link).
         payload_com: The payload's centre of mass in that link's frame [m].
         payload_inertia: Its principal moments about the centre of mass [kg*m^2].
@@ -107,6 +119,7 @@ class ScenarioSpace:
     mass_scale: tuple[float, float] | None = None
     damping_scale: tuple[float, float] | None = None
     friction_scale: tuple[float, float] | None = None
+    armature_scale: tuple[float, float] | None = None
     payload_frame: str | None = None
     payload_com: tuple[float, float, float] = (0.0, 0.0, 0.0)
     payload_inertia: tuple[float, float, float] = (0.0, 0.0, 0.0)
@@ -115,7 +128,7 @@ class ScenarioSpace:
     seed: int = 0
 
     def __post_init__(self) -> None:
-        for name in ("payload", "mass_scale", "damping_scale", "friction_scale"):
+        for name in RANGES:
             span = getattr(self, name)
             if span is None:
                 continue
@@ -126,7 +139,7 @@ class ScenarioSpace:
         for name in ("moves", "samples", "seed"):
             if int(getattr(self, name)) < 0:
                 raise ConfigError(name, f"must be >= 0, got {getattr(self, name)}")
-        varied = any(getattr(self, k) is not None for k in ("payload", "mass_scale", "damping_scale", "friction_scale"))
+        varied = any(getattr(self, k) is not None for k in RANGES)
         if self.samples and not varied:
             raise ConfigError("samples", "draws model variants, but no range is given (payload, mass_scale, ...)")
         if varied and not self.samples:
@@ -147,7 +160,8 @@ def latin_hypercube(count: int, dims: int, rng: np.random.Generator) -> np.ndarr
 def variants(space: ScenarioSpace, n_links: int, seed: int) -> list[ModelVariant]:
     """The nominal model, then ``space.samples`` variants from a Latin hypercube over the ranges."""
     rng = np.random.default_rng(seed)
-    ranges = [(k, getattr(space, k)) for k in ("payload", "damping_scale", "friction_scale") if getattr(space, k)]
+    scalars = ("payload", "damping_scale", "friction_scale", "armature_scale")
+    ranges = [(k, getattr(space, k)) for k in scalars if getattr(space, k)]
     dims = len(ranges) + (n_links if space.mass_scale else 0)
     u = latin_hypercube(space.samples, dims, rng) if space.samples else np.zeros((0, dims))
     payload: dict[str, Any] = {
@@ -192,30 +206,9 @@ def variant_urdf(robot: Robot, variant: ModelVariant) -> str:
             if value is not None:
                 dyn.set(key, repr(float(value) * float(s)))
     if variant.payload > 0:
-        frame = variant.payload_frame or _last_link(root, robot)
-        if frame not in {link.get("name") for link in links}:
-            raise ConfigError("payload_frame", f"'{frame}' is not a link of {robot.name}")
-        ix, iy, iz = variant.payload_inertia
-        small = 1e-6 * variant.payload  # a point mass, made a tiny solid so every check passes
-        body = ET.SubElement(root, "link", name=PAYLOAD_LINK)
-        inertial = ET.SubElement(body, "inertial")
-        ET.SubElement(inertial, "mass", value=repr(float(variant.payload)))
-        moments = {k: repr(float(x + small)) for k, x in (("ixx", ix), ("iyy", iy), ("izz", iz))}
-        ET.SubElement(inertial, "inertia", {"ixy": "0", "ixz": "0", "iyz": "0", **moments})
-        joint = ET.SubElement(root, "joint", name=f"{PAYLOAD_LINK}_joint", type="fixed")
-        ET.SubElement(joint, "parent", link=frame)
-        ET.SubElement(joint, "child", link=PAYLOAD_LINK)
-        ET.SubElement(joint, "origin", xyz=" ".join(repr(float(c)) for c in variant.payload_com), rpy="0 0 0")
+        frame = variant.payload_frame or child_link(root, robot.joint_names[-1])
+        add_payload(root, frame, variant.payload, variant.payload_com, variant.payload_inertia, robot.name)
     return ET.tostring(root, encoding="unicode")
-
-
-def _last_link(root: ET.Element, robot: Robot) -> str:
-    for joint in root.findall("joint"):
-        if joint.get("name") == robot.joint_names[-1]:
-            child = joint.find("child")
-            if child is not None and child.get("link"):
-                return str(child.get("link"))
-    raise ConfigError("payload_frame", f"cannot find the link after joint '{robot.joint_names[-1]}'")
 
 
 def variant_robot(robot: Robot, variant: ModelVariant) -> Robot:
@@ -223,6 +216,8 @@ def variant_robot(robot: Robot, variant: ModelVariant) -> Robot:
     if variant.nominal:
         return robot
     spec = robot.spec()
+    armature = robot.armature if variant.armature is None else variant.armature
+    armature = np.broadcast_to(np.asarray(armature, dtype=float), (robot.n,)) * variant.armature_scale
     return load_robot(
         RobotSpec(
             variant_urdf(robot, variant),
@@ -231,6 +226,7 @@ def variant_robot(robot: Robot, variant: ModelVariant) -> Robot:
             spec.locked,
             spec.home,
             spec.package_dirs,
+            tuple(float(a) for a in armature),
         )  # fmt: skip
     )
 

@@ -1,0 +1,178 @@
+"""A log of the arm moving: joint positions and efforts over time, from CSV or a rosbag2.
+
+Two sources, one result (:class:`JointLog`):
+
+- **CSV** with a header ``t,<joint>.position,...,<joint>.effort,...`` and, optionally,
+  ``<joint>.velocity`` columns: the columns of a ``sensor_msgs/JointState`` export (``t`` in
+  seconds; joints in any order; extra joints ignored);
+- **rosbag2** folders (sqlite3 ``.db3`` or MCAP storage) holding ``sensor_msgs/JointState``
+  messages, read with the pure-Python ``rosbags`` package (no ROS installation); the message
+  header stamp is the time, the first JointState topic is read unless one is named.
+
+Every controlled joint of the robot must have a position and an effort. Samples are put on a
+uniform grid at the median sample period (linear interpolation where the stamps jitter; a log
+with a gap longer than :data:`MAX_GAP` periods is refused): the filter and the derivatives
+need one.
+"""
+
+from __future__ import annotations
+
+import csv
+import math
+from dataclasses import dataclass
+from pathlib import Path
+
+import numpy as np
+
+from pidga.exceptions import ConfigError
+
+#: A gap longer than this many median periods is refused (the log is not one run).
+MAX_GAP = 5.0
+
+
+@dataclass(frozen=True)
+class JointLog:
+    """Joint samples on a uniform time grid.
+
+    Attributes:
+        t: Times ``(N,)`` [s] from 0, uniform.
+        q: Positions ``(N, n)`` [rad or m].
+        tau: Efforts ``(N, n)`` [N*m or N].
+        v: Measured velocities ``(N, n)``, or ``None`` when the log has none.
+        joint_names: The columns' joints (the robot's controlled joints, in its order).
+        source: Where the log came from (for messages and the report).
+    """
+
+    t: np.ndarray
+    q: np.ndarray
+    tau: np.ndarray
+    v: np.ndarray | None
+    joint_names: tuple[str, ...]
+    source: str
+
+    @property
+    def dt(self) -> float:
+        return float(self.t[1] - self.t[0])
+
+
+def read_log(path: str | Path, joints: tuple[str, ...], topic: str | None = None) -> JointLog:
+    """Read a CSV file or a rosbag2 folder (see the module docstring) for ``joints``."""
+    p = Path(path)
+    if not p.exists():
+        raise ConfigError("--log", f"{p}: no such file or folder")
+    if p.is_dir() or p.suffix in (".db3", ".mcap"):
+        t, columns, source = _read_bag(p, topic)
+    else:
+        t, columns, source = _read_csv(p)
+    return _assemble(t, columns, joints, source)
+
+
+def _read_csv(path: Path) -> tuple[np.ndarray, dict[str, np.ndarray], str]:
+    try:
+        with path.open(newline="", encoding="utf-8") as f:
+            rows = [r for r in csv.reader(f) if r and any(c.strip() for c in r)]
+    except (OSError, UnicodeDecodeError) as exc:
+        raise ConfigError("--log", f"{path}: cannot read ({exc})") from None
+    if len(rows) < 3:
+        raise ConfigError("--log", f"{path}: needs a header and at least 2 rows")
+    header = [h.strip() for h in rows[0]]
+    if header[0] != "t":
+        raise ConfigError("--log", f"{path}: the first column must be 't' [s], got '{header[0]}'")
+    try:
+        data = np.array([[float(x) for x in r] for r in rows[1:]], dtype=float)
+    except ValueError:
+        bad = next(i for i, r in enumerate(rows[1:], start=2) if not _numeric(r))
+        raise ConfigError("--log", f"{path}: row {bad} holds something that is not a number") from None
+    if data.shape[1] != len(header):
+        raise ConfigError("--log", f"{path}: rows have {data.shape[1]} values, the header {len(header)}")
+    return data[:, 0], {h: data[:, i] for i, h in enumerate(header) if i}, str(path)
+
+
+def _numeric(row: list[str]) -> bool:
+    try:
+        [float(x) for x in row]
+    except ValueError:
+        return False
+    return True
+
+
+def _read_bag(path: Path, topic: str | None) -> tuple[np.ndarray, dict[str, np.ndarray], str]:
+    try:
+        from rosbags.highlevel import AnyReader
+    except ImportError:
+        raise ConfigError(
+            "--log", f"{path}: reading a rosbag2 needs the rosbags package: pip install 'pidga[identify]'"
+        ) from None
+    folder = path if path.is_dir() else path.parent
+    times: list[float] = []
+    samples: dict[str, list[float]] = {}
+    try:
+        with AnyReader([folder]) as reader:
+            wanted = [c for c in reader.connections if c.msgtype == "sensor_msgs/msg/JointState"]
+            if topic is not None:
+                wanted = [c for c in wanted if c.topic == topic]
+            if not wanted:
+                what = f"topic '{topic}' of type" if topic else "topic of type"
+                raise ConfigError("--log", f"{path}: no {what} sensor_msgs/msg/JointState")
+            first = [c for c in wanted if c.topic == wanted[0].topic]
+            count = 0
+            for connection, _, raw in reader.messages(connections=first):
+                msg = reader.deserialize(raw, connection.msgtype)
+                stamp = msg.header.stamp.sec + 1e-9 * msg.header.stamp.nanosec
+                for i, name in enumerate(msg.name):
+                    for field, values in (("position", msg.position), ("velocity", msg.velocity), ("effort", msg.effort)):
+                        if len(values) > i:
+                            samples.setdefault(f"{name}.{field}", [math.nan] * count).append(float(values[i]))
+                for key, values in samples.items():
+                    if len(values) < count + 1:
+                        values.append(math.nan)
+                times.append(stamp)
+                count += 1
+    except ConfigError:
+        raise
+    except Exception as exc:  # rosbags raises its own errors for a broken or foreign bag
+        raise ConfigError("--log", f"{path}: cannot read this rosbag2 ({type(exc).__name__}: {exc})") from None
+    return np.array(times), {k: np.array(v) for k, v in samples.items()}, f"{path} ({first[0].topic})"
+
+
+def _assemble(t: np.ndarray, columns: dict[str, np.ndarray], joints: tuple[str, ...], source: str) -> JointLog:
+    need = [f"{j}.{kind}" for j in joints for kind in ("position", "effort")]
+    missing = [c for c in need if c not in columns]
+    if missing:
+        have = sorted({c.rsplit(".", 1)[0] for c in columns})
+        raise ConfigError("--log", f"{source}: no column '{missing[0]}' (joints in the log: {', '.join(have)})")
+    order = np.argsort(t, kind="stable")
+    t = np.asarray(t, dtype=float)[order]
+    keep = np.concatenate([[True], np.diff(t) > 0])
+    t = t[keep]
+    if t.size < 10:
+        raise ConfigError("--log", f"{source}: only {t.size} distinct samples")
+
+    def stack(kind: str) -> np.ndarray:
+        return np.stack([np.asarray(columns[f"{j}.{kind}"], float)[order][keep] for j in joints], axis=1)
+
+    q, tau = stack("position"), stack("effort")
+    has_v = all(f"{j}.velocity" in columns for j in joints)
+    v = stack("velocity") if has_v else None
+    bad = ~np.isfinite(q).all(axis=1) | ~np.isfinite(tau).all(axis=1)
+    if bad.any():
+        raise ConfigError("--log", f"{source}: {int(bad.sum())} samples lack a finite position or effort")
+    if v is not None and not np.isfinite(v).all():
+        v = None
+    periods = np.diff(t)
+    dt = float(np.median(periods))
+    if periods.max() > MAX_GAP * dt:
+        at = float(t[int(np.argmax(periods))] - t[0])
+        raise ConfigError("--log", f"{source}: a gap of {periods.max():.3g} s at t = {at:.3g} s (median period {dt:.3g} s)")
+    grid = np.arange(0.0, t[-1] - t[0] + 0.5 * dt, dt)
+    grid = grid[grid <= t[-1] - t[0] + 1e-12]
+    if np.ptp(periods) > 1e-6 * dt:  # jittered stamps: onto the uniform grid
+
+        def on_grid(x: np.ndarray) -> np.ndarray:
+            return np.stack([np.interp(grid, t - t[0], x[:, j]) for j in range(x.shape[1])], axis=1)
+
+        q, tau = on_grid(q), on_grid(tau)
+        v = None if v is None else on_grid(v)
+    else:
+        grid = t - t[0]
+    return JointLog(grid, q, tau, v, tuple(joints), source)
