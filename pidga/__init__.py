@@ -42,6 +42,7 @@ from pidga.tuning.presets import (
 )
 from pidga.tuning.record import TuneResult
 from pidga.tuning.run import Run
+from pidga.tuning.tune import tune
 
 __version__ = "0.1.0"
 
@@ -90,4 +91,5 @@ __all__ = [
     "robot_preset",
     "scale_link_mass",
     "simulate",
+    "tune",
 ]

@@ -56,6 +56,7 @@ PUBLIC = [
     "robot_preset",
     "scale_link_mass",
     "simulate",
+    "tune",
 ]
 
 

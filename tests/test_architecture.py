@@ -26,6 +26,7 @@ LAYERS = {
     "analysis": 4,
     "outputs": 4,
     "tuning": 5,
+    "ident": 5,
     "deploy": 6,
     "cli": 7,
 }

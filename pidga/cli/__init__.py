@@ -17,7 +17,7 @@ import sys
 from collections.abc import Sequence
 from typing import NoReturn
 
-from pidga.cli import analyze, compare, export, report, reproduce, simulate, tune, verify, view
+from pidga.cli import analyze, compare, excite, export, identify, report, reproduce, simulate, tune, verify, view
 from pidga.exceptions import PidgaError
 
 __all__ = ["build_parser", "main"]
@@ -88,7 +88,7 @@ def build_parser() -> argparse.ArgumentParser:
     parser.add_argument("--version", action=_Version, nargs=0, help="show the version and the native dynamics' status")
     parser.add_argument("--debug", action="store_true", help="show tracebacks instead of one-line errors")
     sub = parser.add_subparsers(dest="command", metavar="COMMAND", parser_class=_Parser)
-    for command in (simulate, tune, view, reproduce, compare, export, verify, analyze, report):
+    for command in (simulate, tune, view, reproduce, compare, export, verify, analyze, report, identify, excite):
         command.add_parser(sub)
     return parser
 

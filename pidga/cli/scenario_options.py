@@ -229,8 +229,8 @@ def robust_config_from(args: argparse.Namespace, problem: Problem) -> RobustConf
         from pidga.ident.store import scenario_ranges
 
         for key, span in scenario_ranges(str(values["scenarios_from"]), problem.preset.robot).items():
-            if key == "payload_com":
-                values["payload_com"] = values["payload_com"] or list(span)
+            if key in ("payload_com", "payload_frame"):
+                values[key] = values[key] or span
             elif ranges.get(key) is None:
                 ranges[key] = span
     varied = any(r is not None for r in ranges.values())

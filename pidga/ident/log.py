@@ -176,3 +176,50 @@ def _assemble(t: np.ndarray, columns: dict[str, np.ndarray], joints: tuple[str, 
     else:
         grid = t - t[0]
     return JointLog(grid, q, tau, v, tuple(joints), source)
+
+
+def write_csv(log: JointLog, path: str | Path) -> Path:
+    """``log`` as the CSV :func:`read_log` reads (``t``, then each joint's position, velocity
+    when known, and effort)."""
+    from pidga.outputs.results import atomic_write_text
+
+    names = log.joint_names
+    header = ["t", *(f"{j}.position" for j in names)]
+    blocks = [log.t[:, None], log.q]
+    if log.v is not None:
+        header += [f"{j}.velocity" for j in names]
+        blocks.append(log.v)
+    header += [f"{j}.effort" for j in names]
+    blocks.append(log.tau)
+    data = np.hstack(blocks)
+    lines = [",".join(header), *(",".join(repr(float(x)) for x in row) for row in data)]
+    return atomic_write_text(path, "\n".join(lines) + "\n")
+
+
+def write_rosbag(log: JointLog, path: str | Path, topic: str = "/joint_states", storage: str = "sqlite3") -> Path:
+    """``log`` as a rosbag2 folder of ``sensor_msgs/JointState`` (``storage``: sqlite3 or mcap),
+    written with ``rosbags`` (as a robot's ``ros2 bag record`` would hold it)."""
+    try:
+        from rosbags.rosbag2 import StoragePlugin, Writer
+        from rosbags.typesys import Stores, get_typestore
+    except ImportError:
+        raise ConfigError("rosbag", "writing a rosbag2 needs the rosbags package: pip install 'pidga[identify]'") from None
+    store = get_typestore(Stores.ROS2_HUMBLE)
+    types = store.types
+    kind = "sensor_msgs/msg/JointState"
+    plugin = StoragePlugin.MCAP if storage == "mcap" else StoragePlugin.SQLITE3
+    empty = np.zeros(0)
+    with Writer(Path(path), version=8, storage_plugin=plugin) as writer:
+        connection = writer.add_connection(topic, kind, typestore=store)
+        for k, t in enumerate(log.t):
+            sec = int(np.floor(t))
+            stamp = types["builtin_interfaces/msg/Time"](sec=sec, nanosec=int(round((t - sec) * 1e9)) % 1_000_000_000)
+            msg = types[kind](
+                header=types["std_msgs/msg/Header"](stamp=stamp, frame_id=""),
+                name=list(log.joint_names),
+                position=np.asarray(log.q[k], dtype=np.float64),
+                velocity=empty if log.v is None else np.asarray(log.v[k], dtype=np.float64),
+                effort=np.asarray(log.tau[k], dtype=np.float64),
+            )
+            writer.write(connection, int(round(t * 1e9)), store.serialize_cdr(msg, kind))
+    return Path(path)

@@ -87,6 +87,8 @@ def load_robot(
         label, xml, dirs, posture = found.label, found.xml, found.package_dirs, found.posture
         given_armature, mjcf_xml = found.armature, found.mjcf_xml
         display, geometry = found.display, found.geometry
+        joints = (found.joints or None) if joints is None else joints
+        locked = (found.locked or None) if locked is None else locked
     else:
         label, xml, display, geometry = from_pinocchio(source, visual_model, collision_model)
         given_armature = model_armature(source if isinstance(source, pin.Model) else source.model)

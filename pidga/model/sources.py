@@ -10,6 +10,7 @@ from __future__ import annotations
 import difflib
 import math
 import os
+import tempfile
 import warnings
 from collections.abc import Sequence
 from dataclasses import dataclass, field
@@ -20,6 +21,7 @@ import numpy as np
 import pinocchio as pin
 
 from pidga.exceptions import PidgaWarning, RobotError
+from pidga.model.identified import read_identified
 from pidga.model.mjcf_robot import is_mjcf, mjcf_file, read_mjcf
 from pidga.model.urdf import captured_stderr, read_urdf_file
 
@@ -103,6 +105,8 @@ class Source:
         mjcf_xml: The MJCF text of an MJCF robot, else empty.
         display: A Pinocchio model the viewer draws ``geometry`` by, or ``None``.
         geometry: ``(visual, collision)`` geometry models, or ``None`` (from the URDF).
+        joints, locked: The controlled joints and locked positions the source was made for
+            (an identified robot), else empty: pidga's defaults.
     """
 
     label: str
@@ -113,6 +117,8 @@ class Source:
     mjcf_xml: str = ""
     display: Any = None
     geometry: Any = None
+    joints: tuple[str, ...] = ()
+    locked: dict[str, float] = field(default_factory=dict)
 
 
 def resolve_source(source: str | os.PathLike[str]) -> Source:
@@ -125,9 +131,9 @@ def resolve_source(source: str | os.PathLike[str]) -> Source:
         return _mjcf(source, "<mjcf string>", None) if is_mjcf(text) else Source(URDF_LABEL, str(source))
     path = Path(text).expanduser()
     if path.is_dir():
-        from pidga.ident.store import identified_source
-
-        return identified_source(path)
+        found = read_identified(path)
+        return Source(found["label"], found["xml"], found["package_dirs"], found["posture"], found["armature"],
+                      joints=found["joints"], locked=found["locked"])  # fmt: skip
     looks_like_path = os.sep in text or text.lower().endswith((".urdf", ".xml")) or text.startswith(".")
     if isinstance(source, os.PathLike) or path.exists() or looks_like_path:
         mjcf = mjcf_file(path) if path.is_file() else None
@@ -141,7 +147,10 @@ def resolve_source(source: str | os.PathLike[str]) -> Source:
 def _mjcf(xml: str, label: str, path: str | None) -> Source:
     robot = read_mjcf(xml, label, path)
     display, geometry = None, None
-    if path is not None:
+    with tempfile.TemporaryDirectory(prefix="pidga-mjcf-") as tmp:
+        if path is None:  # MJCF text: its geometry from a copy (meshes, if any, cannot resolve)
+            path = os.path.join(tmp, "robot.xml")
+            Path(path).write_text(xml)
         try:
             with captured_stderr():
                 visual = pin.buildGeomFromMJCF(robot.model, path, pin.GeometryType.VISUAL)

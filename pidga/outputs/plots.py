@@ -52,6 +52,11 @@ def _pyplot() -> Any:
     return plt
 
 
+def pyplot() -> Any:
+    """matplotlib's pyplot on the non-interactive Agg backend (a clear error without matplotlib)."""
+    return _pyplot()
+
+
 _KINDS = {
     "q": ("Joint position", "q [rad]"),
     "v": ("Joint velocity", "v [rad/s]"),

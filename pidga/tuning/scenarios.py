@@ -22,7 +22,7 @@ import numpy as np
 
 from pidga.exceptions import ConfigError
 from pidga.model.robot import Robot, RobotSpec, load_robot
-from pidga.model.urdf_edit import add_payload, child_link
+from pidga.model.urdf_edit import PAYLOAD_LINK, add_payload, child_link
 from pidga.sim.reference import QuinticMove, Sampled
 from pidga.sim.task import SETTLE_TIME, Task, move_time
 
@@ -35,7 +35,8 @@ class ModelVariant:
     """How one model differs from the URDF.
 
     Attributes:
-        payload: Mass [kg] rigidly attached to ``payload_frame`` (0: none).
+        payload: Mass [kg] rigidly attached to ``payload_frame`` (0: none); on a robot that
+            already carries a pidga payload (an identified one), added to its mass (may be < 0).
         payload_com: Its centre of mass in that link's frame [m].
         payload_inertia: Its rotational inertia about the centre of mass [kg*m^2] (diagonal).
         payload_frame: The link it is fixed to; ``None``: the child link of the last controlled joint.
@@ -133,7 +134,8 @@ class ScenarioSpace:
             if span is None:
                 continue
             lo, hi = (float(x) for x in span)
-            if not (math.isfinite(lo) and math.isfinite(hi)) or lo > hi or lo < 0:
+            floor = -math.inf if name == "payload" else 0.0  # a carried payload may get lighter
+            if not (math.isfinite(lo) and math.isfinite(hi)) or lo > hi or lo < floor or (name == "payload" and hi < 0):
                 raise ConfigError(name, f"needs 0 <= LOW <= HIGH, got {lo:g}:{hi:g}")
             object.__setattr__(self, name, (lo, hi))
         for name in ("moves", "samples", "seed"):
@@ -205,7 +207,14 @@ def variant_urdf(robot: Robot, variant: ModelVariant) -> str:
             value = dyn.get(key)
             if value is not None:
                 dyn.set(key, repr(float(value) * float(s)))
-    if variant.payload > 0:
+    carried = next((link for link in links if link.get("name") == PAYLOAD_LINK), None)
+    if variant.payload != 0 and carried is not None:  # an identified robot: its payload changes
+        mass = carried.find("inertial/mass")
+        total = float(mass.get("value", "0")) + variant.payload if mass is not None else -1.0
+        if mass is None or total <= 0:
+            raise ConfigError("payload", f"{variant.payload:g} kg leaves {robot.name}'s payload without mass")
+        mass.set("value", repr(total))
+    elif variant.payload > 0:
         frame = variant.payload_frame or child_link(root, robot.joint_names[-1])
         add_payload(root, frame, variant.payload, variant.payload_com, variant.payload_inertia, robot.name)
     return ET.tostring(root, encoding="unicode")

@@ -1,0 +1,105 @@
+"""``pidga identify``: fit armature, friction and a payload to a log of the real arm.
+
+``pidga identify --robot R --log FILE --out DIR`` reads the log (:mod:`pidga.ident.log`: CSV
+of JointState columns or a rosbag2 folder), fits (:mod:`pidga.ident.fit`), prints every
+parameter with its standard error and the held-out residuals, and writes ``DIR`` (
+``identified.json``, ``robot.urdf``, ``report.html``, ``torque_fit.png``): a robot folder that
+``--robot DIR`` and ``--scenarios-from DIR`` read. A log that cannot identify a parameter is
+refused (exit 2), naming it.
+"""
+
+from __future__ import annotations
+
+import argparse
+import sys
+from pathlib import Path
+from typing import Any
+
+from pidga.cli.options import parse_number
+from pidga.exceptions import ConfigError
+
+
+def robot_from(args: argparse.Namespace) -> Any:
+    """The robot of ``--robot`` and ``--joints`` (the paper's arm by default)."""
+    from pidga.model.robot import load_robot
+    from pidga.tuning.presets import PAPER_URDF
+
+    joints = None if args.joints is None else [j.strip() for j in args.joints.split(",") if j.strip()]
+    source = args.robot or "paper"
+    robot = load_robot(str(PAPER_URDF) if source == "paper" else source, joints=joints)
+    for note in robot.warnings:
+        print(f"pidga: warning: {note}", file=sys.stderr)
+    return robot
+
+
+def add_robot_options(p: argparse.ArgumentParser) -> None:
+    p.add_argument("--robot", help="URDF or MJCF file, an example-robot-data name, or 'paper' (default)")
+    p.add_argument("--joints", help="comma-separated joints to identify and control; the others are locked")
+
+
+def run(args: argparse.Namespace) -> int:
+    from pidga.ident.fit import IdentConfig, identify
+    from pidga.ident.log import read_log
+    from pidga.ident.report import write_report
+    from pidga.ident.store import write_folder
+
+    params = tuple(p.strip() for p in args.params.split(",") if p.strip())
+    config = IdentConfig(
+        params=params,
+        payload_frame=args.payload_frame,
+        cutoff=parse_number(args.cutoff, "--cutoff"),
+        holdout=parse_number(args.holdout, "--holdout"),
+    )
+    out = Path(args.out)
+    if out.exists() and not out.is_dir():
+        raise ConfigError("--out", f"{out} exists and is not a folder")
+    robot = robot_from(args)
+    log = read_log(args.log, robot.joint_names, args.topic)
+    result = identify(robot, log, config)
+    write_folder(out, robot, result, log.source)
+    write_report(out, result, robot.source, log.source)
+    print(summary(result))
+    print(f"wrote {out}/identified.json, robot.urdf, report.html; use it as --robot {out} (or --scenarios-from {out})")
+    return 0
+
+
+def summary(result: Any) -> str:
+    """The fit as a table: per joint each parameter +- its standard error and the residuals."""
+    from pidga.ident.fit import JOINT_KINDS
+
+    value = dict(zip(result.names, result.values, strict=True))
+    std = dict(zip(result.names, result.std, strict=True))
+    kinds = [k for k in JOINT_KINDS if f"{result.joint_names[0]}.{k}" in value]
+    head = f"{'joint':<22}" + "".join(f"{k + ' [' + JOINT_KINDS[k] + ']':>26}" for k in kinds)
+    lines = [head + f"{'held-out RMS resid [N m]':>26}"]
+    for j, name in enumerate(result.joint_names):
+        pairs = [(value[name + "." + k], std[name + "." + k]) for k in kinds]
+        cells = "".join(f"{x:.4g} +- {s:.2g}".rjust(26) for x, s in pairs)
+        share = result.rms_holdout[j] / max(result.rms_effort[j], 1e-300)
+        resid = f"{result.rms_holdout[j]:.3g} ({share:.1%})"
+        lines.append(f"{name:<22}{cells}{resid:>26}")
+    if result.payload is not None:
+        p = result.payload
+        com = ", ".join(f"{c:.4g}" for c in p["com"])
+        lines.append(f"payload on {p['frame']}: {p['mass']:.4g} +- {p['mass_std']:.2g} kg at ({com}) m")
+    lines.append(f"regressor condition number {result.condition:.3g}; {result.samples} samples fitted, "
+                 f"{result.holdout_samples} held out")  # fmt: skip
+    if result.at_zero:
+        lines.append("held at 0 (negative estimate): " + ", ".join(result.at_zero))
+    return "\n".join(lines)
+
+
+def add_parser(sub: Any) -> None:
+    p = sub.add_parser("identify", help="fit armature, friction and a payload to a log of the real arm")
+    add_robot_options(p)
+    p.add_argument("--log", required=True, help="CSV (t,<joint>.position,...,<joint>.effort,...) or a rosbag2 folder")
+    p.add_argument("--out", required=True, help="folder to write (identified.json, robot.urdf, report.html)")
+    p.add_argument("--topic", help="rosbag2: the sensor_msgs/JointState topic (default: the first)")
+    p.add_argument(
+        "--params", default="armature,damping,friction,payload",
+        help="what to fit: some of armature, damping, friction, payload (default all)",
+    )  # fmt: skip
+    p.add_argument("--payload-frame", help="link the payload is fixed to (default: the last controlled link)")
+    p.add_argument("--cutoff", default="10", help="zero-phase low-pass cutoff [Hz] (default 10)")
+    p.add_argument("--holdout", default="0.25", help="fraction of the log, at its end, kept out of the fit (default 0.25)")
+    p.set_defaults(func=run)

@@ -1,0 +1,91 @@
+"""``report.html`` of an identification: the parameters with their standard errors, the fit's
+honesty figures, and measured against predicted efforts on the held-out part of the log
+(``torque_fit.png``, inlined: the page is self-contained)."""
+
+from __future__ import annotations
+
+import base64
+import html
+from pathlib import Path
+
+import numpy as np
+
+from pidga.ident.fit import JOINT_KINDS, Identified
+from pidga.outputs.plots import pyplot, save_figure
+from pidga.outputs.results import atomic_write_text
+
+FIGURE = "torque_fit.png"
+REPORT = "report.html"
+
+
+def plot_fit(result: Identified, path: Path) -> Path:
+    """Measured and predicted effort of every joint over the held-out samples."""
+    plt = pyplot()
+    n = len(result.joint_names)
+    fig, axes = plt.subplots(n, 1, figsize=(9, 1.7 * n + 0.8), sharex=True, squeeze=False)
+    for j, name in enumerate(result.joint_names):
+        ax = axes[j, 0]
+        ax.plot(result.holdout_t, result.holdout_measured[:, j], color="0.2", lw=1.2, label="measured (filtered)")
+        ax.plot(result.holdout_t, result.holdout_predicted[:, j], color="tab:orange", lw=1.0, ls="--",
+                label="identified model")  # fmt: skip
+        ax.set_ylabel(f"{name}\n[N m]", fontsize=8)
+        ax.text(0.01, 0.85, f"RMS residual {result.rms_holdout[j]:.3g} N m", transform=ax.transAxes, fontsize=8)
+    axes[0, 0].legend(loc="upper right", fontsize=8)
+    axes[-1, 0].set_xlabel("time [s] (held-out part of the log)")
+    fig.suptitle("Measured against predicted joint effort, held out of the fit")
+    fig.tight_layout()
+    return save_figure(fig, path)
+
+
+def _row(cells: list[str]) -> str:
+    return "<tr>" + "".join(f"<td>{c}</td>" for c in cells) + "</tr>"
+
+
+def render(result: Identified, robot_label: str, log_source: str, figure: Path | None) -> str:
+    value = dict(zip(result.names, result.values, strict=True))
+    std = dict(zip(result.names, result.std, strict=True))
+    kinds = [k for k in JOINT_KINDS if f"{result.joint_names[0]}.{k}" in value]
+    head = "".join(f"<th>{k} [{JOINT_KINDS[k]}]</th>" for k in kinds)
+    rows = []
+    for j, name in enumerate(result.joint_names):
+        cells = [html.escape(name)]
+        cells += [f"{value[f'{name}.{k}']:.4g} &plusmn; {std[f'{name}.{k}']:.2g}" for k in kinds]
+        cells += [f"{result.rms_holdout[j]:.3g} / {result.rms_effort[j]:.3g}", f"{result.motion[j]:.3g}"]
+        rows.append(_row(cells))
+    table = (
+        f"<table><tr><th>joint</th>{head}<th>held-out RMS residual / RMS effort [N m]</th>"
+        f"<th>velocity RMS [rad/s]</th></tr>{''.join(rows)}</table>"
+    )
+    payload = ""
+    if result.payload is not None:
+        p = result.payload
+        com = np.asarray(p["com"], dtype=float)
+        com_std = np.asarray(p["com_std"], dtype=float)
+        payload = (
+            f"<h2>Payload on {html.escape(str(p['frame']))}</h2><p>mass {float(p['mass']):.4g} &plusmn; "  # type: ignore[arg-type]
+            f"{float(p['mass_std']):.2g} kg; centre of mass ("  # type: ignore[arg-type]
+            + ", ".join(f"{c:.4g} &plusmn; {s:.2g}" for c, s in zip(com, com_std, strict=True))
+            + ") m in the link's axes</p>"
+        )
+    held = f"<p>Held at 0 (their estimate was negative): {html.escape(', '.join(result.at_zero))}</p>" if result.at_zero else ""
+    image = ""
+    if figure is not None and figure.is_file():
+        data = base64.b64encode(figure.read_bytes()).decode("ascii")
+        image = f'<h2>Held-out check</h2><img alt="measured against predicted effort" src="data:image/png;base64,{data}">'
+    cfg = result.config
+    return f"""<!doctype html><html><head><meta charset="utf-8"><title>pidga identify: {html.escape(robot_label)}</title>
+<style>body{{font-family:sans-serif;max-width:1000px;margin:2em auto}}td,th{{border:1px solid #ccc;padding:3px 6px}}
+table{{border-collapse:collapse}}img{{max-width:100%}}</style></head><body>
+<h1>Identified: {html.escape(robot_label)}</h1>
+<p>Log: {html.escape(log_source)}. {result.samples} samples fitted, the last {result.holdout_samples} held out
+({cfg.holdout:.0%} of the log), at {result.rate:.3g} Hz after a zero-phase Butterworth low-pass
+(order {cfg.order}, {cfg.cutoff:g} Hz) of positions and efforts. Condition number of the column-scaled regressor:
+{result.condition:.3g}. Each value is given &plusmn; its standard error (from the weighted fit's covariance).</p>
+<h2>Per joint</h2>{table}{payload}{held}{image}
+</body></html>
+"""
+
+
+def write_report(folder: Path, result: Identified, robot_label: str, log_source: str) -> Path:
+    figure = plot_fit(result, folder / FIGURE)
+    return atomic_write_text(folder / REPORT, render(result, robot_label, log_source, figure))
