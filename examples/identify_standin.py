@@ -45,7 +45,8 @@ TRUTH = StandIn(
 def tuned(robot: pidga.Robot, generations: int, seed: int) -> tuple[pidga.Gains, pidga.Task, pidga.Preset]:
     preset = pidga.robot_preset(robot)
     config = pidga.TuneConfig(
-        lower=preset.lower, upper=preset.upper, ga=pidga.GAConfig(max_generations=generations, stall_generations=generations),
+        lower=preset.lower, upper=preset.upper,
+        ga=pidga.GAConfig(max_generations=generations, stall_generations=generations),
         sim=pidga.SimConfig(dt=preset.dt), seed=seed,
     )  # fmt: skip
     result = pidga.tune(preset, config)
@@ -89,7 +90,9 @@ def main() -> None:
     for label, model in (("plain URDF", urdf), ("identified", identified), ("true model", truth)):
         t0 = time.perf_counter()
         gains, task, preset = tuned(model, args.generations, args.seed)
-        pidga_ise = float(pidga.simulate(model, gains, task, config=pidga.SimConfig(dt=preset.dt)).integrals["ise"].sum())
+        pidga_ise = float(
+            pidga.simulate(model, gains, task, config=pidga.SimConfig(dt=preset.dt)).integrals["ise"].sum()
+        )
         res, _, _ = run_mujoco(truth, gains, task, pidga.PIDConfig(), pidga.SimConfig(dt=preset.dt))
         ise = float("inf") if res.diverged[0] else float(res.integrals["ise"].sum())
         rows.append((label, pidga_ise, ise, time.perf_counter() - t0))
@@ -97,7 +100,10 @@ def main() -> None:
     for label, predicted, ise, secs in rows:
         print(f"{label:<12}{predicted:>16.4g}{ise:>22.4g}{secs:>9.1f}")
     ratio = rows[1][2] / rows[2][2]
-    print(f"identified / true-model ISE in the stand-in: {ratio:.3f}; plain URDF / true model: {rows[0][2] / rows[2][2]:.3g}")
+    print(
+        f"identified / true-model ISE in the stand-in: {ratio:.3f}; "
+        f"plain URDF / true model: {rows[0][2] / rows[2][2]:.3g}"
+    )
 
 
 if __name__ == "__main__":

@@ -67,7 +67,8 @@ def run(args: argparse.Namespace) -> int:
     print(f"excitation of {robot.n} joints: {config.periods} x {config.period:g} s, {config.harmonics} harmonics, "
           f"regressor condition number {ex.condition:.3g}")  # fmt: skip
     for j, name in enumerate(robot.joint_names):
-        print(f"  {name:<22} range [{ex.q[:, j].min():.3f}, {ex.q[:, j].max():.3f}]  |v| <= {np.abs(ex.v[:, j]).max():.3f}"
+        span = f"[{ex.q[:, j].min():.3f}, {ex.q[:, j].max():.3f}]"
+        print(f"  {name:<22} range {span}  |v| <= {np.abs(ex.v[:, j]).max():.3f}"
               f"  |a| <= {np.abs(ex.a[:, j]).max():.3f}")  # fmt: skip
     if not ex.within_limits:
         print("pidga: warning: the search did not bring the trajectory inside every limit with its margin: "

@@ -101,5 +101,7 @@ def add_parser(sub: Any) -> None:
     )  # fmt: skip
     p.add_argument("--payload-frame", help="link the payload is fixed to (default: the last controlled link)")
     p.add_argument("--cutoff", default="10", help="zero-phase low-pass cutoff [Hz] (default 10)")
-    p.add_argument("--holdout", default="0.25", help="fraction of the log, at its end, kept out of the fit (default 0.25)")
+    p.add_argument(
+        "--holdout", default="0.25", help="fraction of the log, at its end, kept out of the fit (default 0.25)"
+    )
     p.set_defaults(func=run)

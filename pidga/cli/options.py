@@ -182,9 +182,7 @@ def add_problem_options(p: argparse.ArgumentParser) -> None:
     )
     g.add_argument("--joints", help="comma-separated joints to control; the others are locked")
     g.add_argument(
-        "--armature",
-        help="rotor inertia [kg*m^2] reflected at each joint: one value, or a comma list per joint "
-        "(default: the robot's own, from MJCF or `pidga identify`; URDF: none)",
+        "--armature", help="rotor inertia [kg*m^2] at each joint: one value or one per joint (default: none)"
     )
     g.add_argument("--q0", help="initial joint positions [rad or m], e.g. 'pi,pi/2'")
     g.add_argument("--target", help="held target positions [rad or m], e.g. 'pi/2,pi'")
@@ -248,8 +246,7 @@ def resolve_problem(args: argparse.Namespace) -> Problem:
     if joints is not None and not joints:
         raise ConfigError("--joints", f"'{joints_text}' names no joint (give comma-separated joint names)")
     source = str(option(args, "robot", d))
-    armature_text = option(args, "armature", d)
-    armature = None if armature_text is None else parse_list(armature_text, "--armature")
+    armature = None if (text := option(args, "armature", d)) is None else parse_list(text, "--armature")
     if source == "paper" and joints is None and armature is None:
         preset = paper_preset()
     else:

@@ -314,6 +314,10 @@ def _mjcf(source: GainSet, distro: str, name: str | None, dt: float | None, warn
     comment = "\n".join(header(source, "mjcf", ""))
     comment += "\nkp = Kp [N*m/rad], kv = Kd [N*m*s/rad], forcerange = the URDF effort limit."
     comment += "\nPosition actuators have no integral term: Ki is dropped."
+    if source.armature:
+        pairs = ", ".join(f"{printable(n)} {a:g}" for n, a in zip(source.joint_names, source.armature, strict=True))
+        comment += f"\nThe gains were tuned with this armature [kg*m^2] on each joint: {pairs}."
+        comment += "\nGive the model's joints the same (<joint armature=...>), as pidga verify does."
     comment += '\nInclude in a model made from the same URDF: <include file="pidga_actuators.xml"/>'
     limits = source.limits
     return actuator_xml(source.joint_names, g.kp[0], g.kd[0], limits, model=name or "pidga", comment=comment)

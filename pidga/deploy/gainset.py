@@ -37,6 +37,7 @@ class GainSet:
         continuous: Per joint, whether it is continuous (no end stops: the error wraps
             around); empty when unknown (read as none).
         base: The URDF's root link (the one a fixed-base arm is welded by); ``""``: unknown.
+        armature: Per joint, the armature [kg*m^2 or kg] the gains were tuned with (empty: none).
     """
 
     joint_names: tuple[str, ...]
@@ -56,6 +57,7 @@ class GainSet:
     dt: float | None = None
     continuous: tuple[bool, ...] = ()
     base: str = ""
+    armature: tuple[float, ...] = ()
 
     def __post_init__(self) -> None:
         if self.gains.batch != 1:
@@ -110,6 +112,7 @@ def gain_set(
         plain=_plain(c),
         continuous=tuple(t == "continuous" for t in robot.joint_types),
         base=root_link(robot.urdf_xml),
+        armature=tuple(float(a) for a in robot.armature) if robot.armature.any() else (),
     )
 
 
@@ -137,6 +140,7 @@ def gain_set_from_results(path: str | Path, label: str = "tuned") -> GainSet:
     c = data.get("controller") or {}
     effort = (data.get("limits") or {}).get("effort")
     kinds = (data.get("limits") or {}).get("joint_types") or []
+    armature = (data.get("limits") or {}).get("armature") or []
     limit = None if effort is None else np.array([np.inf if x is None else x for x in effort], dtype=float)
     return GainSet(
         names,
@@ -155,7 +159,16 @@ def gain_set_from_results(path: str | Path, label: str = "tuned") -> GainSet:
         dt=(data.get("task") or {}).get("dt"),
         plain=_plain(c),
         continuous=tuple(k == "continuous" for k in kinds) if len(kinds) == len(names) else (),
+        armature=_armature(armature, len(names), p),
     )
+
+
+def _armature(values: Any, n: int, path: Path) -> tuple[float, ...]:
+    if not values or not any(values):
+        return ()
+    if len(values) != n or not all(isinstance(v, (int, float)) and not isinstance(v, bool) for v in values):
+        raise ConfigError("--results", f"{path}: limits.armature must be {n} numbers")
+    return tuple(float(v) for v in values)
 
 
 def root_link(urdf_xml: str) -> str:

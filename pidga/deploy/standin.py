@@ -19,6 +19,7 @@ from dataclasses import dataclass
 import numpy as np
 
 from pidga.control.controller import Gains, PIDConfig
+from pidga.exceptions import PidgaError
 from pidga.ident.log import JointLog
 from pidga.model.robot import Robot, RobotSpec, load_robot
 from pidga.model.urdf_edit import add_payload, child_link, set_joint_dynamics
@@ -51,7 +52,9 @@ def standin_robot(robot: Robot, truth: StandIn) -> Robot:
     """``robot`` as the stand-in really is (see the module docstring)."""
     root = ET.fromstring(robot.urdf_xml)
     names = robot.joint_names
-    set_joint_dynamics(root, dict(zip(names, truth.damping, strict=True)), dict(zip(names, truth.friction, strict=True)))
+    set_joint_dynamics(
+        root, dict(zip(names, truth.damping, strict=True)), dict(zip(names, truth.friction, strict=True))
+    )
     if truth.payload > 0:
         frame = truth.payload_frame or child_link(root, names[-1])
         add_payload(root, frame, truth.payload, truth.payload_com, robot=robot.name)
@@ -80,11 +83,12 @@ def record(
 
     task = Task(q[0].copy(), Sampled(t, q, v), float(t[-1]))
     result, _, _ = run_mujoco(standin, gains, task, PIDConfig(), SimConfig(dt=dt))
-    if bool(result.diverged[0]):
-        raise RuntimeError("the stand-in diverged under the given gains")
+    if bool(result.diverged[0]) or result.q is None or result.tau is None:
+        raise PidgaError("the stand-in diverged under the given gains")
     rng = np.random.default_rng(seed)
     tick = 2 * math.pi / encoder_counts if encoder_counts else 0.0
-    q_meas = np.round(result.q[0] / tick) * tick if tick else result.q[0].copy()
-    tau = result.tau[0]
+    q = np.asarray(result.q[0], dtype=float)
+    q_meas = np.round(q / tick) * tick if tick else q.copy()
+    tau = np.asarray(result.tau[0], dtype=float)
     tau_meas = tau + rng.normal(0.0, 1.0, tau.shape) * effort_noise * tau.std(axis=0)
     return JointLog(result.t, q_meas, tau_meas, None, standin.joint_names, f"stand-in of {standin.source}")

@@ -164,5 +164,3 @@ def excite(robot: Robot, config: ExciteConfig | None = None, ident: IdentConfig 
     t = np.arange(count + 1) / config.rate
     q, v, a = series(coeffs, home, t, config.period)
     return Excitation(t, q, v, a, robot.joint_names, 10 ** min(best_cost, 300.0), violation == 0.0, config)
-
-

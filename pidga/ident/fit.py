@@ -149,13 +149,16 @@ def identify(robot: Robot, log: JointLog, config: IdentConfig | None = None) -> 
     trim = int(round((2.0 / config.cutoff if config.trim is None else config.trim) / dt))
     keep = np.arange(trim, log.t.size - trim, step)
     if keep.size < 20:
-        raise ConfigError("--log", f"{log.source}: too short ({log.t[-1]:.3g} s) to fit at a {config.cutoff:g} Hz cutoff")
+        raise ConfigError(
+            "--log", f"{log.source}: too short ({log.t[-1]:.3g} s) to fit at a {config.cutoff:g} Hz cutoff"
+        )
     motion = np.sqrt(np.mean(v[keep] ** 2, axis=0))
     joint_kinds = [k for k in JOINT_KINDS if k in config.params]
     still = [robot.joint_names[j] for j in range(n) if motion[j] < MIN_MOTION]
     if still and joint_kinds:
         raise NotExcited(
-            "--log", f"{log.source}: joint {still[0]} did not move (velocity RMS {motion[robot.joint_names.index(still[0])]:.2g}): "
+            "--log", f"{log.source}: joint {still[0]} did not move "
+            f"(velocity RMS {motion[robot.joint_names.index(still[0])]:.2g}): "
             f"its {', '.join(joint_kinds)} cannot be identified; leave it out with --joints or run an excitation "
             "(pidga excite)",
         )  # fmt: skip
@@ -166,7 +169,9 @@ def identify(robot: Robot, log: JointLog, config: IdentConfig | None = None) -> 
     rows = [dynamics_row(model, data, robot, qf[k], v[k], a[k], payload) for k in keep]
     known = np.array([r[0] for r in rows])  # (K, n)
     y_pay = np.array([r[1] for r in rows]) if payload else None  # (K, n, 10)
-    columns, names = regressor_columns(robot, v[keep], a[keep], y_pay, joint_kinds, config.coulomb_velocity, coulomb[keep])
+    columns, names = regressor_columns(
+        robot, v[keep], a[keep], y_pay, joint_kinds, config.coulomb_velocity, coulomb[keep]
+    )
     measured = tau[keep]
     split = int(round(keep.size * (1.0 - config.holdout)))
     fit_rows, out_rows = slice(0, split), slice(split, keep.size)
@@ -233,10 +238,10 @@ def payload_body(robot: Robot, model: pin.Model, config: IdentConfig) -> Payload
 
 def dynamics_row(model, data, robot, q, v, a, payload):  # type: ignore[no-untyped-def]
     q_pin = robot.to_pin_q(q)
-    known = np.array(pin.rnea(model, data, q_pin, v, a))
+    known = np.array(pin.rnea(model, data, q_pin, v, a)).reshape(model.nv)
     if payload is None:
         return known, None
-    y = pin.computeJointTorqueRegressor(model, data, q_pin, v, a)
+    y = np.asarray(pin.computeJointTorqueRegressor(model, data, q_pin, v, a)).reshape(model.nv, -1)
     b = payload.joint - 1
     return known, np.array(y[:, 10 * b : 10 * b + 10])
 
@@ -274,10 +279,18 @@ def _rotational(theta, names, y_pay):  # type: ignore[no-untyped-def]
 def _solve(columns, target, names):  # type: ignore[no-untyped-def]
     """Weighted, sign-constrained least squares: estimate, covariance, held at 0, condition."""
     k_rows, n, p = columns.shape
+    norms = np.linalg.norm(columns.reshape(k_rows * n, p), axis=0)
+    dead = norms <= MIN_SINGULAR * max(float(norms.max()), 1e-300)
+    if dead.any():
+        raise NotExcited(
+            "--log",
+            f"no effort in the log depends on {', '.join(n for n, d in zip(names, dead, strict=True) if d)} "
+            "(not excited): move the joints that carry it, or leave it out with --params",
+        )
     free = np.ones(p, dtype=bool)
     signed = np.array([not (nm.startswith("payload.m") and nm != "payload.mass") for nm in names])
     weights = np.ones(n)
-    for stage in range(2):  # unweighted, then weighted by each joint's residual scale
+    for _ in range(2):  # unweighted, then weighted by each joint's residual scale
         w = weights
         W = (columns / w[None, :, None]).reshape(k_rows * n, p)
         y = (target / w[None, :]).reshape(k_rows * n)
@@ -294,13 +307,12 @@ def _solve(columns, target, names):  # type: ignore[no-untyped-def]
         rms = np.sqrt(np.sum(resid**2, axis=0) / used)
         weights = np.maximum(rms, 1e-9 * max(np.abs(target).max(), 1e-12))
     Wf = W[:, free]
+    names_free = [nm for nm, f in zip(names, free, strict=True) if f]
     scale = np.linalg.norm(Wf, axis=0)
-    scale[scale == 0] = 1.0
     u, s, vt = np.linalg.svd(Wf / scale, full_matrices=False)
     weak = s < MIN_SINGULAR * s[0]
     if weak.any():
-        names_free = [nm for nm, f in zip(names, free, strict=True) if f]
-        involved = [names_free[i] for i in np.flatnonzero(np.abs(vt[weak][0]) > 0.3)]
+        involved = sorted({names_free[i] for row in vt[weak] for i in np.flatnonzero(np.abs(row) > 0.3)})
         raise NotExcited(
             "--log",
             f"the log cannot tell {', '.join(involved)} apart (not excited): move those joints more, "

@@ -21,6 +21,7 @@ import csv
 import math
 from dataclasses import dataclass
 from pathlib import Path
+from typing import Any
 
 import numpy as np
 
@@ -117,13 +118,17 @@ def _read_bag(path: Path, topic: str | None) -> tuple[np.ndarray, dict[str, np.n
             first = [c for c in wanted if c.topic == wanted[0].topic]
             count = 0
             for connection, _, raw in reader.messages(connections=first):
-                msg = reader.deserialize(raw, connection.msgtype)
+                msg: Any = reader.deserialize(raw, connection.msgtype)
                 stamp = msg.header.stamp.sec + 1e-9 * msg.header.stamp.nanosec
                 for i, name in enumerate(msg.name):
-                    for field, values in (("position", msg.position), ("velocity", msg.velocity), ("effort", msg.effort)):
+                    for field, values in (
+                        ("position", msg.position),
+                        ("velocity", msg.velocity),
+                        ("effort", msg.effort),
+                    ):
                         if len(values) > i:
                             samples.setdefault(f"{name}.{field}", [math.nan] * count).append(float(values[i]))
-                for key, values in samples.items():
+                for values in samples.values():
                     if len(values) < count + 1:
                         values.append(math.nan)
                 times.append(stamp)
@@ -163,7 +168,9 @@ def _assemble(t: np.ndarray, columns: dict[str, np.ndarray], joints: tuple[str, 
     dt = float(np.median(periods))
     if periods.max() > MAX_GAP * dt:
         at = float(t[int(np.argmax(periods))] - t[0])
-        raise ConfigError("--log", f"{source}: a gap of {periods.max():.3g} s at t = {at:.3g} s (median period {dt:.3g} s)")
+        raise ConfigError(
+            "--log", f"{source}: a gap of {periods.max():.3g} s at t = {at:.3g} s (median period {dt:.3g} s)"
+        )
     grid = np.arange(0.0, t[-1] - t[0] + 0.5 * dt, dt)
     grid = grid[grid <= t[-1] - t[0] + 1e-12]
     if np.ptp(periods) > 1e-6 * dt:  # jittered stamps: onto the uniform grid
@@ -203,7 +210,9 @@ def write_rosbag(log: JointLog, path: str | Path, topic: str = "/joint_states", 
         from rosbags.rosbag2 import StoragePlugin, Writer
         from rosbags.typesys import Stores, get_typestore
     except ImportError:
-        raise ConfigError("rosbag", "writing a rosbag2 needs the rosbags package: pip install 'pidga[identify]'") from None
+        raise ConfigError(
+            "rosbag", "writing a rosbag2 needs the rosbags package: pip install 'pidga[identify]'"
+        ) from None
     store = get_typestore(Stores.ROS2_HUMBLE)
     types = store.types
     kind = "sensor_msgs/msg/JointState"

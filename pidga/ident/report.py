@@ -67,13 +67,20 @@ def render(result: Identified, robot_label: str, log_source: str, figure: Path |
             + ", ".join(f"{c:.4g} &plusmn; {s:.2g}" for c, s in zip(com, com_std, strict=True))
             + ") m in the link's axes</p>"
         )
-    held = f"<p>Held at 0 (their estimate was negative): {html.escape(', '.join(result.at_zero))}</p>" if result.at_zero else ""
+    held = (
+        f"<p>Held at 0 (their estimate was negative): {html.escape(', '.join(result.at_zero))}</p>"
+        if result.at_zero
+        else ""
+    )
     image = ""
     if figure is not None and figure.is_file():
         data = base64.b64encode(figure.read_bytes()).decode("ascii")
-        image = f'<h2>Held-out check</h2><img alt="measured against predicted effort" src="data:image/png;base64,{data}">'
+        image = (
+            f'<h2>Held-out check</h2><img alt="measured against predicted effort" src="data:image/png;base64,{data}">'
+        )
     cfg = result.config
-    return f"""<!doctype html><html><head><meta charset="utf-8"><title>pidga identify: {html.escape(robot_label)}</title>
+    title = html.escape(robot_label)
+    return f"""<!doctype html><html><head><meta charset="utf-8"><title>pidga identify: {title}</title>
 <style>body{{font-family:sans-serif;max-width:1000px;margin:2em auto}}td,th{{border:1px solid #ccc;padding:3px 6px}}
 table{{border-collapse:collapse}}img{{max-width:100%}}</style></head><body>
 <h1>Identified: {html.escape(robot_label)}</h1>

@@ -35,7 +35,9 @@ def identified_urdf(robot: Robot, result: Identified) -> str:
     if any(link.get("name") == PAYLOAD_LINK for link in root.findall("link")):
         raise ConfigError("--robot", f"{robot.source} already carries a pidga payload: identify from its own URDF")
     names = robot.joint_names
-    set_joint_dynamics(root, dict(zip(names, result.damping, strict=True)), dict(zip(names, result.friction, strict=True)))
+    set_joint_dynamics(
+        root, dict(zip(names, result.damping, strict=True)), dict(zip(names, result.friction, strict=True))
+    )
     if result.payload is not None and float(result.payload["mass"]) > 0:  # type: ignore[arg-type]
         com = np.asarray(result.payload["com"], dtype=float)
         add_payload(root, str(result.payload["frame"]), float(result.payload["mass"]), com, robot=robot.name)  # type: ignore[arg-type]
@@ -82,7 +84,11 @@ def document(robot: Robot, result: Identified, log_source: str) -> dict[str, Any
             "samples": result.samples,
             "holdout_samples": result.holdout_samples,
             "rate_hz": result.rate,
-            "filter": {"kind": "zero-phase Butterworth", "cutoff_hz": result.config.cutoff, "order": result.config.order},
+            "filter": {
+                "kind": "zero-phase Butterworth",
+                "cutoff_hz": result.config.cutoff,
+                "order": result.config.order,
+            },
             "held_at_zero": list(result.at_zero),
             "velocity_rms": _per_joint(robot, result.motion, "rad/s"),
         },

@@ -28,13 +28,16 @@ def read_json(folder: str | Path) -> dict[str, Any]:
     """``identified.json`` of ``folder``, checked for its format and version."""
     path = Path(folder) / IDENTIFIED_JSON
     if not path.is_file():
-        raise RobotError(str(folder), f"is a directory without {IDENTIFIED_JSON}: give a URDF or MJCF file, or a folder `pidga identify` wrote")
+        raise RobotError(
+            str(folder),
+            f"is a directory without {IDENTIFIED_JSON}: give a URDF or MJCF file, or a folder `pidga identify` wrote",
+        )
     try:
         data = json.loads(path.read_text(encoding="utf-8"))
     except (OSError, UnicodeDecodeError, json.JSONDecodeError, RecursionError) as exc:
         raise RobotError(str(path), f"cannot be read ({type(exc).__name__}: {exc})") from None
     if not isinstance(data, dict) or data.get("format") != FORMAT:
-        raise RobotError(str(path), f"is not a pidga identification (no \"format\": \"{FORMAT}\")")
+        raise RobotError(str(path), f'is not a pidga identification (no "format": "{FORMAT}")')
     if data.get("version") != VERSION:
         raise RobotError(str(path), f"has version {data.get('version')!r}; this pidga reads version {VERSION}")
     return data
@@ -48,12 +51,15 @@ def read_identified(folder: str | Path) -> dict[str, Any]:
         xml = urdf.read_text(encoding="utf-8")
     except (OSError, UnicodeDecodeError) as exc:
         raise RobotError(str(urdf), f"cannot be read ({exc})") from None
-    robot = data.get("robot") if isinstance(data.get("robot"), dict) else {}
+    stored = data.get("robot")
+    robot: dict[str, Any] = stored if isinstance(stored, dict) else {}
     armature = {}
     for joint, entry in (data.get("parameters", {}).get("armature") or {}).items():
         value = entry.get("value") if isinstance(entry, dict) else None
         if not isinstance(value, (int, float)) or isinstance(value, bool) or not math.isfinite(value) or value < 0:
-            raise RobotError(str(folder), f"{IDENTIFIED_JSON}: armature of {joint} must be a number >= 0, got {value!r}")
+            raise RobotError(
+                str(folder), f"{IDENTIFIED_JSON}: armature of {joint} must be a number >= 0, got {value!r}"
+            )
         armature[str(joint)] = float(value)
 
     def floats(key: str) -> dict[str, float]:

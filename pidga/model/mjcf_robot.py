@@ -162,10 +162,10 @@ def _effort_limits(root: ET.Element, joints: list[str]) -> dict[str, float]:
             if limit is None and act.tag == "motor":
                 limit = _range(attrs, "ctrl")
             if limit is not None:
-                joint = str(act.get("joint"))
-                found[joint] = found.get(joint, 0.0) + limit * gear
-    for joint, value in found.items():
-        out[joint] = min(out.get(joint, math.inf), value)
+                target = str(act.get("joint"))
+                found[target] = found.get(target, 0.0) + limit * gear
+    for target, value in found.items():
+        out[target] = min(out.get(target, math.inf), value)
     return out
 
 
@@ -213,5 +213,3 @@ def mjcf_file(path: str | os.PathLike[str]) -> str | None:
     except OSError:
         return None
     return text if is_mjcf(text) else None
-
-

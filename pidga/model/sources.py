@@ -128,7 +128,7 @@ def resolve_source(source: str | os.PathLike[str]) -> Source:
         raise RobotError(str(source), "robot must be a URDF or MJCF path or text, or an example-robot-data name")
     text = str(source).strip()
     if text.startswith("<"):
-        return _mjcf(source, "<mjcf string>", None) if is_mjcf(text) else Source(URDF_LABEL, str(source))
+        return _mjcf(str(source), "<mjcf string>", None) if is_mjcf(text) else Source(URDF_LABEL, str(source))
     path = Path(text).expanduser()
     if path.is_dir():
         found = read_identified(path)

@@ -41,7 +41,7 @@ _ROBOTS: dict[str, Robot] = {}
 
 
 def _spec_key(spec: RobotSpec) -> str:
-    text = repr((spec.urdf_xml, spec.joints, spec.locked, spec.home))
+    text = repr((spec.urdf_xml, spec.joints, spec.locked, spec.home, spec.armature, spec.mjcf_xml))
     return hashlib.sha256(text.encode("utf-8")).hexdigest()
 
 

@@ -169,9 +169,15 @@ class Run:
     def begin(self, optimizer: Optimizer, robot: Robot, config: TuneConfig, task: Task, resume: bool) -> None:
         """Record what the run computes; with ``resume``, restore ``optimizer`` from the checkpoint."""
         self.identity = describe({"config": config, "task": task})
-        self.urdf_sha256 = urdf_hash(robot.urdf_xml)
+        armature = f"\n<!-- armature {robot.armature.tolist()!r} -->" if robot.armature.any() else ""
+        self.urdf_sha256 = urdf_hash(robot.urdf_xml + armature)  # the model: URDF text and armature
         self.limits = jsonable(
-            {"effort": robot.effort_limit, "velocity": robot.velocity_limit, "joint_types": list(robot.joint_types)}
+            {
+                "effort": robot.effort_limit,
+                "velocity": robot.velocity_limit,
+                "joint_types": list(robot.joint_types),
+                "armature": robot.armature,
+            }  # fmt: skip
         )
         self.robot_name = robot.name
         if not resume:

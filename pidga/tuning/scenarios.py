@@ -213,7 +213,7 @@ def variant_urdf(robot: Robot, variant: ModelVariant) -> str:
         total = float(mass.get("value", "0")) + variant.payload if mass is not None else -1.0
         if mass is None or total <= 0:
             raise ConfigError("payload", f"{variant.payload:g} kg leaves {robot.name}'s payload without mass")
-        mass.set("value", repr(total))
+        mass.set("value", repr(float(total)))
     elif variant.payload > 0:
         frame = variant.payload_frame or child_link(root, robot.joint_names[-1])
         add_payload(root, frame, variant.payload, variant.payload_com, variant.payload_inertia, robot.name)

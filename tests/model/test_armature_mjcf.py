@@ -125,7 +125,7 @@ def test_cli_armature_option_and_scenario_file(tmp_path, capsys):
     assert main(["simulate", "--robot", "ur5", "--armature", "1,2", "--duration", "0.3"]) == 2
     assert "armature" in capsys.readouterr().err
     f = tmp_path / "s.toml"
-    f.write_text('[[model]]\narmature = 0.3\n[[model]]\narmature_scale = 2.0\n')
+    f.write_text("[[model]]\narmature = 0.3\n[[model]]\narmature_scale = 2.0\n")
     assert main(["simulate", "--robot", "ur5", "--armature", "0.1", "--scenarios", str(f), "--duration", "0.3"]) == 0
     out = capsys.readouterr().out
     assert "armature 0.3" in out and "armature x2" in out
@@ -154,9 +154,11 @@ def test_menagerie_style_mjcf_loads_with_its_joint_properties():
 def test_mjcf_without_ranges_meshes_or_inertials(tmp_path):
     f = tmp_path / "free.xml"
     f.write_text(
-        '<mujoco model="free"><compiler angle="radian"/><worldbody><body name="l1" pos="0 0 0.1"><joint name="a" axis="0 1 0"/>'
+        '<mujoco model="free"><compiler angle="radian"/><worldbody>'
+        '<body name="l1" pos="0 0 0.1"><joint name="a" axis="0 1 0"/>'
         '<geom type="capsule" size="0.02" fromto="0 0 0 0.3 0 0" mass="1"/><body name="l2" pos="0.3 0 0">'
-        '<joint name="b" axis="0 1 0" range="-1.5 1.5"/><geom type="box" size="0.1 0.02 0.02" pos="0.1 0 0" mass="0.5"/>'
+        '<joint name="b" axis="0 1 0" range="-1.5 1.5"/>'
+        '<geom type="box" size="0.1 0.02 0.02" pos="0.1 0 0" mass="0.5"/>'
         '</body></body></worldbody><actuator><motor joint="a" gear="10" ctrlrange="-1 1"/>'
         '<motor joint="b" ctrlrange="-2 2"/></actuator></mujoco>'
     )

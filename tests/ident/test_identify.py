@@ -1,0 +1,189 @@
+"""Identification on a stand-in real robot: a MuJoCo UR5 with armature, damping, dry friction
+and a payload that pidga is not told, driven along pidga's excitation under a PID at 1 kHz and
+logged with encoder quantization and effort noise."""
+
+from __future__ import annotations
+
+import json
+import warnings
+
+import numpy as np
+import pytest
+
+import pidga
+from pidga.cli import main
+from pidga.deploy.standin import StandIn, record, standin_robot
+from pidga.ident.excite import ExciteConfig, excite
+from pidga.ident.log import JointLog, read_log, write_csv, write_rosbag
+
+pytest.importorskip("mujoco")
+
+TRUTH = StandIn(
+    armature=(0.30, 0.30, 0.15, 0.04, 0.04, 0.04),
+    damping=(4.0, 4.0, 2.0, 0.8, 0.8, 0.8),
+    friction=(2.0, 2.0, 1.5, 0.5, 0.5, 0.5),
+    payload=1.5,
+    payload_com=(0.0, 0.03, 0.05),
+)
+
+
+@pytest.fixture(scope="module")
+def standin():
+    with warnings.catch_warnings():
+        warnings.simplefilter("ignore", pidga.PidgaWarning)
+        urdf = pidga.load_robot("ur5")
+        truth = standin_robot(urdf, TRUTH)
+        ex = excite(urdf, ExciteConfig(evaluations=600))
+        log = record(truth, ex.t, ex.q, ex.v, pidga.default_gains(truth, bandwidth=30.0))
+    return urdf, truth, ex, log
+
+
+def _identify(tmp_path, capsys, log_path, *extra):
+    out = tmp_path / "identified"
+    code = main(["identify", "--robot", "ur5", "--log", str(log_path), "--out", str(out), *extra])
+    captured = capsys.readouterr()
+    assert code == 0, captured.err
+    return out, json.loads((out / "identified.json").read_text()), captured.out
+
+
+def test_the_standin_is_identified_within_10_percent(standin, tmp_path, capsys):
+    urdf, _, _, log = standin
+    write_csv(log, tmp_path / "log.csv")
+    out, doc, text = _identify(tmp_path, capsys, tmp_path / "log.csv")
+    params = doc["parameters"]
+    for j, name in enumerate(urdf.joint_names):
+        for kind in ("armature", "damping"):
+            entry = params[kind][name]
+            true = getattr(TRUTH, kind)[j]
+            assert abs(entry["value"] - true) <= 0.1 * true, (name, kind, entry, true)
+            assert 0 < entry["std"] < 0.1 * true
+        assert params["armature"][name]["unit"] == "kg*m^2" and params["damping"][name]["unit"] == "N*m*s/rad"
+    mass = params["payload"]["mass"]["value"]
+    assert abs(mass - TRUTH.payload) <= 0.1 * TRUTH.payload
+    assert np.allclose(params["payload"]["com"]["value"], TRUTH.payload_com, atol=0.01)
+    fit = doc["fit"]
+    assert fit["condition_number"] > 1 and fit["holdout_samples"] > 50
+    for name in urdf.joint_names:  # the held-out residual is small against the effort it explains
+        assert fit["rms_residual_holdout"][name] < 0.1 * fit["rms_effort_holdout"][name]
+    assert "payload on wrist_3_link" in text and "condition number" in text
+    report = (out / "report.html").read_text()
+    assert "data:image/png;base64" in report and "&plusmn;" in report
+    # The folder loads as a robot, with the armature, friction and payload identified.
+    robot = pidga.load_robot(out)
+    assert np.allclose(robot.armature, [params["armature"][n]["value"] for n in urdf.joint_names])
+    assert np.allclose(robot.damping, [params["damping"][n]["value"] for n in urdf.joint_names])
+    assert robot.joint_inertia(robot.home)[0] > urdf.joint_inertia(urdf.home)[0] + 0.27
+
+
+@pytest.mark.parametrize("storage", ["sqlite3", "mcap"])
+def test_the_same_from_a_rosbag2(standin, tmp_path, capsys, storage):
+    pytest.importorskip("rosbags")
+    urdf, _, _, log = standin
+    write_csv(log, tmp_path / "log.csv")
+    _, from_csv, _ = _identify(tmp_path / "a", capsys, tmp_path / "log.csv")
+    bag = write_rosbag(log, tmp_path / "bag", storage=storage)
+    _, from_bag, _ = _identify(tmp_path / "b", capsys, bag)
+    for kind in ("armature", "damping", "friction"):
+        for name in urdf.joint_names:
+            a, b = from_csv["parameters"][kind][name]["value"], from_bag["parameters"][kind][name]["value"]
+            assert b == pytest.approx(a, rel=1e-3, abs=1e-6)
+    assert from_bag["parameters"]["payload"]["mass"]["value"] == pytest.approx(
+        from_csv["parameters"]["payload"]["mass"]["value"], rel=1e-3
+    )
+
+
+def test_a_joint_that_did_not_move_is_named_and_refused(standin, tmp_path, capsys):
+    urdf, _, _, log = standin
+    q = log.q.copy()
+    q[:, 2] = q[0, 2]
+    write_csv(JointLog(log.t, q, log.tau, None, log.joint_names, "still"), tmp_path / "still.csv")
+    code = main(["identify", "--robot", "ur5", "--log", str(tmp_path / "still.csv"), "--out", str(tmp_path / "o")])
+    err = capsys.readouterr().err
+    assert code == 2 and "elbow_joint did not move" in err and "armature" in err
+    assert not (tmp_path / "o" / "identified.json").exists()
+
+
+def test_parameters_the_log_cannot_tell_apart_are_refused(standin, tmp_path, capsys):
+    # Only the last wrist identified, with a payload on its own link: a mass on the joint's axis
+    # makes no torque about it, so the payload's mass is not identifiable from this joint alone.
+    urdf, _, _, log = standin
+    j = urdf.n - 1
+    one = JointLog(log.t, log.q[:, j : j + 1], log.tau[:, j : j + 1], None, (urdf.joint_names[j],), "wrist only")
+    write_csv(one, tmp_path / "wrist.csv")
+    code = main(["identify", "--robot", "ur5", "--joints", urdf.joint_names[j], "--log", str(tmp_path / "wrist.csv"),
+                 "--out", str(tmp_path / "o")])  # fmt: skip
+    err = capsys.readouterr().err
+    assert code == 2 and "payload.mass, payload.my" in err and "not excited" in err  # my: along the axis
+
+
+def test_gains_tuned_on_the_identified_model_do_as_well_as_on_the_truth(standin, tmp_path, capsys):
+    from pidga.deploy.mujoco_run import run_mujoco
+
+    urdf, truth, _, log = standin
+    write_csv(log, tmp_path / "log.csv")
+    out, _, _ = _identify(tmp_path, capsys, tmp_path / "log.csv")
+    ise = {}
+    with warnings.catch_warnings():
+        warnings.simplefilter("ignore", pidga.PidgaWarning)
+        for label, model in (("urdf", urdf), ("identified", pidga.load_robot(out)), ("truth", truth)):
+            preset = pidga.robot_preset(model)
+            config = pidga.TuneConfig(
+                lower=preset.lower, upper=preset.upper, sim=pidga.SimConfig(dt=preset.dt), seed=0,
+                ga=pidga.GAConfig(max_generations=20, stall_generations=20),
+            )  # fmt: skip
+            gains = pidga.tune(preset, config).gains
+            res, _, _ = run_mujoco(truth, gains, preset.task, pidga.PIDConfig(), pidga.SimConfig(dt=preset.dt))
+            ise[label] = float(res.integrals["ise"].sum()) if not res.diverged[0] else np.inf
+    assert abs(ise["identified"] / ise["truth"] - 1) < 0.1, ise
+    assert ise["urdf"] > 1.05 * ise["truth"], ise  # the plain URDF's gains are measurably worse there
+
+
+def test_robust_scenarios_centred_on_the_identification(standin, tmp_path, capsys):
+    from pidga.ident.store import scenario_ranges
+
+    _, _, _, log = standin
+    write_csv(log, tmp_path / "log.csv")
+    out, doc, _ = _identify(tmp_path, capsys, tmp_path / "log.csv")
+    robot = pidga.load_robot(out)
+    ranges = scenario_ranges(out, robot)
+    assert ranges["armature_scale"][0] < 1 < ranges["armature_scale"][1] < 1.2
+    lo, hi = ranges["payload"]
+    assert lo < 0 < hi and hi < 0.2  # about the carried payload, +-2 standard errors
+    code = main(["simulate", "--robot", str(out), "--scenarios-from", str(out), "--samples", "3", "--duration", "0.5"])
+    text = capsys.readouterr().out
+    assert code == 0 and "armature x" in text and "payload" in text
+
+
+def test_log_errors_name_the_problem(tmp_path, capsys):
+    f = tmp_path / "bad.csv"
+    f.write_text("t,a.position\n0,1\n0.001,1\n")
+    assert main(["identify", "--robot", "ur5", "--log", str(f), "--out", str(tmp_path / "o")]) == 2
+    assert "no column 'shoulder_pan_joint.position'" in capsys.readouterr().err
+    with pytest.raises(pidga.ConfigError, match="gap"):
+        t = np.r_[np.arange(50) * 1e-3, 1.0 + np.arange(50) * 1e-3]
+        cols = {f"{j}.{k}": np.zeros(100) for j in ("a",) for k in ("position", "effort")}
+        from pidga.ident.log import _assemble
+
+        _assemble(t, cols, ("a",), "gappy")
+    assert main(["identify", "--robot", "ur5", "--log", str(tmp_path / "none.csv"), "--out", str(tmp_path / "o")]) == 2
+    assert "no such file" in capsys.readouterr().err
+
+
+def test_jittered_stamps_are_put_on_a_uniform_grid(standin):
+    urdf, _, _, log = standin
+    rng = np.random.default_rng(0)
+    t = log.t + rng.uniform(-2e-4, 2e-4, log.t.size)
+    t[0] = 0.0
+    cols = {f"{j}.position": log.q[:, i] for i, j in enumerate(urdf.joint_names)}
+    cols |= {f"{j}.effort": log.tau[:, i] for i, j in enumerate(urdf.joint_names)}
+    from pidga.ident.log import _assemble
+
+    out = _assemble(t, cols, urdf.joint_names, "jitter")
+    assert np.allclose(np.diff(out.t), out.dt) and abs(out.dt - 1e-3) < 1e-5
+
+
+def test_read_log_reads_what_write_csv_writes(standin, tmp_path):
+    _, _, _, log = standin
+    path = write_csv(JointLog(log.t, log.q, log.tau, log.q * 0, log.joint_names, "x"), tmp_path / "l.csv")
+    back = read_log(path, log.joint_names)
+    assert np.array_equal(back.q, log.q) and np.array_equal(back.tau, log.tau) and back.v is not None
