@@ -1,8 +1,8 @@
 """Identify a stand-in real robot from its own log, then tune on what was identified.
 
-The stand-in (:mod:`pidga.deploy.standin`) is the UR5 of example-robot-data as it may really
-be: armature, joint damping and dry friction on every joint and a 1.5 kg payload off the flange
-axis, none of which the URDF pidga is given holds. It runs in MuJoCo (dry friction as MuJoCo's
+The stand-in (:mod:`pidga.deploy.standin`) is the UR5 (or the Panda) of example-robot-data as
+it may really be: armature, joint damping and dry friction on every joint and a payload off the
+flange axis, none of which the URDF pidga is given holds. It runs in MuJoCo (dry friction as MuJoCo's
 frictionloss). This script
 
 1. writes pidga's excitation trajectory (``pidga excite``),
@@ -13,7 +13,7 @@ frictionloss). This script
    model, on the stand-in's true model; and runs each in the stand-in (MuJoCo) on the UR5's
    default task, printing the ISE there.
 
-Run:  python examples/identify_standin.py [--generations 40] [--out standin_out]
+Run:  python examples/identify_standin.py [--robot ur5|panda] [--generations N] [--out standin_out]
 """
 
 from __future__ import annotations
@@ -33,20 +33,31 @@ from pidga.ident.fit import identify
 from pidga.ident.log import read_log, write_csv
 from pidga.ident.store import write_folder
 
-TRUTH = StandIn(
-    armature=(0.30, 0.30, 0.15, 0.04, 0.04, 0.04),
-    damping=(4.0, 4.0, 2.0, 0.8, 0.8, 0.8),
-    friction=(2.0, 2.0, 1.5, 0.5, 0.5, 0.5),
-    payload=1.5,
-    payload_com=(0.0, 0.03, 0.05),
-)
+#: What the stand-ins really are. The Panda's armature and damping are MuJoCo Menagerie's
+#: (0.1 kg m^2 and 1 N m s/rad on every joint); its dry friction and payload are made up.
+TRUTHS = {
+    "ur5": StandIn(
+        armature=(0.30, 0.30, 0.15, 0.04, 0.04, 0.04),
+        damping=(4.0, 4.0, 2.0, 0.8, 0.8, 0.8),
+        friction=(2.0, 2.0, 1.5, 0.5, 0.5, 0.5),
+        payload=1.5,
+        payload_com=(0.0, 0.03, 0.05),
+    ),
+    "panda": StandIn(
+        armature=(0.1,) * 7,
+        damping=(1.0,) * 7,
+        friction=(0.5, 0.5, 0.5, 0.5, 0.2, 0.2, 0.2),
+        payload=1.0,
+        payload_com=(0.0, 0.0, 0.08),
+    ),
+}
 
 
-def tuned(robot: pidga.Robot, generations: int, seed: int) -> tuple[pidga.Gains, pidga.Task, pidga.Preset]:
+def tuned(robot: pidga.Robot, generations: int | None, seed: int) -> tuple[pidga.Gains, pidga.Task, pidga.Preset]:
     preset = pidga.robot_preset(robot)
+    ga = pidga.GAConfig() if generations is None else pidga.GAConfig(max_generations=generations)
     config = pidga.TuneConfig(
-        lower=preset.lower, upper=preset.upper,
-        ga=pidga.GAConfig(max_generations=generations, stall_generations=generations),
+        lower=preset.lower, upper=preset.upper, ga=ga,
         sim=pidga.SimConfig(dt=preset.dt), seed=seed,
     )  # fmt: skip
     result = pidga.tune(preset, config)
@@ -56,13 +67,15 @@ def tuned(robot: pidga.Robot, generations: int, seed: int) -> tuple[pidga.Gains,
 def main() -> None:
     warnings.simplefilter("ignore", pidga.PidgaWarning)
     p = argparse.ArgumentParser()
-    p.add_argument("--generations", type=int, default=40)
+    p.add_argument("--robot", choices=sorted(TRUTHS), default="ur5")
+    p.add_argument("--generations", type=int, default=None, help="default: the GA's own stopping rule")
     p.add_argument("--seed", type=int, default=0)
     p.add_argument("--out", default="standin_out")
     args = p.parse_args()
     out = Path(args.out)
     out.mkdir(exist_ok=True)
-    urdf = pidga.load_robot("ur5")
+    TRUTH = TRUTHS[args.robot]
+    urdf = pidga.load_robot(args.robot)
     truth = standin_robot(urdf, TRUTH)
 
     t0 = time.perf_counter()
