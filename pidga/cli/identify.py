@@ -15,8 +15,13 @@ import sys
 from pathlib import Path
 from typing import Any
 
+import numpy as np
+
 from pidga.cli.options import parse_number
 from pidga.exceptions import ConfigError
+
+#: A held-out residual above this fraction of a joint's effort is said as a warning.
+POOR_FIT = 0.1
 
 
 def robot_from(args: argparse.Namespace) -> Any:
@@ -59,6 +64,12 @@ def run(args: argparse.Namespace) -> int:
     write_folder(out, robot, result, log.source)
     write_report(out, result, robot.source, log.source)
     print(summary(result))
+    share = result.rms_holdout / np.maximum(result.rms_effort, 1e-300)
+    for name, s in zip(robot.joint_names, share, strict=True):
+        if s > POOR_FIT:
+            hint = "" if "inertial" in config.params else " (the URDF's masses may be off: try --params ...,inertial)"
+            print(f"pidga: warning: {name}'s held-out residual is {s:.0%} of its effort: the model misses "
+                  f"something{hint}", file=sys.stderr)  # fmt: skip
     print(f"wrote {out}/identified.json, robot.urdf, report.html; use it as --robot {out} (or --scenarios-from {out})")
     return 0
 
@@ -84,8 +95,15 @@ def summary(result: Any) -> str:
         lines.append(f"payload on {p['frame']}: {p['mass']:.4g} +- {p['mass_std']:.2g} kg at ({com}) m")
     lines.append(f"regressor condition number {result.condition:.3g}; {result.samples} samples fitted, "
                  f"{result.holdout_samples} held out")  # fmt: skip
+    if result.inertial is not None:
+        fit = result.inertial
+        factors = [f"{j} {s:.4g} +- {e:.2g}" for j, s, e in zip(fit.bodies, fit.scale, fit.std, strict=True)
+                   if j not in fit.kept]  # fmt: skip
+        lines.append("mass and inertia factor of the body each joint moves: " + ", ".join(factors))
+        if fit.kept:
+            lines.append(f"kept at the URDF (their effort is the armature's): {', '.join(fit.kept)}")
     if result.at_zero:
-        lines.append("held at 0 (negative estimate): " + ", ".join(result.at_zero))
+        lines.append("held at their bound (negative estimate): " + ", ".join(result.at_zero))
     return "\n".join(lines)
 
 
@@ -97,7 +115,8 @@ def add_parser(sub: Any) -> None:
     p.add_argument("--topic", help="rosbag2: the sensor_msgs/JointState topic (default: the first)")
     p.add_argument(
         "--params", default="armature,damping,friction,payload",
-        help="what to fit: some of armature, damping, friction, payload (default all)",
+        help="what to fit: some of armature, damping, friction, payload, inertial (each link's mass "
+        "factor; not with payload) (default armature,damping,friction,payload)",
     )  # fmt: skip
     p.add_argument("--payload-frame", help="link the payload is fixed to (default: the last controlled link)")
     p.add_argument("--cutoff", default="10", help="zero-phase low-pass cutoff [Hz] (default 10)")

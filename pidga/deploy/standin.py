@@ -38,6 +38,7 @@ class StandIn:
         friction: Dry friction [N*m] per joint (MuJoCo's frictionloss; replacing the URDF's).
         payload: Mass [kg] fixed to ``payload_frame`` (default the last controlled link) at
             ``payload_com`` [m] in its axes.
+        mass_scale: Factor on every link's mass and rotational inertia (the URDF's are off).
     """
 
     armature: tuple[float, ...]
@@ -46,6 +47,7 @@ class StandIn:
     payload: float = 0.0
     payload_com: tuple[float, float, float] = (0.0, 0.0, 0.0)
     payload_frame: str | None = None
+    mass_scale: float = 1.0
 
 
 def standin_robot(robot: Robot, truth: StandIn) -> Robot:
@@ -55,6 +57,12 @@ def standin_robot(robot: Robot, truth: StandIn) -> Robot:
     set_joint_dynamics(
         root, dict(zip(names, truth.damping, strict=True)), dict(zip(names, truth.friction, strict=True))
     )
+    if truth.mass_scale != 1.0:
+        for inertial in root.iter("inertial"):
+            for el in inertial:
+                for key in ("value", "ixx", "ixy", "ixz", "iyy", "iyz", "izz"):
+                    if el.tag in ("mass", "inertia") and el.get(key) is not None:
+                        el.set(key, repr(float(el.get(key, "0")) * truth.mass_scale))
     if truth.payload > 0:
         frame = truth.payload_frame or child_link(root, names[-1])
         add_payload(root, frame, truth.payload, truth.payload_com, robot=robot.name)

@@ -36,6 +36,7 @@ import numpy as np
 import pinocchio as pin
 
 from pidga.exceptions import ConfigError
+from pidga.ident import inertial as links
 from pidga.ident.filtering import CUTOFF, ORDER, derivatives, lowpass
 from pidga.ident.log import JointLog
 from pidga.model.robot import Robot
@@ -62,7 +63,8 @@ class IdentConfig:
     """What to identify and how.
 
     Attributes:
-        params: Which of ``armature``, ``damping``, ``friction``, ``payload`` to fit (the
+        params: Which of ``armature``, ``damping``, ``friction``, ``payload`` and ``inertial``
+            (the links' base inertial parameters, :mod:`pidga.ident.inertial`) to fit (the
             others keep the URDF's values: damping and friction as written, no armature or payload).
         payload_frame: Link the payload is fixed to; ``None``: the child link of the last
             controlled joint (the flange side, as robust scenarios place it).
@@ -84,9 +86,15 @@ class IdentConfig:
     slow: float = 0.05
 
     def __post_init__(self) -> None:
-        unknown = [p for p in self.params if p not in (*JOINT_KINDS, "payload")]
+        unknown = [p for p in self.params if p not in (*JOINT_KINDS, "payload", "inertial")]
         if unknown or not self.params:
-            raise ConfigError("--params", f"must name some of armature, damping, friction, payload; got {self.params}")
+            raise ConfigError(
+                "--params", f"must name some of armature, damping, friction, payload, inertial; got {self.params}"
+            )
+        if "payload" in self.params and "inertial" in self.params:
+            raise ConfigError(
+                "--params", "give payload or inertial, not both: a payload is a change of the last body's inertia"
+            )
         if not 0 < self.holdout < 0.9:
             raise ConfigError("--holdout", f"must be a fraction in (0, 0.9), got {self.holdout:g}")
 
@@ -109,6 +117,9 @@ class Identified:
         motion: Per joint RMS velocity of the log [rad/s or m/s].
         holdout_t, holdout_measured, holdout_predicted: The held-out samples, for plots.
         samples, holdout_samples, rate: Rows (samples) fitted and held out; the decimated rate [Hz].
+        config: The settings of the fit.
+        inertial: The links' identified inertial parameters (:class:`pidga.ident.inertial.InertialFit`),
+            or ``None`` when not asked for.
     """
 
     joint_names: tuple[str, ...]
@@ -132,6 +143,7 @@ class Identified:
     holdout_samples: int = 0
     rate: float = 0.0
     config: IdentConfig = field(default_factory=IdentConfig)
+    inertial: links.InertialFit | None = None
 
 
 def identify(robot: Robot, log: JointLog, config: IdentConfig | None = None) -> Identified:
@@ -175,6 +187,12 @@ def identify(robot: Robot, log: JointLog, config: IdentConfig | None = None) -> 
     measured = tau[keep]
     split = int(round(keep.size * (1.0 - config.holdout)))
     fit_rows, out_rows = slice(0, split), slice(split, keep.size)
+    fitted_bodies: np.ndarray | None = None
+    if "inertial" in config.params:
+        y_all = links.regressor(model, data, robot, qf[keep], v[keep], a[keep])
+        extra, fitted_bodies, kept = links.body_columns(model, y_all, columns, robot.joint_names)
+        columns = np.concatenate([columns, extra], axis=2)
+        names = names + [f"{robot.joint_names[b]}.mass_scale" for b in fitted_bodies]
 
     # A joint's rows near its velocity reversals say little but how friction sticks (which no
     # smooth model holds): with friction fitted, they are left out of the fit.
@@ -186,6 +204,13 @@ def identify(robot: Robot, log: JointLog, config: IdentConfig | None = None) -> 
         rot = _rotational(theta, names, y_pay) if payload else 0.0
         target = (measured - known - rot) * use
         theta, cov, at_zero, cond = _solve(columns[fit_rows] * use[fit_rows, :, None], target[fit_rows], names)
+    fit_body = None
+    if fitted_bodies is not None:
+        first = len(names) - fitted_bodies.size
+        scale, scale_std = np.ones(n), np.zeros(n)
+        scale[fitted_bodies] = 1.0 + theta[first:]
+        scale_std[fitted_bodies] = np.sqrt(np.maximum(np.diag(cov)[first:], 0.0))
+        fit_body = links.InertialFit(robot.joint_names, scale, scale_std, kept)
     predicted = known + np.einsum("knp,p->kn", columns, theta) + (_rotational(theta, names, y_pay) if payload else 0.0)
     resid = measured - predicted
     std = np.sqrt(np.maximum(np.diag(cov), 0.0))
@@ -200,6 +225,7 @@ def identify(robot: Robot, log: JointLog, config: IdentConfig | None = None) -> 
         damping=np.where(np.isnan(per_joint["damping"]), robot.damping, per_joint["damping"]),
         friction=np.where(np.isnan(per_joint["friction"]), robot.friction, per_joint["friction"]),
         payload=_payload_result(theta, cov, names, payload) if payload else None,
+        inertial=fit_body,
         condition=cond,
         rms_fit=np.sqrt(np.mean(resid[fit_rows] ** 2, axis=0)),
         rms_holdout=np.sqrt(np.mean(resid[out_rows] ** 2, axis=0)),
@@ -288,7 +314,8 @@ def _solve(columns, target, names):  # type: ignore[no-untyped-def]
             "(not excited): move the joints that carry it, or leave it out with --params",
         )
     free = np.ones(p, dtype=bool)
-    signed = np.array([not (nm.startswith("payload.m") and nm != "payload.mass") for nm in names])
+    signed = np.array([nm.endswith((".armature", ".damping", ".friction")) or nm == "payload.mass" for nm in names])
+    shift = np.array([1.0 if nm.endswith(".mass_scale") else 0.0 for nm in names])  # s - 1 >= -1
     weights = np.ones(n)
     for _ in range(2):  # unweighted, then weighted by each joint's residual scale
         w = weights
@@ -297,8 +324,9 @@ def _solve(columns, target, names):  # type: ignore[no-untyped-def]
         free[:] = True
         for _ in range(p):
             theta = np.zeros(p)
-            theta[free] = np.linalg.lstsq(W[:, free], y, rcond=None)[0]
-            negative = free & signed & (theta < 0)
+            theta[free] = np.linalg.lstsq(W[:, free], y + W[:, ~free] @ shift[~free], rcond=None)[0]
+            theta[~free] = -shift[~free]
+            negative = free & (signed | (shift > 0)) & (theta + shift < 0)
             if not negative.any():
                 break
             free &= ~negative

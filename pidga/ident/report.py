@@ -67,6 +67,21 @@ def render(result: Identified, robot_label: str, log_source: str, figure: Path |
             + ", ".join(f"{c:.4g} &plusmn; {s:.2g}" for c, s in zip(com, com_std, strict=True))
             + ") m in the link's axes</p>"
         )
+    if result.inertial is not None:
+        fit = result.inertial
+        cells = [
+            _row(
+                [
+                    html.escape(j),
+                    f"{s:.4g} &plusmn; {e:.2g}" if j not in fit.kept else "1 (kept: the armature holds it)",
+                ]
+            )
+            for j, s, e in zip(fit.bodies, fit.scale, fit.std, strict=True)
+        ]
+        payload += (
+            "<h2>Mass and inertia factor of the body each joint moves</h2>"
+            f"<table><tr><th>joint</th><th>factor</th></tr>{''.join(cells)}</table>"
+        )
     held = (
         f"<p>Held at 0 (their estimate was negative): {html.escape(', '.join(result.at_zero))}</p>"
         if result.at_zero

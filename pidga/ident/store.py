@@ -20,6 +20,7 @@ import numpy as np
 
 from pidga.exceptions import ConfigError
 from pidga.ident.fit import JOINT_KINDS, PAYLOAD_KINDS, Identified
+from pidga.ident.inertial import write_links
 from pidga.model.identified import FORMAT, IDENTIFIED_JSON, IDENTIFIED_URDF, VERSION, read_json
 from pidga.model.robot import Robot
 from pidga.model.urdf_edit import PAYLOAD_LINK, add_payload, set_joint_dynamics
@@ -38,6 +39,8 @@ def identified_urdf(robot: Robot, result: Identified) -> str:
     set_joint_dynamics(
         root, dict(zip(names, result.damping, strict=True)), dict(zip(names, result.friction, strict=True))
     )
+    if result.inertial is not None:
+        write_links(root, robot, result.inertial)
     if result.payload is not None and float(result.payload["mass"]) > 0:  # type: ignore[arg-type]
         com = np.asarray(result.payload["com"], dtype=float)
         add_payload(root, str(result.payload["frame"]), float(result.payload["mass"]), com, robot=robot.name)  # type: ignore[arg-type]
@@ -61,6 +64,12 @@ def document(robot: Robot, result: Identified, log_source: str) -> dict[str, Any
             "frame": p["frame"],
             "mass": {"value": p["mass"], "std": p["mass_std"], "unit": PAYLOAD_KINDS["mass"]},
             "com": {"value": np.asarray(p["com"]).tolist(), "std": _finite(p["com_std"]), "unit": "m"},
+        }
+    if result.inertial is not None:
+        fit = result.inertial
+        parameters["mass_scale"] = {
+            j: {"value": float(fit.scale[i]), "std": float(fit.std[i]), "unit": "1", "kept": j in fit.kept}
+            for i, j in enumerate(fit.bodies)
         }
     spec = robot.spec()
     return {

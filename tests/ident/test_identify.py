@@ -187,3 +187,37 @@ def test_read_log_reads_what_write_csv_writes(standin, tmp_path):
     path = write_csv(JointLog(log.t, log.q, log.tau, log.q * 0, log.joint_names, "x"), tmp_path / "l.csv")
     back = read_log(path, log.joint_names)
     assert np.array_equal(back.q, log.q) and np.array_equal(back.tau, log.tau) and back.v is not None
+
+
+def test_links_whose_urdf_masses_are_off_are_scaled_back_and_stay_physical(tmp_path, capsys):
+    from dataclasses import replace
+
+    with warnings.catch_warnings():
+        warnings.simplefilter("ignore", pidga.PidgaWarning)
+        urdf = pidga.load_robot("ur5")
+        heavy = replace(TRUTH, payload=0.0, mass_scale=1.15)  # every link 15 % heavier than its URDF
+        truth = standin_robot(urdf, heavy)
+        ex = excite(urdf, ExciteConfig(evaluations=400, periods=1))
+        log = record(truth, ex.t, ex.q, ex.v, pidga.default_gains(truth, bandwidth=30.0))
+    write_csv(log, tmp_path / "log.csv")
+    # Without the links' masses the fit is poor, and says so.
+    code = main(["identify", "--robot", "ur5", "--log", str(tmp_path / "log.csv"), "--out", str(tmp_path / "a"),
+                 "--params", "armature,damping,friction"])  # fmt: skip
+    assert code == 0 and "try --params ...,inertial" in capsys.readouterr().err
+    out, doc, text = _identify(
+        tmp_path / "b", capsys, tmp_path / "log.csv", "--params", "armature,damping,friction,inertial"
+    )
+    scales = doc["parameters"]["mass_scale"]
+    assert scales["shoulder_pan_joint"]["kept"]  # its body acts only through Izz: the armature's column
+    for name in urdf.joint_names[1:]:
+        assert abs(scales[name]["value"] - 1.15) < 0.02, scales
+    for j, name in enumerate(urdf.joint_names):
+        assert abs(doc["parameters"]["armature"][name]["value"] / heavy.armature[j] - 1) < 0.1
+    robot = pidga.load_robot(out)  # the links scaled in robot.urdf: a physical model
+    rng = np.random.default_rng(0)
+    for q in rng.uniform(-2, 2, (3, urdf.n)):
+        assert np.allclose(robot.gravity(q), truth.gravity(q), rtol=0.02, atol=0.05)
+        assert np.allclose(robot.mass_matrix(q), truth.mass_matrix(q), rtol=0.03, atol=0.01)
+    assert main(["identify", "--robot", "ur5", "--log", str(tmp_path / "log.csv"), "--out", str(tmp_path / "c"),
+                 "--params", "payload,inertial"]) == 2  # fmt: skip
+    assert "payload or inertial" in capsys.readouterr().err
