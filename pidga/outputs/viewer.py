@@ -19,6 +19,7 @@ import numpy as np
 import pinocchio as pin
 
 from pidga.model.robot import Robot
+from pidga.outputs import viewer_props as props
 from pidga.outputs.meshcat_server import MeshcatServer, ViewerError
 from pidga.outputs.results import atomic_write_text
 from pidga.sim.result import SimResult
@@ -26,11 +27,10 @@ from pidga.sim.result import SimResult
 #: Colours (RGBA) of the rollouts after the first, which keeps its URDF colours.
 PALETTE = ((0.95, 0.45, 0.1, 0.45), (0.3, 0.4, 0.95, 0.45), (0.6, 0.2, 0.7, 0.45))
 GHOST = (0.2, 0.75, 0.3, 0.22)
-SOLID = (0.62, 0.64, 0.7, 1.0)
+#: The first copy's colour, solid (its legend swatch is the same: not the URDF's many colours).
+FIRST = (0.25, 0.5, 0.85, 1.0)
 GEOMETRIES = ("auto", "visual", "collision")
 LAYOUTS = ("side", "overlay")
-#: Swatch of the first copy, which keeps its URDF colours.
-URDF_SWATCH = (0.75, 0.75, 0.78, 1.0)
 
 
 @dataclass(frozen=True)
@@ -178,6 +178,7 @@ class Scene:
         self.copies: dict[str, Any] = {}
         self.legend: list[tuple[str, Sequence[float]]] = []
         self.time_scale, self.duration = 1.0, 0.0
+        self.framing: dict[str, Any] = {}
         self.offsets: dict[str, np.ndarray] = {}
         if clean:
             vis["/Grid"].set_property("visible", False)
@@ -256,30 +257,46 @@ def build_animation(
     across = float(np.ptp(alone @ right))
     size = max(float(np.ptp(alone, axis=0).max()), 0.1)
     gap = max(1.3 * across, 0.6 * size) if view.spacing is None else view.spacing
-    # Collision meshes carry no colour (Meshcat draws them black): give the first copy one.
-    first_color = SOLID if scene.uses_collision else None
     m = len(rollouts)
     side = view.layout == "side"
     offsets = layout.side_by_side(m, gap if side else 0.0, looking)
     scene.legend = []
     for i, r in enumerate(rollouts):
-        color = first_color if i == 0 else PALETTE[(i - 1) % len(PALETTE)]
+        color = FIRST if i == 0 else PALETTE[(i - 1) % len(PALETTE)]
         scene.add(r.label, color, offsets[i])  # in a row across the image, centred; or overlaid
-        scene.legend.append((r.label, URDF_SWATCH if color is None else color))
+        scene.legend.append((r.label, color))
         if target is not None and (side or i == 0):
             scene.add(f"{r.label}_target", GHOST, offsets[i])
             scene.pose(f"{r.label}_target", np.asarray(target, dtype=float))
         scene.pose(r.label, _positions(r)[0])
-    # Frame the box of everything the robots sweep, three-quarter view (a planar arm face-on).
-    points = layout.frame_points(robot, [_positions(r) for r in rollouts], offsets)
+    # Frame the box of everything the robots sweep (their frames and their drawn shapes),
+    # three-quarter view (a planar arm face-on).
+    trajectories = [_positions(r) for r in rollouts]
+    points = np.vstack([layout.frame_points(robot, trajectories, offsets),
+                        layout.geometry_points(robot, scene._geom, trajectories, offsets)])  # fmt: skip
     # The links' thickness around their frames, and the labels above them, are in the picture too.
     above = (0.1 + 0.1 + (0 if side else 0.1 * (m - 1))) * size if view.labels else 0.0
     center, eye = layout.camera(points, looking, margin=0.1 * size, above=above)
-    for node in ("pidga", "Grid", "Axes"):  # the box centre to the origin, where the camera looks
-        vis[node].set_transform(meshcat.transformations.translation_matrix(list(-center)))
+    # The box centre to the origin, where the camera looks. The robots live under the viewer's
+    # own path; the axes are Meshcat's built-in /Axes (vis["Axes"] would be a new, empty node).
+    # Meshcat's own /Grid, a floor at the origin, is hidden for a floor under the bases (or
+    # below anything that reaches lower) drawn over what the robots sweep.
+    shift = meshcat.transformations.translation_matrix
+    vis["pidga"].set_transform(shift(list(-center)))
+    vis["/Axes"].set_transform(shift(list(-center)))
+    vis["/Grid"].set_property("visible", False)
+    if not view.clean:
+        props.add_floor(vis, meshcat, points, size, -center)
     scene.look_from(eye - center)
+    cards = np.zeros((0, 3))
     if view.labels:
-        _add_labels(scene, meshcat, points, offsets, size, eye - center, side)
+        cards = props.add_labels(vis, meshcat, scene.legend, points, offsets, size, eye - center, side)
+    # What a page refits its camera to, for its own window (viewer_layout.overlay_html).
+    every = np.vstack([points[:: max(1, len(points) // 600)], cards]) - center
+    scene.framing = {
+        "view": looking.tolist(), "points": np.round(every, 4).tolist(), "margin": 0.1 * size,
+        "eye": [float(c) for c in eye - center],
+    }  # fmt: skip
 
     fps, time_scale = view.fps, view.time_scale
     anim = meshcat.animation.Animation(default_framerate=fps)
@@ -294,31 +311,6 @@ def build_animation(
     vis.set_animation(anim, play=True, repetitions=1)
     scene.time_scale, scene.duration = time_scale, duration
     return scene
-
-
-def _add_labels(
-    scene: Scene, meshcat: Any, points: np.ndarray, offsets: list[np.ndarray], size: float, eye: np.ndarray, side: bool
-) -> None:
-    """A card with each copy's name and colour above it, turned to face the camera."""
-    from pidga.outputs import viewer_layout as layout
-
-    g = meshcat.geometry
-    top = float(points[:, 2].max())
-    width = 0.35 * size
-    view = -eye / np.linalg.norm(eye)
-    right, up = layout.screen_axes(view)
-    rotation = np.eye(4)
-    rotation[:3, :3] = np.column_stack([right, -view, up])  # the card's +y face looks at the camera
-    for i, (label, color) in enumerate(scene.legend):
-        texture = g.ImageTexture(image=g.PngImage(layout.label_png(label, color)))
-        card = g.Box([width, 1e-4, width / 4.0])
-        node = scene.vis[f"pidga/labels/{label}"]
-        node.set_object(card, g.MeshBasicMaterial(map=texture, transparent=True))
-        # Above each copy side by side; stacked above the one place when overlaid.
-        where = np.array([offsets[i][0], offsets[i][1], top + 0.08 * size]) + (0.0 if side else i * 0.3 * width) * up
-        placement = rotation.copy()
-        placement[:3, 3] = where
-        node.set_transform(placement)
 
 
 def connect(server: MeshcatServer) -> Any:
@@ -349,7 +341,7 @@ def export_html(
         html = vis.static_html()
     from pidga.outputs.viewer_layout import overlay_html
 
-    page = overlay_html(robot.name, scene.legend, scene.time_scale, scene.duration)
+    page = overlay_html(robot.name, scene.legend, scene.time_scale, scene.duration, scene.framing)
     return atomic_write_text(path, html.replace("</body>", page + "</body>", 1))
 
 

@@ -41,6 +41,35 @@ def frame_points(
     return np.array(points)
 
 
+def geometry_points(
+    robot: object,
+    geometry: object,
+    trajectories: Sequence[np.ndarray],
+    offsets: Sequence[np.ndarray],
+    samples: int = 12,
+) -> np.ndarray:
+    """World positions ``(P, 3)`` of the corners of every drawn geometry's box (its local
+    bounding box placed where it is), at ``samples`` instants of each trajectory: what the
+    picture must hold (a link reaches past its last frame)."""
+    model = robot.full_model  # type: ignore[attr-defined]
+    data, gdata = model.createData(), pin.GeometryData(geometry)
+    boxes = []
+    for obj in geometry.geometryObjects:  # type: ignore[attr-defined]
+        try:
+            obj.geometry.computeLocalAABB()
+            lo, hi = np.asarray(obj.geometry.aabb_local.min_), np.asarray(obj.geometry.aabb_local.max_)
+        except (AttributeError, RuntimeError):
+            lo = hi = np.zeros(3)
+        boxes.append(np.array([[x, y, z] for x in (lo[0], hi[0]) for y in (lo[1], hi[1]) for z in (lo[2], hi[2])]))
+    points = []
+    for q_traj, offset in zip(trajectories, offsets, strict=True):
+        for k in np.unique(np.linspace(0, len(q_traj) - 1, samples).astype(int)):
+            pin.updateGeometryPlacements(model, data, geometry, gdata, robot.to_full_q(q_traj[k]))  # type: ignore[attr-defined]
+            for box, placement in zip(boxes, gdata.oMg, strict=True):
+                points.append(box @ np.asarray(placement.rotation).T + np.asarray(placement.translation) + offset)
+    return np.vstack(points) if points else np.zeros((0, 3))
+
+
 def planar_axis(robot: object) -> np.ndarray | None:
     """The world axis every controlled joint turns about, at home, if they all share one
     (a planar arm); else ``None``."""
@@ -140,10 +169,21 @@ def label_png(text: str, color: Sequence[float]) -> bytes:
     return out.getvalue()
 
 
-def overlay_html(title: str, legend: Sequence[tuple[str, Sequence[float]]], time_scale: float, duration: float) -> str:
+def overlay_html(
+    title: str,
+    legend: Sequence[tuple[str, Sequence[float]]],
+    time_scale: float,
+    duration: float,
+    framing: dict[str, object] | None = None,
+) -> str:
     """A legend (each copy's name and colour) and the simulated time while the replay plays,
-    drawn over the Meshcat page; plain HTML and an inline script, nothing fetched."""
+    drawn over the Meshcat page; plain HTML and an inline script, nothing fetched. With
+    ``framing`` (``view`` direction, the ``points`` to keep in the picture relative to where the
+    camera looks, a ``margin`` [m]) the script refits the camera's distance to the window's own
+    shape on load and on every resize (:data:`FILL` of the limiting side), and draws the labels
+    over everything (no depth test: never hidden behind the other robot)."""
     import html as escape
+    import json
 
     rows = "".join(
         f'<div class="pidga-row"><span class="pidga-swatch" style="background:rgba({int(255 * c[0])},'
@@ -160,6 +200,42 @@ def overlay_html(title: str, legend: Sequence[tuple[str, Sequence[float]]], time
  vertical-align:middle}}.pidga-row{{margin:2px 0}}</style>
 <script>
 (function () {{
+  var frame = {json.dumps(framing or {})}, FILL = {FILL!r};
+  function dot(a, b) {{ return a[0] * b[0] + a[1] * b[1] + a[2] * b[2]; }}
+  function fit() {{
+    if (typeof viewer === "undefined" || !frame.points) return;
+    var view = frame.view, up = [0, 0, 1], k = dot(up, view);
+    up = [up[0] - k * view[0], up[1] - k * view[1], up[2] - k * view[2]];
+    var n = Math.sqrt(dot(up, up)); up = n > 1e-9 ? [up[0] / n, up[1] / n, up[2] / n] : [0, 1, 0];
+    var right = [view[1] * up[2] - view[2] * up[1], view[2] * up[0] - view[0] * up[2],
+                 view[0] * up[1] - view[1] * up[0]];
+    var cam = viewer.camera, aspect = window.innerWidth / Math.max(window.innerHeight, 1);
+    var tv = Math.tan(cam.fov * Math.PI / 360) * FILL, th = tv * aspect, m = frame.margin, d = 0;
+    frame.points.forEach(function (p) {{
+      var x = Math.abs(dot(p, right)) + m, y = Math.abs(dot(p, up)) + m, z = dot(p, view);
+      d = Math.max(d, x / th - z, y / tv - z);
+    }});
+    cam.aspect = aspect;
+    cam.position.set(-d * view[0], -d * view[2], d * view[1]);  // the camera's frame is y-up
+    cam.updateProjectionMatrix();
+    if (viewer.controls) viewer.controls.update();
+    var labels = viewer.scene_tree.find(["meshcat", "pidga", "labels"]);
+    if (labels && labels.object) labels.object.traverse(function (o) {{
+      if (o.material) o.material.depthTest = false;
+    }});
+    if (viewer.set_dirty) viewer.set_dirty();
+  }}
+  window.addEventListener("resize", function () {{ setTimeout(fit, 0); }});
+  // The scene's own commands set the camera after this script runs: refit once they have.
+  var tries = 0, eye = frame.eye;
+  function when_set() {{
+    var cam = typeof viewer !== "undefined" ? viewer.camera : null;
+    var set = cam && eye && Math.abs(cam.position.x - eye[0]) + Math.abs(cam.position.y - eye[2])
+              + Math.abs(cam.position.z + eye[1]) < 1e-6;
+    if (set || ++tries > 100) {{ fit(); return; }}
+    setTimeout(when_set, 50);
+  }}
+  when_set();
   var el = document.getElementById("pidga-time"), scale = {time_scale!r}, total = {duration!r};
   function tick() {{
     if (typeof viewer !== "undefined" && viewer.animator) {{
