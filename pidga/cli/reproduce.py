@@ -4,7 +4,6 @@ from __future__ import annotations
 
 import argparse
 import json
-import sys
 from typing import Any
 
 from pidga.cli.options import PROBLEM_DEFAULTS, effective_options, option, resolve_problem
@@ -25,9 +24,7 @@ def run(args: argparse.Namespace) -> int:
     problem = resolve_problem(argparse.Namespace(**{k: None for k in PROBLEM_DEFAULTS}))
     config = tune_config_from(args, problem)
     quiet = bool(option(args, "quiet", TUNE_DEFAULTS)) or bool(option(args, "json", TUNE_DEFAULTS))
-    progress = Progress(
-        enabled=not quiet and sys.stdout.isatty() and sys.stderr.isatty(), total=config.ga.max_generations
-    )
+    progress = Progress(enabled=not quiet, total=config.ga.max_generations)
     executor, _, chunks = make_executor(args, problem, config.ga.population, config.ga.max_generations)
     try:
         result = tune(
