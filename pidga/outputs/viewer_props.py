@@ -15,9 +15,11 @@ FLOOR_COLOR = 0x8C8C8C
 
 def add_floor(vis: Any, meshcat: Any, points: np.ndarray, size: float, shift: np.ndarray) -> None:
     """A square grid on the floor (the bases' height, or the lowest point swept, if lower) under
-    everything the robots sweep, half their size beyond it, at a round spacing."""
+    everything the robots sweep, half their size beyond it, about six squares per robot."""
     floor = min(0.0, float(points[:, 2].min()))
-    spacing = float(10 ** np.floor(np.log10(max(size / 4.0, 1e-3))))
+    raw = max(size / 6.0, 1e-3)  # about six squares across one robot, at a round 1-2-5 step
+    decade = 10 ** np.floor(np.log10(raw))
+    spacing = float(decade * min((1, 2, 5, 10), key=lambda m: abs(m * decade - raw)))
     lo = np.floor((points[:, :2].min(axis=0) - 0.5 * size) / spacing) * spacing
     hi = np.ceil((points[:, :2].max(axis=0) + 0.5 * size) / spacing) * spacing
     segments = []

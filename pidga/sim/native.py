@@ -290,8 +290,15 @@ def _build() -> Path:
     folder = cache_dir()
     target = folder / f"batch_dynamics-{key}.so"
     failed = folder / f"batch_dynamics-{key}.failed"
+    digest = target.with_suffix(".sha256")
     if target.is_file():
-        return target
+        if _intact(target, digest):
+            return target
+        # Truncated, foreign or half-copied (a SIGBUS when loaded): away with it, and build again.
+        why = "is damaged (its checksum does not match)" if digest.is_file() else "has no checksum (an older pidga)"
+        print(f"pidga: the cached native library {target} {why}; rebuilding it", file=sys.stderr)
+        for stale in (target, digest):
+            stale.unlink(missing_ok=True)
     if failed.is_file():
         reason = failed.read_text(encoding="utf-8").strip()[:300]
         raise BuildError(f"the build failed before: {reason}; delete {failed} to try again")
@@ -311,5 +318,22 @@ def _build() -> Path:
             reason = lines[0].strip() if lines else f"exit code {done.returncode}"
             failed.write_text(reason + "\n", encoding="utf-8")
             raise BuildError(f"the C++ build failed: {reason[:300]}")
+        # The checksum first, then the library (atomic): a library in the cache always has its checksum.
+        checksum = Path(tmp) / digest.name
+        checksum.write_text(f"{_sha256(out)} {out.stat().st_size}\n", encoding="utf-8")
+        os.replace(checksum, digest)
         os.replace(out, target)  # atomic: a process racing this one loads a whole file or builds its own
     return target
+
+
+def _sha256(path: Path) -> str:
+    return hashlib.sha256(path.read_bytes()).hexdigest()
+
+
+def _intact(library: Path, digest: Path) -> bool:
+    """Whether ``library`` is the file pidga built: its size and SHA-256 as written beside it."""
+    try:
+        want, size = digest.read_text(encoding="utf-8").split()
+        return library.stat().st_size == int(size) and _sha256(library) == want
+    except (OSError, ValueError):
+        return False

@@ -26,6 +26,7 @@ from typing import TYPE_CHECKING, Any
 from pidga.exceptions import ConfigError, ResumeError
 from pidga.outputs.results import atomic_write_json, jsonable, package_versions, task_dict, urdf_hash
 from pidga.tuning.checkpoint import FILENAME, check_identity, check_urdf, describe, load_checkpoint, save_checkpoint
+from pidga.tuning.folder import check_out_dir, lock_folder
 from pidga.tuning.record import tune_result_dict
 
 #: Seconds between two checkpoint files during a run (a checkpoint of a long run is a large JSON
@@ -43,32 +44,6 @@ if TYPE_CHECKING:
     from pidga.tuning.record import TuneResult
 
 Progress = Callable[["Optimizer"], object]
-
-
-def check_out_dir(path: str | Path, field: str = "--out") -> Path:
-    """``path`` as an output folder that can be written, checked before any work is done."""
-    p = Path(path)
-    if str(path) == "":
-        raise ConfigError(field, "must name a folder")
-    if p.exists() and not p.is_dir():
-        raise ConfigError(field, f"{p} exists and is not a folder")
-    parent = p
-    while not parent.exists():
-        parent = parent.parent
-    if not parent.is_dir():
-        raise ConfigError(field, f"{p}: {parent} is not a folder")
-    import os
-
-    if not os.access(parent, os.W_OK | os.X_OK):
-        raise ConfigError(field, f"{p}: {parent} is not writable")
-    try:
-        p.mkdir(parents=True, exist_ok=True)
-    except OSError as exc:
-        raise ConfigError(field, f"{p}: cannot create the folder ({exc.strerror or exc})") from None
-    # Temporary files of an earlier run killed mid-write (atomic writes rename them into place).
-    for stale in p.glob(".*.tmp"):
-        stale.unlink(missing_ok=True)
-    return p
 
 
 class Interrupts:
@@ -160,11 +135,16 @@ class Run:
 
     # --- the run's lifetime -------------------------------------------------------------------
     def __enter__(self) -> Run:
+        if self.out is not None:
+            self._lock = lock_folder(self.out)
         self.interrupts.__enter__()
         return self
 
     def __exit__(self, *exc: object) -> None:
         self.interrupts.__exit__(*exc)
+        lock, self._lock = getattr(self, "_lock", None), None
+        if lock is not None:
+            lock.unlink(missing_ok=True)
 
     def begin(self, optimizer: Optimizer, robot: Robot, config: TuneConfig, task: Task, resume: bool) -> None:
         """Record what the run computes; with ``resume``, restore ``optimizer`` from the checkpoint."""

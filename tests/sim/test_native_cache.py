@@ -1,0 +1,43 @@
+"""A damaged cached native library is rebuilt, not loaded (a truncated one killed the process
+with SIGBUS; a foreign one gave a traceback)."""
+
+from __future__ import annotations
+
+import os
+import shutil
+import subprocess
+import sys
+
+import pytest
+
+from pidga.sim import native
+
+PROBE = "from pidga.sim import native; print(native.status())"
+
+
+@pytest.mark.parametrize("damage", ["truncate", "foreign"])
+def test_a_damaged_cache_is_rebuilt(tmp_path, damage):
+    if not native.enabled():
+        pytest.skip("no native batch dynamics here: " + native.status())
+    built = native._build()
+    cache = tmp_path / "cache"
+    cache.mkdir()
+    copy = cache / built.name
+    shutil.copy(built, copy)
+    shutil.copy(built.with_suffix(".sha256"), cache / built.with_suffix(".sha256").name)
+    if damage == "truncate":
+        copy.write_bytes(copy.read_bytes()[: copy.stat().st_size // 3])
+    else:  # another valid shared library where pidga's should be
+        copy.write_bytes(open(ctypes_library(), "rb").read())
+    env = {**os.environ, "PIDGA_CACHE_DIR": str(cache), "PIDGA_NATIVE": "1"}
+    done = subprocess.run([sys.executable, "-c", PROBE], env=env, capture_output=True, text=True, timeout=300)
+    assert done.returncode == 0, done.stderr[-2000:]
+    assert "damaged (its checksum does not match); rebuilding it" in done.stderr
+    assert done.stdout.startswith("on")
+    assert native._intact(copy, copy.with_suffix(".sha256"))
+
+
+def ctypes_library() -> str:
+    import _ctypes
+
+    return _ctypes.__file__
