@@ -16,6 +16,8 @@ from pidga.outputs.results import atomic_write_json, jsonable
 from pidga.tuning.compare import compare
 from pidga.tuning.run import check_out_dir
 
+#: Most seeds per method ``compare`` runs (each a whole search).
+MAX_SEEDS = 1000
 DEFAULTS = {"optimizers": "ga,cmaes,de,random", "seeds": "5", "budget": "2000", "out": None, "json": False}
 
 
@@ -43,6 +45,8 @@ def run(args: argparse.Namespace, parser: argparse.ArgumentParser) -> int:
     if unknown or not names:
         raise ConfigError("--optimizers", f"unknown {unknown or 'empty list'} (valid: {', '.join(OPTIMIZER_NAMES)})")
     seeds = parse_int(option(args, "seeds", DEFAULTS), "--seeds", 1)
+    if seeds > MAX_SEEDS:
+        raise ConfigError("--seeds", f"{seeds} seeds per method is more than pidga compares ({MAX_SEEDS})")
     budget = parse_int(option(args, "budget", DEFAULTS), "--budget", 1)
     out = option(args, "out", DEFAULTS)
     if out is not None:

@@ -317,9 +317,7 @@ def resolve_problem(args: argparse.Namespace) -> Problem:
         ff_velocity_scale=parse_number(option(args, "ff_velocity_scale", d), "--ff-velocity-scale"),
         i_clamp=parse_number(option(args, "i_clamp", d), "--i-clamp"),
     )
-    controller.steps_per_update(dt)
-    if period is not None and period > duration:
-        raise ConfigError("--control-period", f"{period:g} s is longer than the horizon {duration:g} s")
+    controller.check_horizon(dt, duration)
     threads_text = option(args, "threads", d)
     threads = None if threads_text is None else parse_int(threads_text, "--threads", 1)
     sim = SimConfig(dt=dt, integrator=str(option(args, "integrator", d)), threads=threads)

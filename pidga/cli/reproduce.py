@@ -7,8 +7,9 @@ import json
 from typing import Any
 
 from pidga.cli.options import PROBLEM_DEFAULTS, effective_options, option, resolve_problem
+from pidga.cli.progress import Progress
 from pidga.cli.tables import format_rows
-from pidga.cli.tune import TUNE_DEFAULTS, Progress, make_executor, tune_config_from
+from pidga.cli.tune import TUNE_DEFAULTS, make_executor, tune_config_from
 from pidga.control.controller import Gains
 from pidga.outputs.results import atomic_write_text, jsonable, package_versions, task_dict, urdf_hash
 from pidga.tuning.checkpoint import describe

@@ -172,16 +172,48 @@ def _armature(value: Any, field: str) -> float | tuple[float, ...]:
     return float(values[0]) if not isinstance(value, (list, tuple)) else tuple(float(v) for v in values)
 
 
+#: Keys of a ``[[task]]`` table: a move, or a sinusoid about ``q0``.
+MOVE_KEYS = ("q0", "target", "duration", "move_time")
+SINE_KEYS = ("q0", "amplitude", "frequency", "phase", "duration")
+
+
+def _numbers(value: Any, field: str, n: int | None = None) -> np.ndarray:
+    """A number or a list of numbers from a TOML value (``n``: how many), else one clear error."""
+    values = value if isinstance(value, list) else [value]
+    if not values or not all(isinstance(v, (int, float)) and not isinstance(v, bool) for v in values):
+        raise ConfigError(field, f"must be {'a list of numbers' if n else 'a number'}, got {value!r}")
+    arr = np.asarray(values, dtype=float)
+    if not np.all(np.isfinite(arr)):
+        raise ConfigError(field, f"must be finite, got {value!r}")
+    if n is not None and arr.size != n:
+        raise ConfigError(field, f"needs {n} values, got {arr.size}")
+    return arr
+
+
 def _tasks(entries: Any, problem: Problem, path: str) -> tuple[Task, ...]:
     robot = problem.preset.robot
     tasks = []
+    if entries is not None and not isinstance(entries, list):
+        raise ConfigError(f"{path}: task", "must be [[task]] tables")
     for i, entry in enumerate(entries or []):
+        where = f"{path}: task {i + 1}"
+        if isinstance(entry, dict):
+            keys = SINE_KEYS if "amplitude" in entry else MOVE_KEYS
+            bad = [k for k in entry if k not in keys]
+            if bad:
+                raise ConfigError(f"{where} key '{bad[0]}'", f"unknown (valid: {', '.join(keys)})")
+            for key in ("duration", "move_time", "frequency", "phase"):
+                if key in entry:
+                    _numbers(entry[key], f"{where} {key}")
+            for key in ("q0", "target"):
+                if key in entry:
+                    _numbers(entry[key], f"{where} {key}", robot.n)
         if isinstance(entry, dict) and "amplitude" in entry:  # a sinusoid about q0
-            tasks.append(_sinusoid(entry, problem, f"{path}: task {i + 1}"))
+            tasks.append(_sinusoid(entry, problem, where))
             continue
         if not isinstance(entry, dict) or "target" not in entry:
             raise ConfigError(
-                f"{path}: task {i + 1}",
+                where,
                 "needs a target (and optionally q0, duration, move_time), or amplitude and frequency (a sinusoid)",
             )
         q0 = np.asarray(entry.get("q0", problem.task.q0), dtype=float)
@@ -191,7 +223,12 @@ def _tasks(entries: Any, problem: Problem, path: str) -> tuple[Task, ...]:
                 raise ConfigError(f"{path}: task {i + 1} {name}", f"needs {robot.n} values, got {values.size}")
         task = retarget(robot, problem.task, q0, target, entry.get("duration"))
         if "move_time" in entry:
-            task = Task(q0, QuinticMove(q0, target, float(entry["move_time"])), task.duration)
+            move = float(entry["move_time"])
+            if not 0 < move <= task.duration:
+                raise ConfigError(
+                    f"{where} move_time", f"{move:g} s must be > 0 and within the duration {task.duration:g} s"
+                )
+            task = Task(q0, QuinticMove(q0, target, move), task.duration)
         task.check(robot)
         tasks.append(task)
     return tuple(tasks)
@@ -211,7 +248,20 @@ def _sinusoid(entry: dict[str, Any], problem: Problem, where: str) -> Task:
 
 
 def robust_config_from(args: argparse.Namespace, problem: Problem) -> RobustConfig | None:
-    """The :class:`RobustConfig` the options ask for, or ``None`` for a plain (nominal) run."""
+    """The :class:`RobustConfig` the options ask for, or ``None`` for a plain (nominal) run.
+    A mistake in a value the ``--scenarios`` file gave names the file and its key."""
+    from_file: dict[str, str] = {}
+    try:
+        return _robust_config(args, problem, from_file)
+    except ConfigError as exc:
+        key = exc.field.lstrip("-").replace("-", "_")
+        key = "seed" if key == "scenario_seed" and "seed" in from_file else key
+        if key in from_file:
+            raise ConfigError(f"{from_file[key]}: key '{key}'", exc.problem) from None
+        raise
+
+
+def _robust_config(args: argparse.Namespace, problem: Problem, from_file: dict[str, str]) -> RobustConfig | None:
     values = {k: option(args, k, SCENARIO_DEFAULTS) for k in SCENARIO_DEFAULTS}
     tasks: tuple[Task, ...] = ()
     models: tuple[ModelVariant, ...] = ()
@@ -220,8 +270,10 @@ def robust_config_from(args: argparse.Namespace, problem: Problem) -> RobustConf
         for key, value in data.items():  # the command line wins over the file
             if key in values and getattr(args, key, None) is None and key != "scenarios":
                 values[key] = value
+                from_file[key] = str(values["scenarios"])
         if "seed" in data and getattr(args, "scenario_seed", None) is None:
             values["scenario_seed"] = data["seed"]
+            from_file["seed"] = str(values["scenarios"])
         tasks = _tasks(data.get("task"), problem, str(values["scenarios"]))
         models = _models(data.get("model"), str(values["scenarios"]))
     ranges = {k: _span(values[k], "--" + k.replace("_", "-")) for k in RANGES}

@@ -211,6 +211,10 @@ def optimizer_config_from(args: argparse.Namespace, ga: GAConfig, defaults: dict
     from pidga.optim.methods import CMAESConfig, DEConfig, RandomConfig
 
     name = str(option(args, "optimizer", defaults))
+    for flag, only in (("restarts", "cmaes"), ("sigma0", "cmaes")):
+        given = getattr(args, flag, None)  # a resumed run's stored options hold the defaults
+        if given is not None and str(given) != str(defaults.get(flag)) and name != only:
+            raise ConfigError(f"--{flag}", f"applies to --optimizer {only} only (this run uses {name})")
     if name == "ga":
         return None
     stopping = {

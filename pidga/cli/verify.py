@@ -202,7 +202,7 @@ def _deployed_keys(path: Path, args: argparse.Namespace) -> list[str]:
     source = gain_set_from_results(args.results)
     try:
         data = yaml.safe_load(path.read_text(encoding="utf-8"))
-    except yaml.YAMLError:
+    except (yaml.YAMLError, RecursionError):
         return []
     out = []
     for name, entry in (data or {}).items():

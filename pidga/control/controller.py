@@ -113,6 +113,17 @@ class PIDConfig:
         """The law is a digital controller's, evaluated once per period (ros2_control's)."""
         return self.law == "ros2-jtc"
 
+    def check_horizon(self, dt: float, duration: float) -> None:
+        """Refuse a control period or a sensor delay that reaches past the horizon [s]."""
+        period = self.steps_per_update(dt) * dt
+        if self.control_period is not None and self.control_period > duration:
+            raise ConfigError("control_period", f"{self.control_period:g} s is longer than the horizon {duration:g} s")
+        if self.sensors.delay * period >= duration:
+            raise ConfigError(
+                "delay", f"{self.sensors.delay} control periods ({self.sensors.delay * period:g} s) reach past the "
+                f"horizon {duration:g} s",
+            )  # fmt: skip
+
     def steps_per_update(self, dt: float) -> int:
         """Physics steps between two controller updates, for time step ``dt`` [s]."""
         if self.control_period is None:

@@ -53,6 +53,10 @@ def _is_numeric(value: Any) -> bool:
     return not isinstance(value, (str, bool))
 
 
+#: The finest encoder pidga models (2^40 counts per turn: far beyond any real one; 0 is exact).
+MAX_COUNTS = float(2**40)
+
+
 @dataclass(frozen=True)
 class SensorConfig:
     """How the controller measures the joints. Defaults: the ideal loop.
@@ -82,6 +86,13 @@ class SensorConfig:
     def __post_init__(self) -> None:
         for name in ("position_noise", "velocity_noise", "encoder_counts"):
             _check_per_joint(name, getattr(self, name))
+        counts = np.atleast_1d(np.asarray(self.encoder_counts, dtype=float))
+        if np.any(counts != np.round(counts)) or np.any(counts > MAX_COUNTS):
+            raise ConfigError(
+                "encoder_counts",
+                f"must be whole counts per revolution (or metre) up to {MAX_COUNTS:.0f} (2^40), or 0 for exact; "
+                f"got {self.encoder_counts!r}",
+            )
         if self.velocity not in VELOCITY_SOURCES:
             raise ConfigError("velocity", f"must be one of {', '.join(VELOCITY_SOURCES)}, got '{self.velocity}'")
         if isinstance(self.delay, bool) or not isinstance(self.delay, (int, np.integer)) or self.delay < 0:

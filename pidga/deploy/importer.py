@@ -70,6 +70,8 @@ def _ros2_gains(text: str, path: Path) -> dict[str, tuple[float, float, float]]:
         where = getattr(exc, "problem_mark", None)
         line = f" (line {where.line + 1})" if where is not None else ""
         raise ConfigError(FIELD, f"{path} is not valid YAML{line}") from None
+    except RecursionError:
+        raise ConfigError(FIELD, f"{path} is nested too deeply to be a ros2_control file") from None
     blocks = _controllers(data)
     if not blocks:
         raise ConfigError(

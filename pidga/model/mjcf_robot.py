@@ -113,9 +113,9 @@ def mjcf_defaults(root: ET.Element) -> dict[str, dict[str, dict[str, str]]]:
     (``"main"`` is the top class); every actuator tag is also filed under ``"actuator"`` (they
     share one set of defaults in MuJoCo)."""
     out: dict[str, dict[str, dict[str, str]]] = {}
-
-    def walk(node: ET.Element, inherited: dict[str, dict[str, str]]) -> None:
-        name = node.get("class", "main")
+    stack: list[tuple[ET.Element, dict[str, dict[str, str]]]] = [(top, {}) for top in root.findall("default")]
+    while stack:  # iteratively: a file nested thousands deep is read, not a RecursionError
+        node, inherited = stack.pop()
         mine = {tag: dict(attrs) for tag, attrs in inherited.items()}
         for child in node:
             if child.tag == "default":
@@ -123,13 +123,8 @@ def mjcf_defaults(root: ET.Element) -> dict[str, dict[str, dict[str, str]]]:
             mine.setdefault(child.tag, {}).update(child.attrib)
             if child.tag in ACTUATOR_TAGS:
                 mine.setdefault("actuator", {}).update(child.attrib)
-        out[name] = mine
-        for child in node:
-            if child.tag == "default":
-                walk(child, mine)
-
-    for top in root.findall("default"):
-        walk(top, {})
+        out[node.get("class", "main")] = mine
+        stack.extend((child, mine) for child in node if child.tag == "default")
     return out
 
 

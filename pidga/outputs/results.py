@@ -120,6 +120,52 @@ def read_results(path: str | os.PathLike[str], field: str = "--results") -> tupl
         data = json.loads(p.read_text(encoding="utf-8"))
     except (json.JSONDecodeError, UnicodeDecodeError) as exc:
         raise ConfigError(field, f"{p} is not valid JSON ({exc})") from None
+    except (RecursionError, ValueError) as exc:  # nested too deeply; an integer of > 4300 digits
+        raise ConfigError(field, f"{p} is not a pidga result ({type(exc).__name__}: {str(exc)[:100]})") from None
     if not isinstance(data, dict) or "best" not in data:
         raise ConfigError(field, f"{p} is not a pidga tuning result (no 'best')")
+    problem = _shape(data)
+    if problem:
+        raise ConfigError(field, f"{p}: {problem}")
     return p, data
+
+
+def _shape(data: dict[str, Any]) -> str:
+    """What is malformed in a result's fields that pidga reads (empty: nothing)."""
+
+    def numbers(x: Any, none: bool = False) -> bool:
+        return isinstance(x, list) and all(
+            (v is None and none) or (isinstance(v, (int, float)) and not isinstance(v, bool)) for v in x
+        )
+
+    for key in ("best", "controller", "limits", "task", "config"):
+        if key in data and not isinstance(data[key], dict):
+            return f"'{key}' must be a table, got {type(data[key]).__name__}"
+    if "joint_names" in data and not (
+        isinstance(data["joint_names"], list) and all(isinstance(j, str) for j in data["joint_names"])
+    ):
+        return "'joint_names' must be a list of joint names"
+    if "baselines" in data and not (
+        isinstance(data["baselines"], list) and all(isinstance(b, dict) for b in data["baselines"])
+    ):
+        return "'baselines' must be a list of tables"
+    limits = data.get("limits") or {}
+    for key in ("effort", "velocity", "armature"):
+        if key in limits and limits[key] is not None and not numbers(limits[key], none=True):
+            return f"'limits.{key}' must be a list of numbers"
+    if "joint_types" in limits and not (
+        isinstance(limits["joint_types"], list) and all(isinstance(k, str) for k in limits["joint_types"])
+    ):
+        return "'limits.joint_types' must be a list of joint types"
+    task = data.get("task") or {}
+    if (
+        "dt" in task
+        and task["dt"] is not None
+        and not (isinstance(task["dt"], (int, float)) and not isinstance(task["dt"], bool) and task["dt"] > 0)
+    ):
+        return f"'task.dt' must be a step > 0 [s], got {task['dt']!r}"
+    controller = data.get("controller") or {}
+    period = controller.get("control_period")
+    if period is not None and not (isinstance(period, (int, float)) and not isinstance(period, bool) and period > 0):
+        return f"'controller.control_period' must be a period > 0 [s], got {period!r}"
+    return ""

@@ -103,12 +103,13 @@ def load_checkpoint(directory: str | Path) -> dict[str, Any]:
         raise ResumeError(f"{path}: no checkpoint to resume (run 'pidga tune --out {directory}' first)")
     try:
         data = json.loads(path.read_text(encoding="utf-8"))
-    except (json.JSONDecodeError, UnicodeDecodeError, RecursionError) as exc:
-        raise ResumeError(f"{path}: corrupt checkpoint ({exc})") from None
+    except (json.JSONDecodeError, UnicodeDecodeError, RecursionError, ValueError) as exc:
+        # ValueError: an integer of more digits than Python converts (4300)
+        raise ResumeError(f"{path}: corrupt checkpoint ({type(exc).__name__}: {str(exc)[:120]})") from None
     if not isinstance(data, dict) or data.get("format") != FORMAT:
         raise ResumeError(f"{path}: not a pidga checkpoint")
     if data.get("version") != VERSION:
-        raise ResumeError(f"{path}: checkpoint version {data.get('version')} is not supported (expected {VERSION})")
+        raise ResumeError(f"{path}: checkpoint version {data.get('version')!r} is not supported (expected {VERSION!r})")
     for key in ("identity", "urdf_sha256", "optimizer"):
         if key not in data:
             raise ResumeError(f"{path}: checkpoint lacks '{key}'")

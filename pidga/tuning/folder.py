@@ -12,6 +12,10 @@ def check_out_dir(path: str | Path, field: str = "--out") -> Path:
     p = Path(path)
     if str(path) == "":
         raise ConfigError(field, "must name a folder")
+    resolved = p.expanduser().resolve()
+    virtual = [v for v in VIRTUAL if resolved == Path(v) or Path(v) in resolved.parents]
+    if virtual:
+        raise ConfigError(field, f"{p} is in {virtual[0]}, a virtual file system: give a folder on disk")
     if p.exists() and not p.is_dir():
         raise ConfigError(field, f"{p} exists and is not a folder")
     parent = p
@@ -30,6 +34,8 @@ def check_out_dir(path: str | Path, field: str = "--out") -> Path:
     return p
 
 
+#: Virtual file systems: nothing pidga writes belongs there.
+VIRTUAL = ("/proc", "/sys", "/dev")
 #: The file that marks a run's folder as being written (holds the writer's process id).
 LOCK = ".pidga-run.lock"
 

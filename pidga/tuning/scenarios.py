@@ -27,6 +27,8 @@ from pidga.sim.reference import QuinticMove, Sampled
 from pidga.sim.task import SETTLE_TIME, Task, move_time
 
 #: The model parameters a :class:`ScenarioSpace` can draw from ``(low, high)`` ranges.
+#: Most random moves or model variants a space may draw.
+MAX_DRAWS = 1000
 RANGES = ("payload", "mass_scale", "damping_scale", "friction_scale", "armature_scale")
 
 
@@ -141,6 +143,14 @@ class ScenarioSpace:
         for name in ("moves", "samples", "seed"):
             if int(getattr(self, name)) < 0:
                 raise ConfigError(name, f"must be >= 0, got {getattr(self, name)}")
+        for name in ("moves", "samples"):
+            if int(getattr(self, name)) > MAX_DRAWS:
+                raise ConfigError(
+                    name, f"{getattr(self, name)} is more than pidga runs ({MAX_DRAWS}): every one is simulated for "
+                    "every individual of every generation (and every model variant is a model built)",
+                )  # fmt: skip
+        if self.trajectory is not None and not str(self.trajectory).strip():
+            raise ConfigError("trajectory", "must name a CSV file")
         varied = any(getattr(self, k) is not None for k in RANGES)
         if self.samples and not varied:
             raise ConfigError("samples", "draws model variants, but no range is given (payload, mass_scale, ...)")
@@ -149,8 +159,9 @@ class ScenarioSpace:
 
     @property
     def active(self) -> bool:
-        """More than the nominal task on the nominal model."""
-        return bool(len(self.tasks) > 1 or self.moves or self.trajectory or self.samples or self.models)
+        """More than the nominal task on the nominal model (a task given explicitly counts:
+        it replaces the nominal one)."""
+        return bool(self.tasks or self.moves or self.trajectory or self.samples or self.models)
 
 
 def latin_hypercube(count: int, dims: int, rng: np.random.Generator) -> np.ndarray:
@@ -263,7 +274,7 @@ def trajectory_task(robot: Robot, path: str | Path) -> Task:
         raise ConfigError("trajectory", f"{p}: no such file")
     try:
         with p.open(newline="", encoding="utf-8") as handle:
-            rows = list(csv.reader(handle))
+            rows = [r for r in csv.reader(handle) if any(c.strip() for c in r)]  # blank lines skipped
     except (OSError, UnicodeDecodeError, csv.Error) as exc:
         raise ConfigError("trajectory", f"{p}: cannot be read ({exc})") from None
     if len(rows) < 3:
@@ -302,9 +313,7 @@ def draw(robot: Robot, nominal: Task, space: ScenarioSpace, seed: int | None = N
     """Every task of ``space`` on every model variant drawn with ``seed`` (default the
     space's); the nominal task on the nominal model comes first."""
     seed = space.seed if seed is None else seed
-    tasks = [("nominal task", t) for t in (space.tasks or (nominal,))]
-    if len(tasks) > 1:
-        tasks = [(f"task {i + 1}", t) for i, (_, t) in enumerate(tasks)]
+    tasks = [(f"task {i + 1}", t) for i, t in enumerate(space.tasks)] or [("nominal task", nominal)]
     tasks += [(f"move {i + 1}", t) for i, t in enumerate(random_moves(robot, space.moves, seed + 7919))]
     if space.trajectory:
         tasks.append((f"trajectory {Path(space.trajectory).name}", trajectory_task(robot, space.trajectory)))
