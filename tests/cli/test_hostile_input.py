@@ -104,8 +104,15 @@ def test_malformed_results_read_by_export(tmp_path, capsys, results, case):
     assert not (tmp_path / "c.yaml").exists()
 
 
-@pytest.mark.parametrize("argv", [["report", "{f}"], ["export", "--results", "{f}", "--format", "mjcf", "--out", "{o}"],
-                                  ["verify", "--results", "{f}"], ["view", "--results", "{f}", "--html", "{o}"]])  # fmt: skip
+READERS = [
+    ["report", "{f}"],
+    ["export", "--results", "{f}", "--format", "mjcf", "--out", "{o}"],
+    ["verify", "--results", "{f}"],
+    ["view", "--results", "{f}", "--html", "{o}"],
+]
+
+
+@pytest.mark.parametrize("argv", READERS, ids=[a[0] for a in READERS])
 def test_deeply_nested_json(tmp_path, capsys, argv):
     f = tmp_path / "deep.json"
     f.write_text("[" * 100_000 + "]" * 100_000)
