@@ -99,6 +99,15 @@ class Gains:
             kd=np.concatenate([g.kd for g in items]),
         )
 
+    def by_joint(self, joint_names: Sequence[str], index: int = 0) -> dict[str, dict[str, float]]:
+        """One gain set (row ``index``) by joint name: ``{joint: {"kp", "ki", "kd"}}``."""
+        if len(joint_names) != self.n:
+            raise ConfigError("joint_names", f"{len(joint_names)} names for {self.n} joints of gains")
+        return {
+            str(name): {"kp": float(self.kp[index, j]), "ki": float(self.ki[index, j]), "kd": float(self.kd[index, j])}
+            for j, name in enumerate(joint_names)
+        }
+
     def as_dict(self) -> dict[str, list[list[float]]]:
         """JSON-friendly ``{"kp": [[...]], "ki": ..., "kd": ...}``."""
         return {"kp": self.kp.tolist(), "ki": self.ki.tolist(), "kd": self.kd.tolist()}

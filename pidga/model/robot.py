@@ -61,7 +61,11 @@ def load_robot(
         joints: Joints to control. Default: every revolute, continuous and prismatic joint
             except gripper joints (names containing "finger" or "gripper").
         locked: Positions [rad or m] of joints that are not controlled. Default: the home pose.
-        home: Home position of the controlled joints [rad or m]; default from the robot.
+        home: Home position of the controlled joints [rad or m]. Default, one rule for every
+            form: the robot's own reference posture where it has one (example-robot-data's
+            SRDF posture, a ``RobotWrapper``'s ``q0``, a ``pinocchio.Model``'s
+            ``referenceConfigurations["default"]`` or its only one, an MJCF's ``home``
+            keyframe, an identified robot's stored home), else zero, moved into the limits.
         armature: Rotor inertia of the controlled joints [kg*m^2 or kg]: one value for every
             joint, one per joint, or ``{joint: value}`` (the others keep the source's). Default:
             the source's (MJCF, Pinocchio model, identified robot), else none.
@@ -91,7 +95,9 @@ def load_robot(
         locked = (found.locked or None) if locked is None else locked
     else:
         label, xml, display, geometry = from_pinocchio(source, visual_model, collision_model)
-        given_armature = model_armature(source if isinstance(source, pin.Model) else source.model)
+        pin_model = source if isinstance(source, pin.Model) else source.model
+        given_armature = model_armature(pin_model)
+        posture = reference_posture(pin_model, getattr(source, "q0", None))
         dirs = ()
     if package_dirs is not None:
         dirs = tuple(str(d) for d in package_dirs)
@@ -240,3 +246,17 @@ def _set_armature(
         if not (math.isfinite(v) and v >= 0):
             raise JointError(name, f"armature must be a finite number >= 0 [kg*m^2 or kg], got {v:g}")
         model.armature[model.joints[model.getJointId(name)].idx_v] = v
+
+
+def reference_posture(model: pin.Model, q0: Any = None) -> dict[str, float]:
+    """Joint positions of a Pinocchio model's reference posture: ``q0`` (a ``RobotWrapper``'s),
+    else its ``referenceConfigurations["default"]`` or its only one, else none."""
+    q = None if q0 is None else np.asarray(q0, dtype=float).ravel()
+    if q is None or q.size != model.nq:
+        configurations = {e.key(): np.asarray(e.data()) for e in model.referenceConfigurations}
+        q = configurations.get("default")
+        if q is None and len(configurations) == 1:
+            q = next(iter(configurations.values()))
+    if q is None or q.size != model.nq or not np.all(np.isfinite(q)):
+        return {}
+    return joint_positions(model, q)

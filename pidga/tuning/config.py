@@ -27,7 +27,8 @@ class TuneConfig:
         objective: What to minimise.
         sim: Simulation settings; recording is turned off while tuning.
         controller: PID options, shared by tuned and baseline gains.
-        lower: Lower gain bounds ``(n, 3)`` for (Kp, Ki, Kd) per joint.
+        lower: Lower gain bounds ``(n, 3)`` for (Kp, Ki, Kd) per joint; ``None`` (with ``upper``):
+            the preset's, filled in by :func:`pidga.tune`.
         upper: Upper gain bounds ``(n, 3)``. Under the ``"mjcf-position"`` law the Ki bounds
             are set to 0 (a position actuator has no integral term).
         seed: Seed of the random generator (``None``: fresh entropy).
@@ -46,8 +47,9 @@ class TuneConfig:
             every other robot).
     """
 
-    lower: np.ndarray
-    upper: np.ndarray
+    # None until tune() fills in the preset's bounds: every run sees arrays.
+    lower: np.ndarray = None  # type: ignore[assignment]
+    upper: np.ndarray = None  # type: ignore[assignment]
     ga: GAConfig = field(default_factory=GAConfig)
     optimizer: Any = None
     objective: Objective = field(default_factory=Objective)
@@ -67,6 +69,10 @@ class TuneConfig:
             raise ConfigError("requirements", f"must be a Requirements, got {type(self.requirements).__name__}")
         if self.seed_population is not None and self.optimizer is not None:
             raise ConfigError("seed_population", "only the GA takes a seed population (optimizer is not None)")
+        if (self.lower is None) != (self.upper is None):
+            raise ConfigError("bounds", "give both lower and upper, or neither (the preset's)")
+        if self.lower is None:
+            return  # the preset's bounds, filled in by tune()
         try:
             lower = np.asarray(self.lower, dtype=float)
             upper = np.asarray(self.upper, dtype=float)
@@ -82,7 +88,7 @@ class TuneConfig:
             raise ConfigError(
                 "bounds", f"joint {j} {('kp', 'ki', 'kd')[t]}: low {lower[j, t]:g} > high {upper[j, t]:g}"
             )
-        if self.controller.law == "mjcf-position":
+        if self.controller.law == "mjcf-position":  # (also applied when tune() fills the preset's)
             # A MuJoCo position actuator has no integral term: Ki is not searched, and is 0.
             lower, upper = lower.copy(), upper.copy()
             lower[:, 1] = upper[:, 1] = 0.0

@@ -64,7 +64,13 @@ class TuneResult:
 
     @property
     def gains(self) -> Gains:
+        """The tuned gains (a batch of one: ``gains.kp[0]``...; see :attr:`by_joint`)."""
         return self.best.gains
+
+    @property
+    def by_joint(self) -> dict[str, dict[str, float]]:
+        """The tuned gains by joint name: ``{joint: {"kp", "ki", "kd"}}``."""
+        return self.best.gains.by_joint(self.joint_names)
 
 
 def evaluation_dict(ev: Evaluation) -> dict[str, Any]:

@@ -167,7 +167,9 @@ def tune(
     start = time.monotonic()
     robot = preset.robot
     task = task or preset.task
-    config = config or TuneConfig(lower=preset.lower, upper=preset.upper)
+    config = config or TuneConfig()
+    if config.lower is None:  # the preset's bounds (validated as if given)
+        config = replace(config, lower=preset.lower, upper=preset.upper)
     if config.stability is None:
         config = replace(config, stability=preset.stability)
     if config.lower.shape != (robot.n, 3):

@@ -74,3 +74,29 @@ def test_anything_else_is_a_robot_error_in_one_line(thing):
 def test_simulate_with_something_that_is_not_a_robot_is_a_robot_error():
     with pytest.raises(pidga.RobotError, match="not a robot"):
         pidga.simulate(object(), pidga.Gains.from_vector([1, 0, 0]), pidga.paper_task())
+
+
+def test_one_home_pose_rule_for_every_form():
+    import example_robot_data as erd
+
+    import pidga
+
+    wrapper = erd.load("panda")
+    by_name, by_wrapper, by_model = (pidga.load_robot(s) for s in ("panda", wrapper, wrapper.model))
+    assert np.allclose(by_name.home, by_wrapper.home) and np.allclose(by_name.home, by_model.home)
+    assert by_name.home[3] == pytest.approx(-2.35619)  # the SRDF's reference posture, not zeros
+    a, b = pidga.robot_preset(by_name), pidga.robot_preset(by_wrapper)
+    ise = [pidga.simulate(p.robot, p.baseline, p.task).integrals["ise"].sum() for p in (a, b)]
+    assert ise[0] == pytest.approx(ise[1], rel=1e-9)  # was 0.01034 vs 0.01167
+
+
+def test_tune_takes_the_presets_bounds_and_gives_gains_by_joint():
+    import pidga
+
+    preset = pidga.paper_preset()
+    result = pidga.tune(preset, pidga.TuneConfig(ga=pidga.GAConfig(population=6, max_generations=2)))
+    table = result.by_joint
+    assert list(table) == list(preset.robot.joint_names)
+    assert table["joint1"]["kp"] == pytest.approx(float(result.gains.kp[0, 0]))
+    with pytest.raises(pidga.ConfigError, match="both lower and upper"):
+        pidga.TuneConfig(lower=preset.lower)
