@@ -26,13 +26,15 @@ def table(result: Comparison) -> str:
     summary = result.summary((result.budget,))
     lines = [
         f"reference cost {result.reference:.6g} ({result.reference_source}); budget {result.budget} evaluations",
-        f"{'method':<8} {'final (median)':>15} {'evals to 1% (median/worst)':>28} {'reached':>8} {'time s':>8}",
+        f"{'method':<8} {'final (median)':>15} {'evals to 1% (best/median/worst)':>32} {'reached':>8} {'time s':>8}",
     ]
     for name, row in summary.items():
-        med, worst = row["evals_to_1pct_median"], row["evals_to_1pct_worst"]
-        evals = f"{'-' if med is None else int(med)} / {'-' if worst is None else worst}"
+        best, med, worst = (row[f"evals_to_1pct_{k}"] for k in ("best", "median", "worst"))
+        # A seed that never came within 1 % within the budget is "never"; so is the median when
+        # half the seeds or more never did.
+        evals = " / ".join("never" if x is None else str(int(x)) for x in (best, med, worst))
         lines.append(
-            f"{name:<8} {row['final_cost_median']:>15.6g} {evals:>28} "
+            f"{name:<8} {row['final_cost_median']:>15.6g} {evals:>32} "
             f"{row['reached_1pct']:>3}/{row['seeds']:<4} {row['wall_median_s']:>8.2f}"
         )
     return "\n".join(lines)
@@ -72,11 +74,13 @@ def run(args: argparse.Namespace, parser: argparse.ArgumentParser) -> int:
     summary["methods"] = result.summary((budget,))
     if out is not None:
         from pidga.outputs.plots import plot_comparison, save_figure
+        from pidga.outputs.report import compare_report
 
         paths = [atomic_write_json(check_out_dir(out) / "comparison.json", summary)]
         paths.append(
             save_figure(plot_comparison(result, f"{problem.preset.robot.name}: optimizers"), f"{out}/comparison.png")
         )
+        paths.append(compare_report(out, problem.preset.robot.name, table(result), getattr(args, "command_line", "")))
     if quiet:
         print(json.dumps(jsonable(summary), indent=2))
     else:
@@ -94,7 +98,7 @@ def add_parser(sub: Any) -> None:
     c.add_argument("--optimizers", help="comma list of ga, cmaes, de, random (default all)")
     c.add_argument("--seeds", help="seeds per method, 0..N-1 (default 5)")
     c.add_argument("--budget", help="evaluations per run (default 2000)")
-    c.add_argument("--out", help="folder for comparison.json and comparison.png")
+    c.add_argument("--out", help="folder for comparison.json, comparison.png and report.html")
     c.add_argument("--json", action="store_true", default=None, help="print the summary as JSON")
     c.add_argument("--config", help="TOML file setting any of these options")
     p.set_defaults(func=lambda a: run(a, p))

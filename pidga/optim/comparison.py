@@ -86,6 +86,7 @@ class Comparison:
                 median = statistics.median(ranked)
                 row[f"evals_to_{label}_median"] = None if math.isinf(median) else median
                 row[f"evals_to_{label}_worst"] = None if math.isinf(ranked[-1]) else ranked[-1]
+                row[f"evals_to_{label}_best"] = None if math.isinf(ranked[0]) else ranked[0]
                 row[f"reached_{label}"] = sum(h is not None for h in hits)
             for b in budgets:
                 row[f"cost_at_{b}_median"] = statistics.median(t.cost_at(b) for t in self.of(name))

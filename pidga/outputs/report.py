@@ -335,3 +335,22 @@ def write_report(folder: str | Path) -> Path:
     """Write (atomically) ``report.html`` for the run in ``folder``; returns its path."""
     out, data = load(folder)
     return atomic_write_text(out / FILENAME, render(out, data))
+
+
+def compare_report(folder: str | Path, robot: str, table_text: str, command: str = "") -> Path:
+    """``report.html`` of ``pidga compare``: the table and ``comparison.png`` (inlined)."""
+    out = Path(folder)
+    figure = out / "comparison.png"
+    image = ""
+    if figure.is_file():
+        data = base64.b64encode(figure.read_bytes()).decode("ascii")
+        image = f'<img alt="best cost against evaluations, per method" src="data:image/png;base64,{data}">'
+    page = f"""<!doctype html><html><head><meta charset="utf-8"><title>pidga compare: {html.escape(robot)}</title>
+<style>body{{font-family:sans-serif;max-width:1000px;margin:2em auto}}pre{{background:#f4f4f4;padding:8px}}
+img{{max-width:100%}}</style></head><body><h1>Optimizers on {html.escape(robot)}</h1>
+<p>Every method ran the same budget of evaluations from the same seeds. "evals to 1%": evaluations until the
+best cost came within 1 % of the reference cost (best, median and worst seed; "never": not within the budget).</p>
+<pre>{html.escape(table_text)}</pre>{image}
+<p>Command: <code>{html.escape(command)}</code></p></body></html>
+"""
+    return atomic_write_text(out / FILENAME, page)

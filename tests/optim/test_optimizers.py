@@ -149,5 +149,9 @@ def test_compare_command(tmp_path, capsys):
     assert code == 0 and set(data["methods"]) == {"ga", "cmaes", "de", "random"}
     assert (out / "comparison.png").stat().st_size > 10_000 and (out / "comparison.json").is_file()
     assert data["reference"] <= min(m["final_cost_median"] for m in data["methods"].values())
+    report = (out / "report.html").read_text()  # a report, as every run writes
+    assert "data:image/png;base64" in report and "evals to 1% (best/median/worst)" in report
+    for row in data["methods"].values():  # 'reached k/n' and the evaluations agree
+        assert (row["evals_to_1pct_best"] is None) == (row["reached_1pct"] == 0)
     code = main(["compare", "--optimizers", "ga,pso"])
     assert code == 2 and "pso" in capsys.readouterr().err
