@@ -93,7 +93,7 @@ class Progress:
 
 #: Seconds between two plain progress lines when stderr is not a terminal, and before a status line.
 PLAIN_EVERY = 5.0
-PLAIN_AFTER = 1.0
+PLAIN_AFTER = 2.0
 
 
 def _clock(seconds: float) -> str:

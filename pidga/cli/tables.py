@@ -54,4 +54,5 @@ def format_rows(rows: Sequence[tuple[str, dict[str, Any]]], title: str, verdicts
             )
             state = "; ".join(states) or "ok"
             lines.append(prefix + f"total ISE {_fmt(row['ise'])}   IAE {_fmt(row['iae'])}   {state}")
+    lines.append("settle: within 2 % of each joint's move from then on; never: outside it at the end (NOT SETTLED)")
     return "\n".join(lines)

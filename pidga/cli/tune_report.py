@@ -9,22 +9,30 @@ from typing import Any
 from pidga.analysis.verdict import summary_lines
 from pidga.cli.options import Problem
 from pidga.cli.tables import format_rows
+from pidga.outputs.scenario_text import scenario_count, shortfall
 
 
 def robust_summary(robust: dict[str, Any]) -> str:
     """The scenarios' and held-out figures of a robust run, a few lines."""
 
-    def line(label: str, row: dict[str, Any]) -> str:
-        state = "feasible" if row["feasible"] else f"INFEASIBLE (violation {row['violation']:.3g})"
+    def line(label: str, row: dict[str, Any], rows: list[dict[str, Any]] | None = None) -> str:
+        why = shortfall(rows) if rows else ""
+        state = (
+            "feasible" if row["feasible"] else f"INFEASIBLE ({why or 'violation ' + format(row['violation'], '.3g')})"
+        )
         return (f"  {label:<12} nominal {row['nominal']:.4g}  mean {row['mean']:.4g}  worst {row['worst']:.4g}"
                 f"  -> {robust['aggregate']} {row.get('aggregate', row['worst']):.4g}  {state}")  # fmt: skip
 
-    lines = [f"scenarios ({len(robust['scenarios'])}), cost aggregated as {robust['aggregate']}:"]
-    lines += [line(label, row) for label, row in robust["summary"].items()]
+    lines = [f"scenarios ({scenario_count(robust['scenarios'])}), cost aggregated as {robust['aggregate']}:"]
+    per = robust.get("per_scenario") or {}
+    lines += [line(label, row, per.get(label)) for label, row in robust["summary"].items()]
     held = robust.get("holdout")
     if held:
-        lines.append(f"held-out check ({len(held['scenarios'])} fresh scenarios, seed {held['seed']}):")
-        lines += [line(label, held[label]) for label in robust["summary"]]
+        lines.append(
+            f"held-out check ({scenario_count(held['scenarios'])}, seed {held['seed']}, unseen by the search):"
+        )
+        held_per = held.get("per_scenario") or {}
+        lines += [line(label, held[label], held_per.get(label)) for label in robust["summary"]]
     return "\n".join(lines)
 
 

@@ -104,9 +104,13 @@ def verdict(tuned: dict[str, Any], base: dict[str, Any], label: str) -> tuple[st
         pairs = [f"{j} ({_fmt(value(a, j, 'overshoot'), 3)} % vs {_fmt(value(b, j, 'overshoot'), 3)} %)" for j in worse]
         parts.append("more overshoot on " + ", ".join(pairs))
     later = [j for j in joints if value(a, j, "settling_time") > value(b, j, "settling_time")]
+
+    def settle(row: dict[str, Any], j: str) -> str:
+        t = value(row, j, "settling_time")
+        return "never" if math.isinf(t) else f"{_fmt(t, 3)} s"
+
     if later:
-        pairs = [f"{j} ({_fmt(value(a, j, 'settling_time'), 3)} s vs {_fmt(value(b, j, 'settling_time'), 3)} s)"
-                 for j in later]  # fmt: skip
+        pairs = [f"{j} ({settle(a, j)} vs {settle(b, j)})" for j in later]
         parts.append("settles later on " + ", ".join(pairs))
     if not worse and not later:
         parts.append("no joint overshoots more or settles later")
@@ -152,16 +156,20 @@ def _stability(stability: dict[str, Any]) -> str:
 
 
 def _gains_table(entries: list[dict[str, Any]], joints: list[str]) -> str:
-    head = "".join(f"<th>{html.escape(j)} Kp</th><th>Ki</th><th>Kd</th>" for j in joints)
+    """A row per joint, Kp, Ki and Kd of each gain set beside each other (it fits the page for
+    any number of joints), the costs in the last row."""
+    top = "".join(f"<th colspan='3'>{html.escape(e['label'])}</th>" for e in entries)
+    sub = "<th>Kp</th><th>Ki</th><th>Kd</th>" * len(entries)
     rows = []
-    for e in entries:
-        g = e["gains"]
+    for j, name in enumerate(joints):
         cells = "".join(
-            f"<td>{_fmt(g['kp'][j])}</td><td>{_fmt(g['ki'][j])}</td><td>{_fmt(g['kd'][j])}</td>"
-            for j in range(len(joints))
+            f"<td>{_fmt(e['gains']['kp'][j])}</td><td>{_fmt(e['gains']['ki'][j])}</td><td>{_fmt(e['gains']['kd'][j])}</td>"
+            for e in entries
         )
-        rows.append(f"<tr><td class='l'>{html.escape(e['label'])}</td>{cells}<td>{_fmt(e.get('fitness'))}</td></tr>")
-    return f"<table><tr><th class='l'>gains</th>{head}<th>cost</th></tr>{''.join(rows)}</table>"
+        rows.append(f"<tr><td class='l'>{html.escape(name)}</td>{cells}</tr>")
+    costs = "".join(f"<td colspan='3'>{_fmt(e.get('fitness'))}</td>" for e in entries)
+    rows.append(f"<tr><td class='l'>cost</td>{costs}</tr>")
+    return f"<table><tr><th class='l'>joint</th>{top}</tr><tr><th></th>{sub}</tr>{''.join(rows)}</table>"
 
 
 _COLUMNS = (
@@ -252,27 +260,40 @@ def _robust(robust: dict[str, Any]) -> str:
     """Scenarios: every gain set's nominal, mean, worst and feasibility, on the tuning scenarios
     and the held-out ones, and the tuned gains' constraint margins per scenario."""
 
-    def summary(rows: dict[str, Any], labels: list[str]) -> str:
-        head = "<tr><th class='l'>gains</th><th>nominal</th><th>mean</th><th>worst</th><th>feasible</th></tr>"
+    from pidga.outputs.scenario_text import WORDS, scenario_count, shortfall
+
+    def summary(rows: dict[str, Any], labels: list[str], per: dict[str, Any]) -> str:
+        head = "<tr><th class='l'>gains</th><th>nominal cost</th><th>mean</th><th>worst</th><th>constraints</th></tr>"
         body = "".join(
             f"<tr><td class='l'>{html.escape(k)}</td><td>{_fmt(rows[k]['nominal'])}</td>"
             f"<td>{_fmt(rows[k]['mean'])}</td>"
-            f"<td>{_fmt(rows[k]['worst'])}</td><td{'' if rows[k]['feasible'] else ' class=bad'}>"
-            f"{_fmt(rows[k]['feasible'])}</td></tr>"
+            f"<td>{_fmt(rows[k]['worst'])}</td><td class='l{'' if rows[k]['feasible'] else ' bad'}'>"
+            + ("met on every scenario" if rows[k]["feasible"] else html.escape(shortfall(per.get(k) or []) or "missed"))
+            + "</td></tr>"
             for k in labels
         )
         return f"<table>{head}{body}</table>"
 
     labels = list(robust["summary"])
-    parts = [f"<h2>Scenarios ({len(robust['scenarios'])}, cost aggregated as {html.escape(robust['aggregate'])})</h2>"]
-    parts.append(summary(robust["summary"], labels))
+    parts = [f"<h2>Scenarios ({scenario_count(robust['scenarios'])}; cost aggregated as "
+             f"{html.escape(robust['aggregate'])})</h2>"]  # fmt: skip
+    parts.append(
+        "<p>The <b>tuning scenarios</b> are the tasks the search tuned on, each on every model variant it "
+        "considered (the nominal model first); a gain set <b>meets the constraints</b> when every constraint "
+        "holds on every scenario. The <b>held-out check</b> draws fresh model variants (another seed) that the "
+        "search never saw, and judges the same gain sets there.</p>"
+    )
+    parts.append(summary(robust["summary"], labels, robust.get("per_scenario") or {}))
     held = robust.get("holdout")
     if held:
-        parts.append(f"<p>Held-out check: {len(held['scenarios'])} fresh scenarios (seed {held['seed']}).</p>")
-        parts.append(summary(held, labels))
+        parts.append(f"<p>Held-out check: {scenario_count(held['scenarios'])} (seed {held['seed']}).</p>")
+        parts.append(summary(held, labels, held.get("per_scenario") or {}))
     tuned = robust["per_scenario"][labels[0]]
     names = list(tuned[0]["constraints"]) if tuned else []
-    head = "".join(f"<th>{html.escape(n)} margin</th>" for n in names)
+    head = "".join(
+        f"<th>{html.escape(WORDS.get(n, (n, ''))[0])} margin [{html.escape(WORDS.get(n, ('', ''))[1])}]</th>"
+        for n in names
+    )
     body = "".join(
         f"<tr><td class='l'>{html.escape(r['scenario'])}</td><td>{_fmt(r['cost'])}</td>"
         + "".join(

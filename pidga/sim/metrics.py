@@ -25,15 +25,12 @@ RISE_LOW, RISE_HIGH = 0.1, 0.9
 #: Steps smaller than this [rad or m] are treated as no step: overshoot 0, times 0.
 MIN_STEP = 1e-9
 
-#: A joint is not settled when its final error exceeds this fraction of its move ...
-SETTLE_FRACTION = 0.05
-#: ... or this absolute error [rad or m], whichever is larger.
-SETTLE_ABSOLUTE = 1e-3
-
 
 def unsettled(final_error: float, step: float) -> bool:
-    """The joint ends further from its target than :data:`SETTLE_FRACTION` of its move."""
-    return abs(final_error) > max(SETTLE_FRACTION * abs(step), SETTLE_ABSOLUTE)
+    """The joint ends outside its settling band: :data:`SETTLING_BAND` of its move (of 1 rad or
+    m without a move), the one criterion of "settle: never" and of NOT SETTLED."""
+    width = SETTLING_BAND * abs(step) if abs(step) > MIN_STEP else SETTLING_BAND
+    return abs(final_error) > width
 
 
 @njit(cache=True, nogil=True, error_model="numpy", inline="always")

@@ -164,11 +164,10 @@ def scenario_table(
         cost = objective(result)
         margin = margins(config.constraints, model, metrics) if config.constraints.active else {}
         v = violation(config.constraints, model, margin) if margin else np.zeros(len(labelled))
+        limits = config.constraints.limits(model) if margin else {}
         costs[:, s_index], violations[:, s_index] = cost, v
         for i, (label, _) in enumerate(labelled):
-            checks = {
-                name: {"met": bool(np.all(m[i] >= 0)), "margin": float(np.min(m[i]))} for name, m in margin.items()
-            }
+            checks = {name: _check(m[i], limits[name], model.joint_names) for name, m in margin.items()}
             entry = {"scenario": scenario.name, "cost": float(cost[i]), "ise": float(result.ise[i])}
             entry.update(diverged=bool(result.diverged[i]), feasible=bool(v[i] == 0), constraints=checks)
             rows[label].append(entry)
@@ -186,6 +185,15 @@ def scenario_table(
     return {"scenarios": [s.name for s in scenarios], "per_scenario": rows, "summary": summary}
 
 
+def _check(margin: np.ndarray, limit: np.ndarray, joints: tuple[str, ...]) -> dict[str, Any]:
+    """One constraint on one gain set and scenario: met, the worst joint's margin, value and limit."""
+    j = int(np.argmin(margin))
+    lim = float(limit[j])
+    value = lim - float(margin[j]) if np.isfinite(lim) and np.isfinite(margin[j]) else None
+    return {"met": bool(np.all(margin >= 0)), "margin": float(margin[j]), "joint": joints[j],
+            "value": value, "limit": lim if np.isfinite(lim) else None}  # fmt: skip
+
+
 def holdout(
     robot: Robot, nominal: Task, config: RobustConfig, controller: PIDConfig, sim: SimConfig, objective: Any,
     labelled: list[tuple[str, Gains]],
@@ -199,7 +207,12 @@ def holdout(
     fresh = replace(space, samples=config.holdout if ranged else 0, seed=space.seed + HOLDOUT_SEED)
     scenarios = draw(robot, nominal, fresh)
     table = scenario_table(robot, scenarios, config, controller, sim, objective, labelled)
-    return {"seed": fresh.seed, "scenarios": table["scenarios"], **table["summary"]}
+    return {
+        "seed": fresh.seed,
+        "scenarios": table["scenarios"],
+        "per_scenario": table["per_scenario"],
+        **table["summary"],
+    }
 
 
 def run_report(

@@ -20,6 +20,7 @@ def results(tmp_path_factory):
 
 def _one_line(capsys, code: int, *needles: str) -> None:
     err = capsys.readouterr().err.strip().splitlines()
+    err = [line for line in err if not line.endswith(" ...")]  # a status line, printed after 2 s of work
     assert code == 2 and len(err) == 1 and err[0].startswith("pidga: error: "), err
     for needle in needles:
         assert needle in err[0], err[0]

@@ -42,7 +42,7 @@ def test_a_piped_tune_prints_progress_lines_within_5_s(tmp_path):
         proc.kill()
     reader.join(timeout=5)
     lines = [text for _, text in seen]
-    # The first line within 5 s: a status ("loading ur5 ...", once loading takes 1 s) or a generation.
+    # The first line within 5 s: a status ("loading ur5 ...", once loading takes 2 s) or a generation.
     assert (
         seen and seen[0][0] < 5.0 and seen[0][1].startswith(("pidga: loading ur5", "pidga: ur5", "pidga: generation"))
     )
