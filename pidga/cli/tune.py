@@ -184,7 +184,7 @@ def _run(args: argparse.Namespace, parser: argparse.ArgumentParser, made: list[P
         if client is not None:
             client.close()  # type: ignore[attr-defined]
     written = list(result.written)
-    if formats and not result.interrupted:
+    if formats and not result.interrupted and not tuning.interrupts.requested:
         written += _write_exports(formats, result, problem, Path(str(out)))
     if option(args, "json", TUNE_DEFAULTS):
         print(json.dumps(tuning.payload(result, config, problem.task), indent=2))
@@ -192,7 +192,7 @@ def _run(args: argparse.Namespace, parser: argparse.ArgumentParser, made: list[P
         print_tune_report(result, problem, written)
     for note in result.warnings:
         print(f"pidga: warning: {note}", file=sys.stderr)
-    if (getattr(args, "view", None) or html) and not result.interrupted:
+    if (getattr(args, "view", None) or html) and not result.interrupted and not tuning.interrupts.requested:
         from pidga.cli.view import show
 
         labelled = [("tuned", result.best.gains)] + [(b.label, b.gains) for b in result.baselines]
@@ -204,6 +204,10 @@ def _run(args: argparse.Namespace, parser: argparse.ArgumentParser, made: list[P
             f"continue with: pidga tune --resume {where}",
             file=sys.stderr,
         )
+        return tuning.interrupts.exit_code
+    if tuning.interrupts.requested:  # the signal came after the search, while the files were written
+        where = tuning.out or tuning.interrupt_out
+        print(f"pidga: interrupted after the search had finished; every output in {where} is complete", file=sys.stderr)
         return tuning.interrupts.exit_code
     if option(args, "widen_bounds", TUNE_DEFAULTS) and not result.interrupted:
         wider = widened_bounds(args, problem, config, result.best.gains.to_vector()[0])

@@ -110,7 +110,11 @@ def add_view_options(p: argparse.ArgumentParser, standalone: bool) -> None:
         "--geometry", choices=("auto", "visual", "collision"), help="which URDF geometry to draw (default auto)"
     )
     v.add_argument("--port", help="web port of the Meshcat server (default: first free from 7000)")
-    v.add_argument("--host", help="interface the viewer listens on (default 127.0.0.1; 0.0.0.0 for the network)")
+    v.add_argument(
+        "--host",
+        help="interface the viewer's web page listens on (default 127.0.0.1; 0.0.0.0 shares it; "
+        "its command port stays on 127.0.0.1)",
+    )
 
 
 def run(args: argparse.Namespace) -> int:

@@ -27,7 +27,7 @@ from pidga.model.mjcf_robot import mjcf_defaults
 from pidga.model.robot import Robot
 
 #: What to install when MuJoCo is missing.
-INSTALL_HINT = "pip install 'pidga[verify]' (or pip install mujoco)"
+INSTALL_HINT = 'pip install mujoco (in a clone of pidga: pip install -e ".[verify]")'
 
 
 def import_mujoco() -> Any:
@@ -36,6 +36,15 @@ def import_mujoco() -> Any:
         import mujoco
     except ImportError:
         raise PidgaError(f"MuJoCo is not installed: {INSTALL_HINT}") from None
+    # A half-uninstalled or foreign package imports but lacks what pidga calls.
+    missing = [
+        name for name in ("MjSpec", "MjData", "mj_step", "mj_forward", "mjtIntegrator") if not hasattr(mujoco, name)
+    ]
+    if missing:
+        where = getattr(mujoco, "__file__", None) or "an empty package"
+        raise PidgaError(
+            f"the mujoco package at {where} is incomplete (no {', '.join(missing)}): reinstall it, {INSTALL_HINT}"
+        )
     return mujoco
 
 

@@ -123,6 +123,11 @@ def _serve(argv: list[str] | None = None) -> int:
         """meshcat's bridge, with its web server bound to ``host`` only: meshcat itself calls
         ``listen(port)`` without an address, which listens on every interface."""
 
+        def setup_zmq(self, url: str) -> object:
+            # The command port takes scene commands from anyone who reaches it: it stays on
+            # loopback whatever --host shares (the web page).
+            return super().setup_zmq(url.replace(f"://{self.host}:", "://127.0.0.1:"))
+
         def make_app(self) -> object:
             app = super().make_app()
             listen = app.listen

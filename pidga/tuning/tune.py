@@ -14,6 +14,7 @@ from collections.abc import Callable
 from concurrent.futures import Executor
 from dataclasses import replace
 from pathlib import Path
+from typing import Any
 
 import numpy as np
 
@@ -197,6 +198,15 @@ def tune(
                 raise KeyboardInterrupt from None
         except WorkerError as exc:
             raise WorkerError(f"{exc}; {run.fault(opt)}") from None
+        # Still inside the run: a signal while the results are evaluated and written is held
+        # until every file is whole (then the caller sees run.interrupts.requested).
+        return _conclude(preset, config, task, baselines, run, opt, cost, start)
+
+
+def _conclude(preset: Preset, config: TuneConfig, task: Task, baselines: dict[str, Gains] | None, run: Run,
+              opt: Optimizer, cost: Any, start: float) -> TuneResult:  # fmt: skip
+    """The search's outcome: the best and the baselines evaluated, judged and written."""
+    robot = preset.robot
     interrupted = run.interrupts.requested
     history = opt.result
     finishing = time.monotonic()

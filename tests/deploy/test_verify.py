@@ -278,3 +278,17 @@ def test_verify_runs_a_deployed_mjcf_files_own_actuators(tmp_path, arm, capsys):
     deployed.write_text(text.replace('forcerange="-1000.0 1000.0"', 'forcerange="-20.0 20.0"'))
     assert main(check) == 1
     assert "FAIL: ISE differs by" in capsys.readouterr().out
+
+
+def test_a_half_uninstalled_mujoco_gives_the_install_hint(tmp_path):
+    import subprocess
+    import sys
+
+    fake = tmp_path / "mujoco"
+    fake.mkdir()
+    (fake / "__init__.py").write_text("")  # what is left after a broken uninstall
+    code = "from pidga.deploy.mjcf import import_mujoco\nimport_mujoco()"
+    done = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, env={**__import__('os').environ,
+                          "PYTHONPATH": str(tmp_path)}, timeout=120)  # fmt: skip
+    assert done.returncode != 0 and "is incomplete (no MjSpec" in done.stderr and "pip install mujoco" in done.stderr
+    assert "AttributeError" not in done.stderr

@@ -159,3 +159,11 @@ def test_cli_html_export(tmp_path, capsys):
     assert main(["view", "--html", str(out), "--time-scale", "2"]) == 0
     assert out.stat().st_size > 100_000 and "wrote" in capsys.readouterr().out
     assert main(["view", "--results", str(tmp_path / "nope"), "--html", str(out)]) == 2
+
+
+def test_the_command_port_stays_on_loopback_when_the_page_is_shared():
+    from pidga.outputs.meshcat_server import MeshcatServer
+
+    with MeshcatServer(host="0.0.0.0") as server:
+        assert server.zmq_url.startswith("tcp://127.0.0.1:")  # scene commands: this machine only
+        assert server.web_url.startswith("http://0.0.0.0:")  # the page itself is shared

@@ -45,3 +45,23 @@ def test_a_stale_lock_is_taken_over(tmp_path, capsys):
     assert main(["tune", "--generations", "2", "--out", str(out)]) == 0
     assert not (out / LOCK).exists() and not (out / ".results.json.abc.tmp").exists()
     assert os.path.exists(out / "results.json")
+
+
+def test_sigterm_while_the_outputs_are_written_leaves_them_whole(tmp_path):
+    import signal
+
+    out = tmp_path / "run"
+    proc = subprocess.Popen(
+        [sys.executable, "-m", "pidga.cli", "tune", "--generations", "3", "--out", str(out)],
+        stdout=subprocess.DEVNULL,
+        stderr=subprocess.PIPE,
+        text=True,
+    )
+    deadline = time.monotonic() + 120
+    while not (out / "results.json").exists() and time.monotonic() < deadline and proc.poll() is None:
+        time.sleep(0.01)
+    proc.send_signal(signal.SIGTERM)  # results.json is there: the figures and the report are being written
+    _, err = proc.communicate(timeout=120)
+    assert proc.returncode == 143, err  # killed outright it was -15, the report missing
+    assert (out / "report.html").is_file() and (out / "results.json").is_file()
+    assert "every output in" in err or "interrupted after generation" in err
