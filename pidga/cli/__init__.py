@@ -82,14 +82,53 @@ class _Version(argparse.Action):
         parser.exit()
 
 
-def build_parser() -> argparse.ArgumentParser:
-    """The ``pidga`` argument parser with every command."""
+#: Option groups ``--help`` leaves to ``--help-all`` (the common ones come first, alone).
+ADVANCED = (
+    "controller",
+    "sensors and actuator",
+    "genetic algorithm operators",
+    "other search methods",
+    "distributed evaluation",
+    "objective and bounds",
+    "stability",
+    "scenarios and constraints",
+    "export",
+)
+
+
+def _short_help(sub: argparse.ArgumentParser) -> None:
+    """Hide the advanced groups of ``sub`` from ``--help``, saying how many and where they are."""
+    hidden = 0
+    command = sub.prog.split()[-1]
+    own = {"analyze": ("stability",), "export": ("export",)}.get(command, ())  # what the command is about
+    for group in sub._action_groups:
+        if group.title and group.title.startswith(ADVANCED) and not group.title.startswith(own):
+            for action in group._group_actions:
+                action.help = argparse.SUPPRESS
+                hidden += 1
+    if hidden:
+        groups = ", ".join(g for g in ADVANCED if _has(sub, g) and not g.startswith(own))
+        more = f"{hidden} more options ({groups}): pidga {command} --help-all"
+        sub.epilog = ((sub.epilog + "\n") if sub.epilog else "") + more
+
+
+def _has(sub: argparse.ArgumentParser, title: str) -> bool:
+    return any(g.title and g.title.startswith(title) and g._group_actions for g in sub._action_groups)
+
+
+def build_parser(full_help: bool = False) -> argparse.ArgumentParser:
+    """The ``pidga`` argument parser with every command (``full_help``: every option in
+    ``--help``, as ``--help-all`` asks)."""
     parser = _Parser(prog="pidga", description="Tune robot joint PID gains with a genetic algorithm.")
     parser.add_argument("--version", action=_Version, nargs=0, help="show the version and the native dynamics' status")
     parser.add_argument("--debug", action="store_true", help="show tracebacks instead of one-line errors")
     sub = parser.add_subparsers(dest="command", metavar="COMMAND", parser_class=_Parser)
     for command in (simulate, tune, view, reproduce, compare, export, verify, analyze, report, identify, excite):
         command.add_parser(sub)
+    for command_parser in sub.choices.values():
+        command_parser.add_argument("--help-all", action="help", help="show every option, the advanced groups too")
+        if not full_help:
+            _short_help(command_parser)
     return parser
 
 
@@ -107,7 +146,8 @@ def main(argv: Sequence[str] | None = None) -> int:
         return 128 + early
 
     warnings.simplefilter("ignore", PidgaWarning)  # printed as one 'pidga: warning:' line each
-    parser = build_parser()
+    words = list(sys.argv[1:] if argv is None else argv)
+    parser = build_parser(full_help="--help-all" in words)
     try:
         args = parser.parse_args(argv)
     except SystemExit as exc:  # --help, --version, or a usage mistake (already one line on stderr)

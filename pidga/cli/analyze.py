@@ -67,5 +67,5 @@ def add_parser(sub: Any) -> None:
     p = sub.add_parser("analyze", help="stability and margins of gains, the loop linearized as it is simulated")
     add_gain_source_options(p.add_argument_group("gains"))
     add_margin_options(p)
-    add_problem_options(p)
+    add_problem_options(p, threads=False)
     p.set_defaults(func=run)

@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import argparse
+import copy
 import json
 import sys
 from dataclasses import replace
@@ -59,7 +60,9 @@ def run(args: argparse.Namespace, parser: argparse.ArgumentParser) -> int:
     config = tune_config_from(args, problem)
     methods: dict[str, Any] = {}
     for name in names:
-        methods[name] = optimizer_config_from(argparse.Namespace(**{**vars(args), "optimizer": name}), config.ga)
+        method_args = copy.copy(args)  # the same options, this method's name
+        method_args.optimizer = name
+        methods[name] = optimizer_config_from(method_args, config.ga)
     quiet = bool(option(args, "json", DEFAULTS))
     result = compare(
         problem.preset.robot,
@@ -93,7 +96,7 @@ def run(args: argparse.Namespace, parser: argparse.ArgumentParser) -> int:
 def add_parser(sub: Any) -> None:
     p = sub.add_parser("compare", help="run several optimizers with the same budget and seeds and compare them")
     add_problem_options(p)
-    add_ga_options(p)
+    add_ga_options(p, tune=False)
     c = p.add_argument_group("comparison")
     c.add_argument("--optimizers", help="comma list of ga, cmaes, de, random (default all)")
     c.add_argument("--seeds", help="seeds per method, 0..N-1 (default 5)")

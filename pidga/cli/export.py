@@ -139,7 +139,7 @@ def add_parser(sub: Any) -> None:
         "--force", action="store_true", help="write even if the format runs another law than the gains', or over --out"
     )
     e.add_argument("--out", help="file to write (or a folder: the format's file name); default: standard output")
-    add_problem_options(p)
+    add_problem_options(p, task=False, sensors=False, threads=False)
     for action in p._actions:
         if action.dest == "distro":
             action.help = "ROS 2 distribution of the keys written (default: the one the gains were tuned for)"

@@ -173,9 +173,12 @@ PROBLEM_DEFAULTS: dict[str, Any] = {
 }
 
 
-def add_problem_options(p: argparse.ArgumentParser) -> None:
-    """Options shared by every command that simulates: robot, joints, task, numerics."""
-    g = p.add_argument_group("robot and task (default: the paper's arm and task)")
+def add_problem_options(
+    p: argparse.ArgumentParser, task: bool = True, sensors: bool = True, threads: bool = True
+) -> None:
+    """The robot, task, numerics, controller and sensor options; a command that does not use a
+    group leaves it out (``export`` runs no task, ``verify``'s MuJoCo loop has ideal sensors)."""
+    g = p.add_argument_group("robot and task (default: the paper's arm and task)" if task else "robot")
     g.add_argument(
         "--robot",
         help="URDF file, URDF XML text, an example-robot-data name (ur5, panda, z1, ...), or 'paper' (default)",
@@ -184,15 +187,17 @@ def add_problem_options(p: argparse.ArgumentParser) -> None:
     g.add_argument(
         "--armature", help="rotor inertia [kg*m^2] at each joint: one value or one per joint (default: none)"
     )
-    g.add_argument("--q0", help="initial joint positions [rad or m], e.g. 'pi,pi/2'")
-    g.add_argument("--target", help="held target positions [rad or m], e.g. 'pi/2,pi'")
-    g.add_argument("--duration", help="horizon [s] (paper: 5; other robots: 3)")
+    if task:
+        g.add_argument("--q0", help="initial joint positions [rad or m], e.g. 'pi,pi/2'")
+        g.add_argument("--target", help="held target positions [rad or m], e.g. 'pi/2,pi'")
+        g.add_argument("--duration", help="horizon [s] (paper: 5; other robots: 3)")
     g.add_argument("--dt", help="physics time step [s] (default 0.001)")
     g.add_argument("--integrator", choices=INTEGRATORS, help="time stepping (default euler: semi-implicit)")
-    g.add_argument(
-        "--threads",
-        help="threads for the per-step batched ABA (default 1 unless a step is long, see the README's Speed section)",
-    )
+    if threads:
+        g.add_argument(
+            "--threads",
+            help="threads for the per-step batched ABA (default 1 unless a step is long: the README's Speed section)",
+        )
     c = p.add_argument_group("controller")
     c.add_argument(
         "--no-saturation", action="store_true", default=None, help="do not clip torques at the URDF effort limits"
@@ -221,6 +226,8 @@ def add_problem_options(p: argparse.ArgumentParser) -> None:
     )
     c.add_argument("--ff-velocity-scale", help="ros2-jtc velocity feed-forward k_ff [N*m*s/rad] (default 0)")
     c.add_argument("--i-clamp", help="ros2-jtc integral clamp, as a fraction of the effort limit (default 1)")
+    if not sensors:
+        return
     h = p.add_argument_group("sensors and actuator (default: the ideal loop); per joint as comma lists")
     h.add_argument("--position-noise", help="std of Gaussian noise on the measured position [rad or m]")
     h.add_argument("--velocity-noise", help="std of Gaussian noise on the measured velocity [rad/s or m/s]")
@@ -256,14 +263,15 @@ def resolve_problem(args: argparse.Namespace) -> Problem:
     for note in robot.warnings:
         print(f"pidga: warning: {note}", file=sys.stderr)
     base = preset.task
-    q0 = np.array(parse_list(args.q0, "--q0")) if args.q0 is not None else base.q0
-    target = np.array(parse_list(args.target, "--target")) if args.target is not None else base.reference.target  # type: ignore[attr-defined]
+    q0_text, target_text = getattr(args, "q0", None), getattr(args, "target", None)
+    q0 = np.array(parse_list(q0_text, "--q0")) if q0_text is not None else base.q0
+    target = np.array(parse_list(target_text, "--target")) if target_text is not None else base.reference.target  # type: ignore[attr-defined]
     for field, values in (("--q0", q0), ("--target", target)):
         if len(values) != robot.n:
             raise ConfigError(
                 field, f"needs {robot.n} values for joints {', '.join(robot.joint_names)}, got {len(values)}"
             )
-    duration = parse_number(args.duration, "--duration") if args.duration is not None else None
+    duration = None if getattr(args, "duration", None) is None else parse_number(args.duration, "--duration")
     if duration is not None and duration <= 0:
         raise ConfigError("--duration", f"must be > 0 [s], got {duration}")
     task = retarget(robot, base, q0, target, duration)

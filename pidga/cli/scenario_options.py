@@ -48,7 +48,9 @@ SCENARIO_DEFAULTS: dict[str, Any] = {
 }
 
 
-def add_scenario_options(p: argparse.ArgumentParser) -> None:
+def add_scenario_options(p: argparse.ArgumentParser, tune: bool = True) -> None:
+    """The scenario and constraint options; ``tune`` adds the ones only a search uses
+    (``--holdout``, ``--compare-nominal``)."""
     g = p.add_argument_group("scenarios and constraints (robust tuning; default: the one task, nominal model)")
     g.add_argument("--scenarios", help="TOML file describing the scenarios (keys as these options, plus [[task]])")
     g.add_argument("--payload", help="payload mass range LOW:HIGH [kg] on the last link (or --payload-frame)")
@@ -75,6 +77,8 @@ def add_scenario_options(p: argparse.ArgumentParser) -> None:
     g.add_argument("--max-velocity", help="constraint: peak |v| [rad/s], or auto (the URDF velocity limits)")
     g.add_argument("--max-settling", help="constraint: 2 %% settling time of every joint [s]")
     g.add_argument("--max-ss-error", help="constraint: final |error| of every joint [rad]")
+    if not tune:
+        return
     g.add_argument("--holdout", help="model variants of the held-out check after tuning (default 0: none)")
     g.add_argument(
         "--compare-nominal",

@@ -96,11 +96,22 @@ CROSSOVERS = ("blend", "sbx")
 MUTATIONS = ("polynomial", "gaussian")
 
 
-def add_ga_options(p: argparse.ArgumentParser) -> None:
-    g = p.add_argument_group("genetic algorithm (defaults: the paper's)")
-    g.add_argument("--seed", help="random seed; the same seed gives the same result (default 0)")
-    g.add_argument("--population", help="individuals per generation (default 20)")
-    g.add_argument("--generations", help="maximum generations (default 1000)")
+def add_ga_options(p: argparse.ArgumentParser, tune: bool = True) -> None:
+    """The search options; ``tune`` adds the ones of a single tuning run (baselines, warm start,
+    widening the bounds), which ``compare`` does not use."""
+    s = p.add_argument_group("search and stopping")
+    s.add_argument("--seed", help="random seed; the same seed gives the same result (default 0)")
+    s.add_argument("--population", help="individuals per generation (default 20)")
+    s.add_argument("--generations", help="maximum generations (default 1000)")
+    s.add_argument(
+        "--stall-generations", help="stop as converged after this many generations without progress (default 100)"
+    )
+    s.add_argument("--tolerance", help="relative improvement that counts as progress (default 1e-6)")
+    s.add_argument("--target-cost", help="stop when the best cost reaches this")
+    s.add_argument("--max-time", help="wall-time limit [s]")
+    s.add_argument("--max-evaluations", help="stop after this many cost evaluations")
+    s.add_argument("--optimizer", choices=OPTIMIZER_NAMES, help="ga (default), cmaes, de or random")
+    g = p.add_argument_group("genetic algorithm operators (defaults: the paper's)")
     g.add_argument("--crossover-prob", help="probability a pair is crossed (default 0.6)")
     g.add_argument("--mutation-prob", help="probability a child is mutated (default 0.4)")
     g.add_argument("--elitism", help="best individuals kept unchanged (default 2)")
@@ -112,15 +123,7 @@ def add_ga_options(p: argparse.ArgumentParser) -> None:
     g.add_argument("--mutation", choices=MUTATIONS, help="mutation (default polynomial)")
     g.add_argument("--mutation-eta", help="polynomial mutation index (default 20)")
     g.add_argument("--mutation-scale", help="Gaussian mutation sigma as a fraction of the range (default 0.1)")
-    g.add_argument(
-        "--stall-generations", help="stop as converged after this many generations without progress (default 100)"
-    )
-    g.add_argument("--tolerance", help="relative improvement that counts as progress (default 1e-6)")
-    g.add_argument("--target-cost", help="stop when the best cost reaches this")
-    g.add_argument("--max-time", help="wall-time limit [s]")
-    g.add_argument("--max-evaluations", help="stop after this many cost evaluations")
-    m = p.add_argument_group("search method (default: the paper's GA)")
-    m.add_argument("--optimizer", choices=OPTIMIZER_NAMES, help="ga (default), cmaes, de or random")
+    m = p.add_argument_group("other search methods (--optimizer)")
     m.add_argument("--restarts", help="CMA-ES: IPOP restarts, each doubling the population (default 0)")
     m.add_argument("--sigma0", help="CMA-ES: initial step as a fraction of each gain range (default 0.3)")
     m.add_argument("--de-strategy", choices=("rand1bin", "current-to-best1bin"), help="DE: mutation (default rand1bin)")
@@ -142,6 +145,8 @@ def add_ga_options(p: argparse.ArgumentParser) -> None:
         help="gain bounds: LOW:HIGH for all, or kp=LOW:HIGH,ki=...,kd=... "
         "(default: paper [0,100]; else from the robot)",
     )
+    if not tune:
+        return
     o.add_argument(
         "--widen-bounds",
         action="store_true",

@@ -93,7 +93,7 @@ def scenario_text(table: dict[str, Any], label: str) -> str:
 def add_parser(sub: Any) -> None:
     p = sub.add_parser("simulate", help="simulate one gain set and print its metrics")
     add_problem_options(p)
-    add_scenario_options(p)
+    add_scenario_options(p, tune=False)
     add_margin_options(p)
     p.add_argument("--gains", help="Kp1,Ki1,Kd1,Kp2,Ki2,Kd2,... (default: the preset's baseline, PID1 for the paper)")
     p.add_argument("--json", action="store_true", help="print one JSON object instead of a table")

@@ -252,5 +252,5 @@ def add_parser(sub: Any) -> None:
     from pidga.cli.margin_options import add_margin_options
 
     add_margin_options(p)
-    add_problem_options(p)
+    add_problem_options(p, sensors=False, threads=False)
     p.set_defaults(func=run)

@@ -91,7 +91,7 @@ def show(
 
 
 def add_view_options(p: argparse.ArgumentParser, standalone: bool) -> None:
-    v = p.add_argument_group("viewer (pidga[viz])")
+    v = p.add_argument_group("viewer")
     if standalone:
         v.add_argument("--gains", help="gains to show, Kp1,Ki1,Kd1,... (default: the preset's baseline)")
         v.add_argument("--compare", help="a second gain set to show beside the first")
@@ -179,5 +179,5 @@ def add_parser(sub: Any) -> None:
     add_view_options(p, standalone=True)
     from pidga.cli.scenario_options import add_scenario_options
 
-    add_scenario_options(p)
+    add_scenario_options(p, tune=False)
     p.set_defaults(func=run)
