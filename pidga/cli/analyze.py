@@ -15,7 +15,8 @@ import math
 from typing import Any
 
 from pidga.cli.margin_options import add_margin_options, requirements_from
-from pidga.cli.options import add_problem_options, resolve_problem
+from pidga.cli.options import resolve_problem
+from pidga.cli.problem_options import add_problem_options
 from pidga.cli.verify import add_gain_source_options, gains_to_check, options_from_results
 from pidga.outputs.results import jsonable
 

@@ -9,7 +9,8 @@ import sys
 from dataclasses import replace
 from typing import Any
 
-from pidga.cli.options import add_problem_options, apply_config_file, option, parse_int, resolve_problem
+from pidga.cli.options import apply_config_file, option, parse_int, resolve_problem
+from pidga.cli.problem_options import add_problem_options
 from pidga.cli.search import OPTIMIZER_NAMES, TUNE_DEFAULTS, add_ga_options, optimizer_config_from, tune_config_from
 from pidga.exceptions import ConfigError
 from pidga.optim.comparison import Comparison

@@ -13,7 +13,8 @@ import sys
 from pathlib import Path
 from typing import Any
 
-from pidga.cli.options import PROBLEM_DEFAULTS, add_problem_options, parse_gains, resolve_problem
+from pidga.cli.options import PROBLEM_DEFAULTS, parse_gains, resolve_problem
+from pidga.cli.problem_options import add_problem_options
 from pidga.deploy.export import FILENAME, FORMATS, GainSet, export_gains, gain_set, gain_set_from_results, law_check
 from pidga.exceptions import ConfigError
 from pidga.outputs.results import atomic_write_text

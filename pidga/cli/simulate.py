@@ -11,7 +11,8 @@ from pidga.analysis.verdict import assess, problems
 from pidga.cli.analyze import table as stability_table
 from pidga.cli.codes import NOT_SHIPPABLE, NOTHING_STABLE
 from pidga.cli.margin_options import add_margin_options, requirements_from
-from pidga.cli.options import add_problem_options, parse_gains, resolve_problem
+from pidga.cli.options import parse_gains, resolve_problem
+from pidga.cli.problem_options import add_problem_options
 from pidga.cli.scenario_options import add_scenario_options, robust_config_from
 from pidga.cli.tables import format_table
 from pidga.outputs.results import jsonable, task_dict

@@ -20,7 +20,6 @@ from pidga.cli.margin_options import add_margin_options, add_stability_option
 from pidga.cli.options import (
     PROBLEM_DEFAULTS,
     Problem,
-    add_problem_options,
     apply_config_file,
     effective_options,
     option,
@@ -28,6 +27,7 @@ from pidga.cli.options import (
     parse_int,
     resolve_problem,
 )
+from pidga.cli.problem_options import add_problem_options
 from pidga.cli.progress import Progress
 from pidga.cli.scenario_options import add_scenario_options
 from pidga.cli.search import TUNE_DEFAULTS, add_ga_options, tune_config_from

@@ -17,7 +17,8 @@ import math
 from pathlib import Path
 from typing import Any
 
-from pidga.cli.options import PROBLEM_DEFAULTS, Problem, add_problem_options, parse_gains, parse_number, resolve_problem
+from pidga.cli.options import PROBLEM_DEFAULTS, Problem, parse_gains, parse_number, resolve_problem
+from pidga.cli.problem_options import add_problem_options
 from pidga.exceptions import ConfigError
 from pidga.outputs.results import jsonable, read_results
 

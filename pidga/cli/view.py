@@ -8,7 +8,8 @@ from typing import Any
 
 import numpy as np
 
-from pidga.cli.options import Problem, add_problem_options, parse_gains, parse_int, parse_number, resolve_problem
+from pidga.cli.options import Problem, parse_gains, parse_int, parse_number, resolve_problem
+from pidga.cli.problem_options import add_problem_options
 from pidga.control.controller import Gains
 from pidga.exceptions import ConfigError
 from pidga.sim.simulate import simulate
