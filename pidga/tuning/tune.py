@@ -41,6 +41,10 @@ __all__ = ["Evaluation", "Objective", "TuneConfig", "TuneResult", "evaluate", "m
 CostFunction = Callable[[np.ndarray], np.ndarray]
 
 
+#: Rows a serial generation simulates at once; a larger one is sliced (see :func:`make_cost`).
+SERIAL_ROWS = 4096
+
+
 def make_cost(
     robot: Robot,
     task: Task,
@@ -72,8 +76,22 @@ def make_cost(
 
     rollouts = Rollouts(robot, task, config.controller, sim)
 
-    def cost(x: np.ndarray) -> np.ndarray:
+    def batch(x: np.ndarray) -> np.ndarray:
         return config.objective(finish(advance(rollouts.prepare(Gains.from_vector(x, robot.n)))))
+
+    def cost(x: np.ndarray) -> np.ndarray:
+        if len(x) <= SERIAL_ROWS:
+            return batch(x)
+        # A huge generation in slices (each row's rollout is its own: the same costs), so that a
+        # Ctrl-C or SIGTERM is honoured within one slice, not after the whole generation.
+        out = []
+        for start in range(0, len(x), SERIAL_ROWS):
+            if should_stop is not None and should_stop():
+                from pidga.tuning.distributed import Abandoned
+
+                raise Abandoned("stopped within a generation")
+            out.append(batch(x[start : start + SERIAL_ROWS]))
+        return np.concatenate(out)
 
     return _screened(cost, robot, task, config)
 

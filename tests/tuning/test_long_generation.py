@@ -1,0 +1,39 @@
+"""Ctrl-C within one very long generation is honoured within a slice, not after the generation."""
+
+from __future__ import annotations
+
+import signal
+import subprocess
+import sys
+import time
+
+import numpy as np
+
+import pidga
+from pidga.tuning.tune import SERIAL_ROWS, make_cost
+
+
+def test_sliced_generation_gives_the_same_costs():
+    preset = pidga.paper_preset()
+    config = pidga.TuneConfig(lower=preset.lower, upper=preset.upper, sim=pidga.SimConfig(dt=0.01))
+    task = pidga.Task.step(preset.task.q0, preset.task.reference.target, 0.5)
+    cost = make_cost(preset.robot, task, config)
+    x = np.random.default_rng(0).uniform(0, 100, (SERIAL_ROWS + 7, 6))
+    whole = np.concatenate([cost(x[:SERIAL_ROWS]), cost(x[SERIAL_ROWS:])])
+    assert np.array_equal(cost(x), whole)
+
+
+def test_ctrl_c_in_a_long_generation_is_honoured_quickly(tmp_path):
+    proc = subprocess.Popen(
+        [sys.executable, "-m", "pidga.cli", "tune", "--population", "200000", "--generations", "2",
+         "--workers", "0", "--out", str(tmp_path / "o")],
+        stdout=subprocess.DEVNULL, stderr=subprocess.PIPE, text=True,
+    )  # fmt: skip
+    time.sleep(8)  # well into the first generation (200000 rollouts: minutes)
+    sent = time.monotonic()
+    proc.send_signal(signal.SIGINT)
+    _, err = proc.communicate(timeout=120)
+    waited = time.monotonic() - sent
+    assert proc.returncode == 130, err
+    assert waited < 30, f"the interrupt took {waited:.0f} s"
+    assert "interrupted" in err
