@@ -170,9 +170,18 @@ def main(argv: Sequence[str] | None = None) -> int:
         startup.release_quietly()
         print("pidga: interrupted" + (" while starting; nothing was run" if early else ""), file=sys.stderr)
         return 128 + (early or 2)
-    except BrokenPipeError:
-        # The reader of our output went away (e.g. `| head`): not an error of ours.
-        import os
+    except OSError as exc:
+        import errno
 
-        os.dup2(os.open(os.devnull, os.O_WRONLY), sys.stdout.fileno())
-        return 0
+        if isinstance(exc, BrokenPipeError):
+            # The reader of our output went away (e.g. `| head`): not an error of ours.
+            import os
+
+            os.dup2(os.open(os.devnull, os.O_WRONLY), sys.stdout.fileno())
+            return 0
+        if args.debug or exc.errno not in (errno.ENOSPC, errno.EDQUOT, errno.EROFS, errno.EIO):
+            raise
+        where = f" writing {exc.filename}" if exc.filename else ""
+        print(f"pidga: error: {exc.strerror or exc}{where}; every file pidga wrote before is whole (written "
+              "atomically): free space and run again (a tune: pidga tune --resume DIR)", file=sys.stderr)  # fmt: skip
+        return 1
