@@ -221,7 +221,14 @@ def _library() -> ctypes.CDLL | None:
         return _STATE["lib"]  # type: ignore[no-any-return]
     lib = None
     try:
-        path = _build()
+        try:
+            path = _build()
+        except _Terminated:  # the compiler and the temporary folder are gone: now end as SIGTERM does
+            import signal
+
+            signal.signal(signal.SIGTERM, signal.SIG_DFL)
+            os.kill(os.getpid(), signal.SIGTERM)
+            raise
         lib = ctypes.CDLL(str(path))
         lib.pidga_batch_new.restype = _P
         lib.pidga_batch_new.argtypes = [_I, _P, _P, _P, _P, _P, _P, _P]
@@ -310,7 +317,7 @@ def _build() -> Path:
     with tempfile.TemporaryDirectory(dir=folder) as tmp:
         out = Path(tmp) / target.name
         try:
-            done = subprocess.run(_command(prefix, out), capture_output=True, text=True, timeout=600, check=False)
+            done = _compile(_command(prefix, out))
         except (OSError, subprocess.TimeoutExpired) as exc:
             raise BuildError(f"the C++ compiler did not run: {exc}") from None
         if done.returncode != 0 or not out.is_file():
@@ -324,6 +331,40 @@ def _build() -> Path:
         os.replace(checksum, digest)
         os.replace(out, target)  # atomic: a process racing this one loads a whole file or builds its own
     return target
+
+
+class _Terminated(BaseException):
+    """A SIGTERM arrived while the compiler ran."""
+
+
+def _compile(command: list[str]) -> subprocess.CompletedProcess[str]:
+    """Run the compiler; a SIGTERM meanwhile stops it and then this process (the temporary
+    folder removed on the way out), rather than leaving the compiler running and the folder
+    behind."""
+    import signal
+    import threading
+
+    main = threading.current_thread() is threading.main_thread()
+    old = signal.getsignal(signal.SIGTERM) if main else None
+
+    def stop(signum: int, frame: object) -> None:
+        raise _Terminated
+
+    if main and old in (signal.SIG_DFL, None):
+        signal.signal(signal.SIGTERM, stop)
+    # Its own process group: the driver's children (cc1plus, as, ld) are stopped with it.
+    proc = subprocess.Popen(command, stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True, start_new_session=True)
+    try:
+        out, err = proc.communicate(timeout=600)
+        return subprocess.CompletedProcess(command, proc.returncode, out, err)
+    finally:
+        try:
+            os.killpg(proc.pid, signal.SIGKILL)  # whatever of the build is left
+        except (ProcessLookupError, PermissionError):
+            pass
+        proc.wait()
+        if main and old in (signal.SIG_DFL, None):
+            signal.signal(signal.SIGTERM, signal.SIG_DFL)
 
 
 def _sha256(path: Path) -> str:

@@ -41,3 +41,34 @@ def ctypes_library() -> str:
     import _ctypes
 
     return _ctypes.__file__
+
+
+def test_sigterm_during_the_build_stops_the_compiler_and_leaves_no_folder(tmp_path):
+    import signal
+    import time
+
+    if not native.enabled():
+        pytest.skip("no native batch dynamics here: " + native.status())
+    cache = tmp_path / "cache"
+    env = {**os.environ, "PIDGA_CACHE_DIR": str(cache), "PIDGA_NATIVE": "1"}
+    proc = subprocess.Popen([sys.executable, "-c", PROBE], env=env, stderr=subprocess.PIPE, text=True,
+                            start_new_session=True)  # fmt: skip
+    deadline = time.monotonic() + 60
+    while not any(cache.glob("tmp*")) and time.monotonic() < deadline:  # the compiler is running
+        time.sleep(0.05)
+    time.sleep(0.5)
+    proc.send_signal(signal.SIGTERM)
+    proc.wait(timeout=60)
+    assert proc.returncode == -signal.SIGTERM
+    time.sleep(0.5)
+    left = []  # any process still compiling into this cache (the driver, cc1plus, as, ld)?
+    for entry in os.listdir("/proc"):
+        if entry.isdigit():
+            try:
+                with open(f"/proc/{entry}/cmdline", "rb") as f:
+                    if str(cache).encode() in f.read():
+                        left.append(entry)
+            except OSError:
+                pass
+    assert not left, f"the compiler outlived pidga: {left}"
+    assert not list(cache.glob("tmp*")), "a temporary build folder was left in the cache"
