@@ -163,6 +163,15 @@ def _run(args: argparse.Namespace, parser: argparse.ArgumentParser, made: list[P
         command=getattr(args, "command_line", None),
     )
     executor, client, chunks = make_executor(args, problem, config.ga.population, config.ga.max_generations)
+    if not quiet:
+        from pidga.tuning.distributed import generation_workload
+
+        rollouts, seconds = generation_workload(problem.preset.robot, problem.task, config)
+        count = chunks or getattr(executor, "_max_workers", None) or getattr(executor, "workers", None)
+        runners = f", spread over {count} runners" if executor is not None and count else ""
+        print(f"pidga: a generation costs at most {rollouts:,} rollouts ({config.ga.population} individuals"
+              + (f" x {rollouts // config.ga.population} scenarios" if rollouts > config.ga.population else "")
+              + f"), about {seconds:.2g} s of simulation on one core{runners}", file=sys.stderr)  # fmt: skip
     baselines = {label: baseline}
     try:
         if option(args, "compare_nominal", TUNE_DEFAULTS):

@@ -233,6 +233,23 @@ def auto_workers(robot: Robot, task: Task, sim: SimConfig, population: int, gene
     return min(idle, population) if idle >= 2 else 0
 
 
+def generation_workload(robot: Robot, task: Task, config: Any) -> tuple[int, float]:
+    """``(rollouts, seconds)`` of one generation at most: the population times the scenarios
+    (a robust run's tasks on its model variants), and the estimated single-core time of their
+    steps (Pinocchio's ABA cost per joint, as :func:`auto_workers`). The stability screen may
+    spare some rollouts."""
+    from pidga.sim.dynamics import ABA_US_PER_DOF
+
+    durations = [task.duration]
+    if config.robust is not None and config.robust.active:
+        from pidga.tuning.scenarios import draw
+
+        durations = [s.task.duration for s in draw(robot, task, config.robust.space)]
+    steps = sum(durations) / config.sim.dt
+    seconds = config.ga.population * steps * (robot.model.nv * ABA_US_PER_DOF + 0.1) * 1e-6
+    return config.ga.population * len(durations), seconds
+
+
 def uses_threads(robot: Robot, sim: SimConfig) -> bool:
     """Whether local workers are threads (the native batch dynamics holds this robot and the
     rollouts run one thread each) rather than processes."""

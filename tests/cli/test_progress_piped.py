@@ -44,8 +44,23 @@ def test_a_piped_tune_prints_progress_lines_within_5_s(tmp_path):
     lines = [text for _, text in seen]
     # The first line within 5 s: a status ("loading ur5 ...", once loading takes 2 s) or a generation.
     assert (
-        seen and seen[0][0] < 5.0 and seen[0][1].startswith(("pidga: loading ur5", "pidga: ur5", "pidga: generation"))
+        seen
+        and seen[0][0] < 5.0
+        and seen[0][1].startswith(
+            ("pidga: loading ur5", "pidga: ur5", "pidga: generation", "pidga: a generation costs")
+        )
     )
     generations = [line for line in lines if line.startswith("pidga: generation ")]
     assert generations and "generation 4/4" in generations[-1] and "best" in generations[-1]
     assert not any("\r" in line or "\033" in line for line in lines)  # plain lines, no terminal codes
+
+
+def test_tune_says_what_a_generation_costs_before_it_starts(capsys):
+    from pidga.cli import main
+
+    code = main(["tune", "--robot", "ur5", "--payload", "0:3", "--samples", "2", "--moves", "1",
+                 "--generations", "1", "--population", "6", "--workers", "0"])  # fmt: skip
+    err = capsys.readouterr().err
+    # 2 tasks (nominal, 1 move) on 3 models (nominal + 2 drawn): 6 scenarios x 6 individuals
+    assert code == 0 and "a generation costs at most 36 rollouts (6 individuals x 6 scenarios)" in err
+    assert "s of simulation on one core" in err
