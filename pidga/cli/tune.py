@@ -166,12 +166,16 @@ def _run(args: argparse.Namespace, parser: argparse.ArgumentParser, made: list[P
     if not quiet:
         from pidga.tuning.distributed import generation_workload
 
-        rollouts, seconds = generation_workload(problem.preset.robot, problem.task, config)
-        count = chunks or getattr(executor, "_max_workers", None) or getattr(executor, "workers", None)
-        runners = f", spread over {count} runners" if executor is not None and count else ""
-        print(f"pidga: a generation costs at most {rollouts:,} rollouts ({config.ga.population} individuals"
-              + (f" x {rollouts // config.ga.population} scenarios" if rollouts > config.ga.population else "")
-              + f"), about {seconds:.2g} s of simulation on one core{runners}", file=sys.stderr)  # fmt: skip
+        def say_workload() -> None:
+            rollouts, seconds = generation_workload(problem.preset.robot, problem.task, config)
+            count = chunks or getattr(executor, "_max_workers", None) or getattr(executor, "workers", None)
+            runners = f", spread over {count} runner{'s' * (count != 1)}" if executor is not None and count else ""
+            per = rollouts // config.ga.population
+            scenarios = f" x {per} scenarios" if per > 1 else ""
+            text = f"a generation costs at most {rollouts:,} rollouts ({config.ga.population} individuals{scenarios})"
+            print(f"pidga: {text}, about {seconds:.2g} s of simulation on one core{runners}", file=sys.stderr)
+
+        tuning.on_start.append(say_workload)
     baselines = {label: baseline}
     try:
         if option(args, "compare_nominal", TUNE_DEFAULTS):

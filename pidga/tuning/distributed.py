@@ -282,7 +282,9 @@ def dask_executor(address: str, timeout: float = 15.0) -> tuple[Executor, object
     if not re.fullmatch(r"(tcp|tls|inproc|ws|wss|ucx)://\S+|[A-Za-z0-9_.\-]+:\d+", text):
         raise ConfigError("--scheduler", f"'{address}' is not a scheduler address (like tcp://host:8786)")
     _refuse_closed_port(text)
-    for name in ("distributed", "tornado", "asyncio"):
+    quiet = ("distributed", "tornado", "asyncio")
+    names = [n for n in logging.root.manager.loggerDict if n.split(".")[0] in quiet]  # child levels too
+    for name in (*quiet, *names):
         logging.getLogger(name).setLevel(logging.CRITICAL)
     box: dict[str, Any] = {}
 

@@ -100,6 +100,7 @@ class Run:
         command: The command line that started the run (stored in ``results.json``).
         progress: Callables run after every generation with the optimizer; one returning
             ``True`` stops the run.
+        on_start: Callables run once, when every check has passed and the search begins.
     """
 
     def __init__(
@@ -111,6 +112,7 @@ class Run:
         handle_signals: bool | None = None,
         figures: bool = True,
         progress: Sequence[Progress] = (),
+        on_start: Sequence[Callable[[], object]] = (),
         replay: bool = True,
         command: str | None = None,
     ) -> None:
@@ -121,6 +123,7 @@ class Run:
         self.replay = replay
         self.command = command
         self.progress = list(progress)
+        self.on_start = list(on_start)
         enabled = (self.out is not None or self.interrupt_out is not None) if handle_signals is None else handle_signals
         self.interrupts = Interrupts(enabled)
         self.identity: Any = None

@@ -203,6 +203,8 @@ def tune(
     run.begin(opt, robot, config, task, resume)
     cost = make_cost(robot, task, config, executor, chunks, should_stop=lambda: run.interrupts.requested)
     with run:
+        for hook in run.on_start:  # every check has passed and the folder is ours: the search begins
+            hook()
         try:
             while not opt.stop():
                 x = opt.ask()

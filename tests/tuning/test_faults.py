@@ -109,3 +109,37 @@ def test_stop_request_while_a_generation_hangs_stops_the_run(tmp_path):
     resumed = tune(_preset(), _config(50), out=tmp_path / "run", resume=True)
     straight = tune(_preset(), _config(50))
     np.testing.assert_array_equal(resumed.best.gains.to_vector(), straight.best.gains.to_vector())
+
+
+def test_killing_the_scheduler_mid_run_is_one_error_without_dask_logs(tmp_path):
+    """A scheduler (and its worker) on 127.0.0.1, started here; killed while pidga tunes on it."""
+    port = _free_port()
+    sched = subprocess.Popen([sys.executable, "-m", "distributed.cli.dask_scheduler", "--host", "127.0.0.1",
+                              "--port", str(port), "--no-dashboard"], stdout=subprocess.DEVNULL,
+                             stderr=subprocess.DEVNULL)  # fmt: skip
+    work = None
+    tune_proc = None
+    try:
+        time.sleep(3)
+        work = subprocess.Popen([sys.executable, "-m", "distributed.cli.dask_worker", f"tcp://127.0.0.1:{port}",
+                                 "--nworkers", "1", "--nthreads", "1", "--no-dashboard"],
+                                stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL)  # fmt: skip
+        time.sleep(4)
+        tune_proc = subprocess.Popen([sys.executable, "-m", "pidga.cli", "tune", "--scheduler",
+                                      f"tcp://127.0.0.1:{port}", "--generations", "2000", "--quiet",
+                                      "--out", str(tmp_path / "run")],
+                                     stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True)  # fmt: skip
+        deadline = time.monotonic() + 60
+        while not (tmp_path / "run" / "checkpoint.json").exists() and time.monotonic() < deadline:
+            time.sleep(0.2)
+        time.sleep(1.0)
+        sched.kill()
+        _, err = tune_proc.communicate(timeout=150)
+        lines = err.strip().splitlines()
+        assert tune_proc.returncode == 2 and len(lines) == 1, lines  # no Dask log lines before it
+        assert "continue with: pidga tune --resume" in lines[0]
+    finally:
+        for proc in (tune_proc, work, sched):
+            if proc is not None:
+                proc.kill()
+                proc.wait(timeout=30)
