@@ -45,6 +45,7 @@ SCENARIO_DEFAULTS: dict[str, Any] = {
     "max_ss_error": None,
     "holdout": "0",
     "compare_nominal": False,
+    "every_scenario": False,
 }
 
 
@@ -86,6 +87,20 @@ def add_scenario_options(p: argparse.ArgumentParser, tune: bool = True) -> None:
         default=None,
         help="also tune on the nominal scenario alone (same budget and seed) and compare on every scenario",
     )
+    g.add_argument(
+        "--every-scenario",
+        action="store_true",
+        default=None,
+        help="simulate every individual on every scenario (default: race them on an active set; the kept "
+        "individuals and their costs are the same)",
+    )
+
+
+def _flag(value: Any, field: str) -> bool:
+    """A yes/no option (a TOML boolean, or the flag given)."""
+    if isinstance(value, bool):
+        return value
+    raise ConfigError(field, f"must be true or false, got {value!r}")
 
 
 def _span(text: Any, field: str) -> tuple[float, float] | None:
@@ -319,7 +334,8 @@ def _robust_config(args: argparse.Namespace, problem: Problem, from_file: dict[s
         max_velocity=bound("max_velocity", True), max_settling=bound("max_settling"),
         max_ss_error=bound("max_ss_error"),
     )  # fmt: skip
-    config = RobustConfig(space, aggregate, alpha, constraints, parse_int(values["holdout"], "--holdout"))
+    racing = not _flag(values["every_scenario"], "--every-scenario")
+    config = RobustConfig(space, aggregate, alpha, constraints, parse_int(values["holdout"], "--holdout"), racing)
     if config.holdout and not config.active:
         raise ConfigError("--holdout", "checks gains on fresh scenarios: give scenarios (--payload, --moves, ...)")
     return config if config.active else None

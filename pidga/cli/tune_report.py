@@ -55,12 +55,18 @@ def print_tune_report(result: Any, problem: Problem, written: list[Path]) -> Non
         print("stability (the loop linearized at the task's poses; the run over 4x its horizon):")
         for line in summary_lines(result.stability):
             print("  " + line)
-    screen = result.screening
-    if screen and screen["evaluated"]:
+    screen = result.screening or {}
+    if screen.get("evaluated"):
         what = "unstable or short of the margins" if screen["mode"] == "margins" else "unstable"
         print(
             f"stability screen ({screen['mode']}): {screen['not_simulated']} of {screen['evaluated']} individuals "
             f"not simulated ({what}; {screen['unstable']} unstable)"
+        )
+    if screen.get("scenario_rollouts_full"):
+        done, full = screen["scenario_rollouts"], screen["scenario_rollouts_full"]
+        print(
+            f"scenario racing: {done:,} of {full:,} rollouts simulated ({100 * done / full:.0f} %; "
+            f"{screen['active_scenarios']} scenarios active); the kept individuals on every scenario"
         )
     if result.robust is not None:
         print(robust_summary(result.robust))

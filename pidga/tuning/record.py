@@ -45,7 +45,10 @@ class TuneResult:
         screening: With a stability screen (:mod:`pidga.tuning.screening`), this call's
             ``{"mode", "evaluated", "not_simulated", "unstable"}``: how many individuals the
             search judged, how many of them it did not simulate, and how many of those were
-            unstable; ``None``: every individual was simulated.
+            unstable; with scenario racing (:mod:`pidga.tuning.racing`) also
+            ``scenario_rollouts``, ``scenario_rollouts_full`` (what simulating every individual
+            on every scenario would have cost) and ``active_scenarios``; ``None``: every
+            individual was simulated.
     """
 
     best: Evaluation

@@ -45,6 +45,9 @@ class RobustConfig:
         alpha: Share of the worst scenarios ``cvar`` averages, in (0, 1].
         constraints: Hard bounds, checked on every scenario.
         holdout: Model variants of the held-out check (0: none); it draws the same tasks kinds.
+        racing: With the GA, race the scenarios on an active set (:mod:`pidga.tuning.racing`):
+            the kept individuals and their costs as with every scenario simulated, for fewer
+            rollouts; ``False``: every individual on every scenario.
     """
 
     space: ScenarioSpace = field(default_factory=ScenarioSpace)
@@ -52,6 +55,7 @@ class RobustConfig:
     alpha: float = 0.2
     constraints: Constraints = field(default_factory=Constraints)
     holdout: int = 0
+    racing: bool = True
 
     def __post_init__(self) -> None:
         if self.aggregate not in AGGREGATES:
@@ -125,23 +129,32 @@ class RobustCost:
 
     def rows(self, x: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
         """Per-scenario costs and violations ``(B, S)``."""
-        args = [(s.task, self.controller, self.sim, self.objective, self.config.constraints, x) for s in self.scenarios]
+        everyone = np.arange(len(x))
+        out = self.run(x, [(s, everyone) for s in range(len(self.scenarios))])
+        return np.stack([c for c, _ in out], axis=1), np.stack([v for _, v in out], axis=1)
+
+    def run(self, x: np.ndarray, jobs: list[tuple[int, np.ndarray]]) -> list[tuple[np.ndarray, np.ndarray]]:
+        """``(costs, violations)`` of each job ``(scenario index, row indices of x)``: each job one
+        batched simulation of those rows on that scenario, the jobs in parallel on the executor."""
         from pidga.tuning.distributed import is_thread_pool, run_on_threads
 
-        pairs = list(zip(self.robots, args, strict=True))
+        cfg = self.config.constraints
+        work = [(self.robots[s], (self.scenarios[s].task, self.controller, self.sim, self.objective, cfg, x[rows]))
+                for s, rows in jobs]  # fmt: skip
         if self.executor is None:
-            out = [scenario_rows(r, *a) for r, a in pairs]
-        elif is_thread_pool(self.executor):  # this process's threads: the robots themselves
-            out = run_on_threads(self.executor, [partial(scenario_rows, r, *a) for r, a in pairs])
-        else:
-            from concurrent.futures.process import BrokenProcessPool
+            return [scenario_rows(r, *a) for r, a in work]
+        if is_thread_pool(self.executor):  # this process's threads: the robots themselves
+            # Longest first (horizon times rows), so that no thread is left with a long one at the end.
+            size = [self.scenarios[s].task.duration * len(rows) for s, rows in jobs]
+            order = sorted(range(len(jobs)), key=lambda i: -size[i])
+            return list(run_on_threads(self.executor, [partial(scenario_rows, r, *a) for r, a in work], order=order))
+        from concurrent.futures.process import BrokenProcessPool
 
-            futures = [self.executor.submit(_remote_rows, r.spec(), *a) for r, a in pairs]
-            try:
-                out = [f.result() for f in futures]
-            except BrokenProcessPool:
-                raise WorkerError("a worker process died while simulating the scenarios") from None
-        return np.stack([c for c, _ in out], axis=1), np.stack([v for _, v in out], axis=1)
+        futures = [self.executor.submit(_remote_rows, r.spec(), *a) for r, a in work]
+        try:
+            return [f.result() for f in futures]
+        except BrokenProcessPool:
+            raise WorkerError("a worker process died while simulating the scenarios") from None
 
     def __call__(self, x: np.ndarray) -> np.ndarray:
         costs, violations = self.rows(x)

@@ -132,6 +132,9 @@ class Run:
         self.robot_name = ""
         self.written: list[Path] = []
         self._last: dict[str, Any] | None = None
+        #: Besides the optimizer, what else a resume must restore (a racing cost's active set).
+        self.racing: Any = None
+        self._racing_last: dict[str, Any] | None = None
         self._written_at = -math.inf  # when the run's folder last got a checkpoint (monotonic s)
         self._pending = False  # a recorded state is newer than the file
         self._finished = 0
@@ -149,8 +152,12 @@ class Run:
         if lock is not None:
             lock.unlink(missing_ok=True)
 
-    def begin(self, optimizer: Optimizer, robot: Robot, config: TuneConfig, task: Task, resume: bool) -> None:
-        """Record what the run computes; with ``resume``, restore ``optimizer`` from the checkpoint."""
+    def begin(
+        self, optimizer: Optimizer, robot: Robot, config: TuneConfig, task: Task, resume: bool, racing: Any = None
+    ) -> None:
+        """Record what the run computes; with ``resume``, restore ``optimizer`` (and ``racing``, a
+        :class:`~pidga.tuning.racing.RacedCost`) from the checkpoint."""
+        self.racing = racing
         self.identity = describe({"config": config, "task": task})
         armature = f"\n<!-- armature {robot.armature.tolist()!r} -->" if robot.armature.any() else ""
         self.urdf_sha256 = urdf_hash(robot.urdf_xml + armature)  # the model: URDF text and armature
@@ -174,6 +181,10 @@ class Run:
         if stored != optimizer.name:
             raise ResumeError(f"{self.out / FILENAME}: the run used optimizer '{stored}', not '{optimizer.name}'")
         optimizer.restore(data["optimizer"]["state"])
+        if racing is not None:
+            if not isinstance(data.get("racing"), dict):
+                raise ResumeError(f"{self.out / FILENAME}: the checkpoint lacks the racing state of its scenarios")
+            racing.restore(data["racing"])
 
     def checkpoint(self, optimizer: Optimizer, directory: Path | None = None, force: bool = False) -> Path | None:
         """Record the state of ``optimizer`` (between generations) and write it into
@@ -184,6 +195,7 @@ class Run:
         if (directory or self.out or self.interrupt_out) is None:
             return None  # nowhere to write it: skip the conversion
         self._last = {"name": optimizer.name, "state": optimizer.state()}
+        self._racing_last = None if self.racing is None else self.racing.state()
         now = time.monotonic()
         if directory is None and not force and now - self._written_at < CHECKPOINT_EVERY_S:
             self._pending = True
@@ -200,6 +212,8 @@ class Run:
             "urdf_sha256": self.urdf_sha256,
             "optimizer": self._last,
         }
+        if self._racing_last is not None:
+            data["racing"] = self._racing_last
         return save_checkpoint(directory, data)
 
     def fault(self, optimizer: Optimizer) -> str:

@@ -65,6 +65,10 @@ def make_cost(
 
         scenarios = draw(robot, task, config.robust.space)
         robust = RobustCost(robot, scenarios, config.robust, config.controller, sim, config.objective, executor)
+        if config.robust.racing and config.optimizer is None and config.ga.elitism > 0 and len(scenarios) > 1:
+            from pidga.tuning.racing import RacedCost
+
+            return _screened(RacedCost(robust, config.ga.elitism), robot, task, config, robust.models)
         return _screened(robust, robot, task, config, robust.models)
     if executor is not None:
         from pidga.tuning.distributed import DistributedCost
@@ -122,18 +126,30 @@ def _models(cost: CostFunction) -> list[Robot] | None:
     return models if models is not None and len(models) > 1 else None
 
 
-def _screening(cost: CostFunction, config: TuneConfig) -> dict[str, object] | None:
-    """What the stability screen did in this call (see :attr:`TuneResult.screening`)."""
+def _raced(cost: CostFunction) -> Any:
+    """The :class:`~pidga.tuning.racing.RacedCost` behind ``cost``, if it races."""
+    from pidga.tuning.racing import RacedCost
     from pidga.tuning.screening import Screened
 
-    if not isinstance(cost, Screened):
-        return None
-    return {
-        "mode": config.stability,
-        "evaluated": cost.evaluated,
-        "not_simulated": cost.screened,
-        "unstable": cost.unstable,
-    }
+    inner = cost.cost if isinstance(cost, Screened) else cost
+    return inner if isinstance(inner, RacedCost) else None
+
+
+def _screening(cost: CostFunction, config: TuneConfig) -> dict[str, object] | None:
+    """What the stability screen and the scenario racing did in this call (see
+    :attr:`TuneResult.screening`)."""
+    from pidga.tuning.screening import Screened
+
+    raced = _raced(cost)
+    out: dict[str, object] = {}
+    if isinstance(cost, Screened):
+        out = {"mode": config.stability, "evaluated": cost.evaluated, "not_simulated": cost.screened,
+               "unstable": cost.unstable}  # fmt: skip
+    if raced is not None:
+        out["scenario_rollouts"] = raced.rollouts
+        out["scenario_rollouts_full"] = raced.full_rollouts
+        out["active_scenarios"] = len(raced.active)
+    return out or None
 
 
 def _quiet(sim: SimConfig, objective: Objective) -> SimConfig:
@@ -200,8 +216,8 @@ def tune(
     check_memory(64.0 * population * 3 * robot.n * 4, f"a population of {population:,}", "population")
     run = run or Run(out)
     opt = optimizer or new_optimizer(config)
-    run.begin(opt, robot, config, task, resume)
     cost = make_cost(robot, task, config, executor, chunks, should_stop=lambda: run.interrupts.requested)
+    run.begin(opt, robot, config, task, resume, racing=_raced(cost))
     with run:
         for hook in run.on_start:  # every check has passed and the folder is ours: the search begins
             hook()

@@ -1,0 +1,186 @@
+"""Racing over scenarios with an active set: a robust generation for a fraction of its rollouts.
+
+A robust cost (:class:`~pidga.tuning.robust.RobustCost`) simulates every individual on every
+scenario. Most of those rollouts decide nothing: the GA keeps only its ``elitism`` best
+individuals unchanged, and every other individual only needs to be known to be worse than
+them. :class:`RacedCost` gives the GA the same kept individuals with the same costs for far
+fewer rollouts:
+
+- **Lower bounds.** Costs and constraint violations are never negative, so an individual
+  simulated on some of the scenarios has a lower bound of its aggregate (``worst``: the worst
+  cost so far; ``cvar``: the sum of its ``k`` worst costs so far over ``k``; ``mean``: the sum
+  over ``S``) and of its feasibility key (Deb's order: any violation so far makes it
+  infeasible, and the key only grows with more violation).
+- **An active set** (as MATLAB's ``systune`` tunes on a few scenarios and adds the worst one
+  the uncertainty search finds): every individual is first simulated on the active scenarios
+  only. It starts with the nominal scenario; when an individual becomes one the GA keeps, the
+  scenarios that make its aggregate (its ``k`` worst) and those it violates a constraint on
+  join the set. Bounds on the active set are then close to the full costs.
+- **Racing.** While an individual not yet simulated everywhere has a bound at or below the
+  ``elitism``-th best full cost known (this batch's and the best kept so far), it may still be
+  kept: the ``elitism`` most promising such individuals are simulated on the next block of their
+  remaining scenarios (the ones hardest for the best individual first), and the bounds and the
+  threshold are looked at again. Whatever ranks below is never simulated further.
+
+The individuals the GA keeps are thus always simulated on every scenario, and their costs are
+exactly the full evaluation's (the same rows, combined by the same function): the GA's elites
+and best cost are those of the full evaluation, generation by generation (tested). The other
+individuals are told their bounds, which are below their full costs: the GA's tournament
+among them may pair them differently than it would with full costs. The run's best gains are
+checked on every scenario, and on the held-out draw, by the run's report as before.
+"""
+
+from __future__ import annotations
+
+import math
+from typing import Any
+
+import numpy as np
+
+from pidga.tuning.constraints import FEASIBILITY_OFFSET, feasibility_key
+from pidga.tuning.robust import RobustCost, combine
+
+
+class RacedCost:
+    """:class:`RobustCost` evaluated by racing on an active scenario set (module docstring).
+
+    Args:
+        robust: The full robust cost (its scenarios, aggregate, constraints and executor).
+        keep: How many best individuals the optimizer keeps with their costs (the GA's
+            ``elitism``, at least 1); these are always simulated on every scenario.
+        block: Scenarios added per racing round to an individual that may still be kept
+            (default: a quarter of the scenarios, at least 4).
+
+    Attributes:
+        rollouts: Rows simulated so far (individual x scenario).
+        full_rollouts: What the full evaluation of the same batches would have simulated.
+        active: The active scenarios (indices into ``robust.scenarios``), in the order they joined.
+    """
+
+    def __init__(self, robust: RobustCost, keep: int, block: int | None = None) -> None:
+        self.robust = robust
+        self.keep = max(1, int(keep))
+        S = len(robust.scenarios)
+        self.block = int(block) if block else max(4, math.ceil(S / 4))
+        cfg = robust.config
+        self.k = {"mean": S, "worst": 1}.get(cfg.aggregate, max(1, math.ceil(cfg.alpha * S)))
+        self.active: list[int] = [0]
+        self.kept = np.empty(0)  # the best `keep` full keys seen so far, sorted
+        self.hardness = np.zeros(S)  # the best individual's per-scenario costs: the racing order
+        self._best = math.inf
+        self.rollouts = 0
+        self.full_rollouts = 0
+
+    @property
+    def models(self) -> list[Any]:
+        return self.robust.models
+
+    def bound(self, costs: np.ndarray, violations: np.ndarray, done: np.ndarray) -> np.ndarray:
+        """Lower bounds ``(B,)`` of the feasibility keys from the scenarios ``done`` so far."""
+        c = np.where(done, costs, 0.0)
+        how = self.robust.config.aggregate
+        if how == "mean":
+            agg = c.sum(axis=1) / c.shape[1]
+        elif how == "worst":
+            agg = c.max(axis=1)
+        else:
+            agg = np.sort(c, axis=1)[:, -self.k :].sum(axis=1) / self.k
+        v = np.where(done, violations, 0.0).sum(axis=1)
+        return np.where(v > 0, FEASIBILITY_OFFSET * (1.0 + v), np.minimum(agg, FEASIBILITY_OFFSET))
+
+    def full(self, costs: np.ndarray, violations: np.ndarray) -> np.ndarray:
+        """The full evaluation's keys (:meth:`RobustCost.__call__`'s arithmetic)."""
+        cfg = self.robust.config
+        return feasibility_key(combine(costs, cfg.aggregate, cfg.alpha), violations.sum(axis=1))
+
+    def __call__(self, x: np.ndarray) -> np.ndarray:
+        x = np.asarray(x, dtype=float)
+        m, S = len(x), len(self.robust.scenarios)
+        costs, violations = np.zeros((m, S)), np.zeros((m, S))
+        done = np.zeros((m, S), dtype=bool)
+        self.full_rollouts += m * S
+        self._simulate(x, costs, violations, done, [(s, np.arange(m)) for s in self.active])
+        while True:
+            need = self._undecided(costs, violations, done)
+            if not need.size:
+                break
+            self._simulate(x, costs, violations, done, self._next_block(need, done))
+        exact = np.asarray(done.all(axis=1))
+        keys = self.bound(costs, violations, done)
+        keys[exact] = self.full(costs[exact], violations[exact])
+        self._learn(keys, exact, costs, violations)
+        return keys
+
+    def _undecided(self, costs: np.ndarray, violations: np.ndarray, done: np.ndarray) -> np.ndarray:
+        """Rows not simulated everywhere that may still be among the ``keep`` best."""
+        exact = done.all(axis=1)
+        low = self.bound(costs, violations, done)
+        known = np.sort(np.concatenate([self.kept, self.full(costs[exact], violations[exact])]))
+        open_ = np.flatnonzero(~exact)
+        if len(known) >= self.keep:
+            open_ = open_[low[open_] <= known[self.keep - 1] * (1 + 1e-12)]
+        # The most promising first, no more than could be kept: their full costs may lower the
+        # threshold below the others' bounds.
+        return open_[np.argsort(low[open_], kind="stable")[: self.keep]]
+
+    def _next_block(self, rows: np.ndarray, done: np.ndarray) -> list[tuple[int, np.ndarray]]:
+        """The next ``block`` scenarios (hardest for the best individual first) that ``rows``
+        still lack, as jobs: each scenario with the rows that lack it."""
+        order = np.argsort(-self.hardness, kind="stable")
+        missing = ~done[rows][:, order]
+        wanted = [order[j] for j in np.flatnonzero(missing.any(axis=0))[: self.block]]
+        return [(int(s), rows[~done[rows, s]]) for s in wanted]
+
+    def _simulate(
+        self, x: np.ndarray, costs: np.ndarray, violations: np.ndarray, done: np.ndarray,
+        jobs: list[tuple[int, np.ndarray]],
+    ) -> None:  # fmt: skip
+        jobs = [(s, rows) for s, rows in jobs if len(rows)]
+        for (s, rows), (c, v) in zip(jobs, self.robust.run(x, jobs), strict=True):
+            costs[rows, s], violations[rows, s], done[rows, s] = c, v, True
+            self.rollouts += len(rows)
+
+    def _learn(self, keys: np.ndarray, exact: np.ndarray, costs: np.ndarray, violations: np.ndarray) -> None:
+        """The kept keys, the active set and the racing order after a batch."""
+        self.kept = np.sort(np.concatenate([self.kept, keys[exact]]))[: self.keep]
+        if not exact.any():
+            return
+        for i in np.flatnonzero(exact):
+            if keys[i] > self.kept[-1]:
+                continue  # not kept: it does not shape the active set
+            worst = np.argsort(-costs[i], kind="stable")[: self.k]
+            for s in [*worst.tolist(), *np.flatnonzero(violations[i] > 0).tolist()]:
+                if s not in self.active:
+                    self.active.append(int(s))
+        best = int(np.flatnonzero(exact)[np.argmin(keys[exact])])
+        if keys[best] < self._best:
+            self._best, self.hardness = float(keys[best]), costs[best].copy()
+
+    # --- checkpoints ------------------------------------------------------------------------------
+    def state(self) -> dict[str, Any]:
+        """What an exact resume needs (plain data)."""
+        return {
+            "active": list(self.active),
+            "kept": [float(k) for k in self.kept],
+            "hardness": [float(h) for h in self.hardness],
+            "best": self._best if math.isfinite(self._best) else None,
+            "rollouts": self.rollouts,
+            "full_rollouts": self.full_rollouts,
+        }
+
+    def restore(self, state: dict[str, Any]) -> None:
+        from pidga.optim.optimizer import fail
+
+        S = len(self.robust.scenarios)
+        try:
+            active = [int(s) for s in state["active"]]
+            kept = np.array(state["kept"], dtype=float)
+            hardness = np.array(state["hardness"], dtype=float)
+            best = math.inf if state["best"] is None else float(state["best"])
+            rollouts, full = int(state["rollouts"]), int(state["full_rollouts"])
+        except (KeyError, TypeError, ValueError):
+            raise fail("racing", "must hold the active scenarios, kept costs and racing order") from None
+        if not active or any(not 0 <= s < S for s in active) or hardness.shape != (S,) or len(kept) > self.keep:
+            raise fail("racing", f"does not match this run's {S} scenarios")
+        self.active, self.kept, self.hardness, self._best = active, np.sort(kept), hardness, best
+        self.rollouts, self.full_rollouts = rollouts, full
