@@ -1,16 +1,17 @@
 """The paper's GA beside CMA-ES, differential evolution and random search, on one simulator.
 
-Two tasks: (a) the paper's arm and task in [0, 100]^6; (b) a UR5 on its default task with its
-default gain bounds and effort limits. Every method gets the same budget of evaluations and the
+Three tasks: (a) the paper's arm and task in [0, 100]^6; (b) a UR5 and (c) a Panda, each on
+its default task with its default gain bounds and effort limits. Every method gets the same budget of evaluations and the
 same seeds (each generation one batched simulation, spread over two local worker processes).
 The reference is the best cost of a long CMA-ES run with IPOP restarts (16000 evaluations,
 seed 999) or of any run of the comparison, whichever is lower; the JSON says which.
 
-Keys per method M and task T (paper, ur5): ``evals_to_1pct_median_M_T``,
+Keys per method M and task T (paper, ur5, panda): ``evals_to_1pct_median_M_T``,
 ``evals_to_1pct_worst_M_T``, ``evals_to_0p1pct_median_M_T`` (``None``: not reached by half
 the seeds), ``cost_at_1000_median_M_T``, ``cost_at_4000_median_M_T``, ``wall_median_s_M_T``.
 
 Usage: python benchmarks/bench_optimizers.py [--json] [--seeds 10] [--budget 4000] [--workers 2]
+       [--tasks paper,ur5,panda] [--methods ga,cmaes,de,random]
 """
 
 from __future__ import annotations
@@ -36,9 +37,10 @@ METHODS = {
 }
 
 
-def tasks() -> dict[str, tuple[pidga.Preset, TuneConfig]]:
+def tasks(names: list[str]) -> dict[str, tuple[pidga.Preset, TuneConfig]]:
     out = {}
-    for name, preset in (("paper", pidga.paper_preset()), ("ur5", pidga.robot_preset(pidga.load_robot("ur5")))):
+    for name in names:
+        preset = pidga.paper_preset() if name == "paper" else pidga.robot_preset(pidga.load_robot(name))
         out[name] = (preset, TuneConfig(preset.lower, preset.upper, ga=GAConfig(**OPEN)))  # type: ignore[arg-type]
     return out
 
@@ -50,11 +52,14 @@ def main(argv: list[str] | None = None) -> int:
     ap.add_argument("--budget", type=int, default=4000)
     ap.add_argument("--reference-budget", type=int, default=16000)
     ap.add_argument("--workers", type=int, default=2)
+    ap.add_argument("--tasks", default="paper,ur5,panda")
+    ap.add_argument("--methods", default=",".join(METHODS))
     args = ap.parse_args(argv)
+    methods = {m: METHODS[m] for m in args.methods.split(",")}
     out: dict[str, object] = {"seeds": args.seeds, "budget": args.budget}
     pool = process_pool(args.workers) if args.workers > 0 else None
     try:
-        for task_name, (preset, config) in tasks().items():
+        for task_name, (preset, config) in tasks(args.tasks.split(",")).items():
             t0 = time.perf_counter()
             long = run_trace(
                 preset.robot, preset.task, config, CMAESConfig(restarts=50, **OPEN), 999, args.reference_budget, pool
@@ -64,7 +69,7 @@ def main(argv: list[str] | None = None) -> int:
                 preset.robot,
                 preset.task,
                 config,
-                METHODS,
+                methods,
                 list(range(args.seeds)),
                 args.budget,
                 pool,

@@ -222,3 +222,16 @@ def test_tests_mirror_the_layers():
         assert list((TESTS / layer).glob("test_*.py")), f"tests/{layer}/ has no tests"
     loose = sorted(p.name for p in TESTS.glob("test_*.py"))
     assert loose == ["test_api.py", "test_architecture.py", "test_examples.py"], loose
+
+
+def test_every_package_is_in_the_wheel():
+    """``pyproject.toml`` lists the packages a wheel holds: a subpackage missing there works in
+    an editable install (the tests' and CI's) and is absent from ``pip install .`` (it was, for
+    pidga.analysis and pidga.ident)."""
+    import tomllib
+
+    root = Path(__file__).resolve().parents[1]
+    listed = set(tomllib.loads((root / "pyproject.toml").read_text())["tool"]["setuptools"]["packages"])
+    found = {".".join(p.parent.relative_to(root).parts) for p in (root / "pidga").rglob("__init__.py")}
+    found = {f for f in found if "__pycache__" not in f}
+    assert found <= listed, f"not in pyproject.toml's packages: {sorted(found - listed)}"

@@ -168,10 +168,13 @@ def _run(args: argparse.Namespace, parser: argparse.ArgumentParser, made: list[P
 
         def say_workload() -> None:
             rollouts, seconds = generation_workload(problem.preset.robot, problem.task, config)
-            count = chunks or getattr(executor, "_max_workers", None) or getattr(executor, "workers", None)
+            count = chunks or next((getattr(executor, k) for k in ("pidga_workers", "_max_workers", "workers")
+                                    if getattr(executor, k, None)), None)  # fmt: skip
             runners = f", spread over {count} runner{'s' * (count != 1)}" if executor is not None and count else ""
             per = rollouts // config.ga.population
             scenarios = f" x {per} scenarios" if per > 1 else ""
+            raced = config.robust is not None and config.robust.racing and config.optimizer is None and per > 1
+            scenarios += "; racing simulates most individuals on a few of them" if raced else ""
             text = f"a generation costs at most {rollouts:,} rollouts ({config.ga.population} individuals{scenarios})"
             print(f"pidga: {text}, about {seconds:.2g} s of simulation on one core{runners}", file=sys.stderr)
 

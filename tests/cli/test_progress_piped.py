@@ -62,5 +62,11 @@ def test_tune_says_what_a_generation_costs_before_it_starts(capsys):
                  "--generations", "1", "--population", "6", "--workers", "0"])  # fmt: skip
     err = capsys.readouterr().err
     # 2 tasks (nominal, 1 move) on 3 models (nominal + 2 drawn): 6 scenarios x 6 individuals
-    assert code == 0 and "a generation costs at most 36 rollouts (6 individuals x 6 scenarios)" in err
+    assert code == 0 and "a generation costs at most 36 rollouts (6 individuals x 6 scenarios; racing" in err
     assert "s of simulation on one core" in err
+    # Racing off: every individual on every scenario, said as such.
+    code = main(["tune", "--robot", "ur5", "--payload", "0:3", "--samples", "2", "--moves", "1",
+                 "--generations", "1", "--population", "6", "--workers", "2", "--every-scenario"])  # fmt: skip
+    err = capsys.readouterr().err
+    assert code == 0 and "at most 36 rollouts (6 individuals x 6 scenarios), about" in err
+    assert "spread over 2 runners" in err

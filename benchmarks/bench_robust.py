@@ -1,0 +1,179 @@
+"""Time to a robust result: the README's robust UR5 run, and its scenario rows against the floor.
+
+The README's command (``pidga tune --robot ur5 --payload 0:3 --mass-scale 0.9:1.1
+--friction-scale 0.5:2 --samples 8 --moves 4 --aggregate cvar:0.2 --max-overshoot 10
+--max-velocity auto --holdout 8``: 45 scenarios, 5 tasks on 9 models), built by the CLI's own
+parser and run by the library with its default settings (GA, stability screen, scenario
+racing, ``--workers auto``).
+
+Keys:
+  seconds_to_1pct_robust_ur5, rollouts_to_1pct_robust_ur5, generations_to_1pct_robust_ur5:
+      wall time, scenario rollouts simulated and generations until the GA's best cvar cost
+      (the full evaluation's: racing keeps the elites exact) is within 1 % of the reference;
+      ``None`` if ``--max-seconds`` passed first;
+  feasible_tuning_robust_ur5, feasible_holdout_robust_ur5: the gains at that point meet every
+      constraint on all 45 tuning and all 45 held-out scenarios;
+  floor_ratio_robust_ur5_s45_b20: one generation's rows (20 individuals x the 45 scenarios,
+      every one simulated, one thread) against ``pin.abaInParallel`` on the same rows (each
+      scenario's model and horizon, one thread): 1.0 is the floor;
+  native_floor_ratio_robust_ur5_s45_b20: the same against the native library's ABA alone;
+  cores_speedup_robust_ur5_s45_b20: those rows on one thread against two.
+The reference (``benchmarks/data/robust_ur5_reference.json``) is a long run of the same
+command with another seed, made by ``python benchmarks/bench_robust.py --make-reference``.
+
+Usage: python benchmarks/bench_robust.py [--json] [--runs N] [--max-seconds S] [--skip-floor]
+"""
+
+from __future__ import annotations
+
+import argparse
+import json
+import sys
+import time
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+from bench_rollout import floor_fn, native_floor_fn, paired, population
+
+import pidga
+
+README = ("--robot ur5 --payload 0:3 --mass-scale 0.9:1.1 --friction-scale 0.5:2 --samples 8 --moves 4 "
+          "--aggregate cvar:0.2 --max-overshoot 10 --max-velocity auto --holdout 8").split()  # fmt: skip
+REFERENCE = Path(__file__).parent / "data" / "robust_ur5_reference.json"
+REFERENCE_ARGS = ["--seed", "1", "--generations", "400", "--stall-generations", "0"]
+
+
+def problem(extra: list[str]) -> tuple[Any, Any, Any]:
+    """(problem, config, args) of ``pidga tune`` with the README's options and ``extra``."""
+    from pidga.cli import build_parser
+    from pidga.cli.options import resolve_problem
+    from pidga.cli.search import tune_config_from
+
+    args = build_parser().parse_args(["tune", *README, *extra])
+    prob = resolve_problem(args)
+    return prob, tune_config_from(args, prob), args
+
+
+def search(extra: list[str], target: float | None, max_seconds: float) -> dict[str, Any]:
+    """One run; stops once the best is within 1 % of ``target`` (or at the time limit)."""
+    import pidga.tuning.tune as tune_module
+    from pidga.cli.tune import make_executor
+
+    prob, config, args = problem(extra)
+    made: list[Any] = []
+    original = tune_module.make_cost
+
+    def keeping(*a: Any, **kw: Any) -> Any:
+        made.append(original(*a, **kw))
+        return made[-1]
+
+    tune_module.make_cost = keeping  # the bench reads the raced cost's rollout count
+    executor, client, chunks = make_executor(args, prob, config.ga.population, config.ga.max_generations)
+    t0 = time.perf_counter()
+    hit: dict[str, Any] = {}
+
+    def callback(opt: Any) -> bool:
+        elapsed = time.perf_counter() - t0
+        if target is not None and not hit and opt.best_cost <= 1.01 * target:
+            raced = tune_module._raced(made[-1])
+            hit.update(seconds=elapsed, generations=opt.generation, evaluations=opt.evaluations,
+                       rollouts=None if raced is None else raced.rollouts)  # fmt: skip
+            return True
+        return elapsed > max_seconds
+
+    try:
+        result = tune_module.tune(prob.preset, config, task=prob.task, executor=executor, chunks=chunks,
+                                  callback=callback)  # fmt: skip
+    finally:
+        tune_module.make_cost = original
+        if executor is not None:
+            executor.shutdown(wait=True)
+    robust = result.robust or {}
+    return {
+        "hit": hit or None,
+        "best_cost": float(result.ga.best[-1]),
+        "gains": result.best.gains.to_vector()[0].tolist(),
+        "generations": result.ga.generations,
+        "search_s": result.ga.elapsed,
+        "screening": result.screening,
+        "feasible_tuning": bool(robust.get("summary", {}).get("tuned", {}).get("feasible")),
+        "feasible_holdout": bool((robust.get("holdout") or {}).get("tuned", {}).get("feasible")),
+    }
+
+
+def floor_keys(repeats: int) -> dict[str, float]:
+    """One generation's rows against the bare ABA of the same rows, and on one thread against two."""
+    from pidga.tuning.distributed import thread_pool
+    from pidga.tuning.objective import Objective
+    from pidga.tuning.robust import RobustCost
+    from pidga.tuning.scenarios import draw, variant_robot
+
+    prob, config, _ = problem([])
+    robot, robust, B = prob.preset.robot, config.robust, 20
+    scenarios = draw(robot, prob.task, robust.space)
+    sim = pidga.SimConfig(record=False, integrals=("ise",), threads=1)
+    serial = RobustCost(robot, scenarios, robust, config.controller, sim, Objective())
+    pool = thread_pool(2)
+    spread = RobustCost(robot, scenarios, robust, config.controller, sim, Objective(), pool)
+    x = population(robot, B).to_vector()
+    np.testing.assert_array_equal(serial.rows(x)[0], spread.rows(x)[0])  # the same costs either way
+    steps = [round(s.task.duration / sim.dt) for s in scenarios]
+    models = [variant_robot(robot, s.variant) for s in scenarios]
+    pin_floors = [floor_fn(m, B, k, threads=1) for m, k in zip(models, steps, strict=True)]
+    native_floors = [native_floor_fn(m, B, k) for m, k in zip(models, steps, strict=True)]
+    _, _, ratio = paired(lambda: [f() for f in pin_floors], lambda: serial.rows(x), repeats)
+    _, _, native_ratio = paired(lambda: [f() for f in native_floors], lambda: serial.rows(x), repeats)
+    one, two, _ = paired(lambda: serial.rows(x), lambda: spread.rows(x), repeats)
+    pool.shutdown(wait=True)
+    key = f"ur5_s{len(scenarios)}_b{B}"
+    return {
+        f"floor_ratio_robust_{key}": ratio,
+        f"native_floor_ratio_robust_{key}": native_ratio,
+        f"cores_speedup_robust_{key}": one / two,
+        f"generation_rows_s_robust_{key}": one,
+    }
+
+
+def main(argv: list[str] | None = None) -> int:
+    ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    ap.add_argument("--json", action="store_true")
+    ap.add_argument("--runs", type=int, default=2, help="runs to 1 %% (seeds 0, 1, ...; default 2)")
+    ap.add_argument("--max-seconds", type=float, default=900.0)
+    ap.add_argument("--repeats", type=int, default=3)
+    ap.add_argument("--skip-floor", action="store_true")
+    ap.add_argument("--make-reference", action="store_true", help="run the long reference run and store it")
+    args = ap.parse_args(argv)
+    if args.make_reference:
+        run = search(REFERENCE_ARGS, None, float("inf"))
+        data = {"best_cost": run["best_cost"], "gains": run["gains"], "generations": run["generations"],
+                "search_s": run["search_s"], "feasible_tuning": run["feasible_tuning"],
+                "feasible_holdout": run["feasible_holdout"],
+                "command": "pidga tune " + " ".join(README + REFERENCE_ARGS),
+                "made_by": "python benchmarks/bench_robust.py --make-reference"}  # fmt: skip
+        REFERENCE.parent.mkdir(exist_ok=True)
+        REFERENCE.write_text(json.dumps(data, indent=2) + "\n")
+        print(json.dumps(data, indent=2))
+        return 0
+    reference = json.loads(REFERENCE.read_text())["best_cost"]
+    out: dict[str, Any] = {"reference_cost_robust_ur5": reference}
+    if not args.skip_floor:
+        out.update(floor_keys(args.repeats))
+    runs = [search(["--seed", str(seed)], reference, args.max_seconds) for seed in range(args.runs)]
+    out["runs_robust_ur5"] = runs
+    hits = [r["hit"] for r in runs]
+    for name in ("seconds", "rollouts", "generations"):
+        values = [h[name] for h in hits if h is not None]
+        out[f"{name}_to_1pct_robust_ur5"] = float(np.median(values)) if len(values) == len(hits) else None
+    out["feasible_tuning_robust_ur5"] = all(r["feasible_tuning"] for r in runs)
+    out["feasible_holdout_robust_ur5"] = all(r["feasible_holdout"] for r in runs)
+    if args.json:
+        print(json.dumps(out, indent=2))
+    else:
+        for k, v in out.items():
+            print(f"{k}: {v}")
+    return 0
+
+
+if __name__ == "__main__":
+    sys.exit(main())
