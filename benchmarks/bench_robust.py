@@ -22,6 +22,7 @@ The reference (``benchmarks/data/robust_ur5_reference.json``) is a long run of t
 command with another seed, made by ``python benchmarks/bench_robust.py --make-reference``.
 
 Usage: python benchmarks/bench_robust.py [--json] [--runs N] [--max-seconds S] [--skip-floor]
+       [--optimizer NAME]
 """
 
 from __future__ import annotations
@@ -76,9 +77,8 @@ def search(extra: list[str], target: float | None, max_seconds: float) -> dict[s
     def callback(opt: Any) -> bool:
         elapsed = time.perf_counter() - t0
         if target is not None and not hit and opt.best_cost <= 1.01 * target:
-            raced = tune_module._raced(made[-1])
             hit.update(seconds=elapsed, generations=opt.generation, evaluations=opt.evaluations,
-                       rollouts=None if raced is None else raced.rollouts)  # fmt: skip
+                       rollouts=rollouts(made[-1], opt.evaluations))  # fmt: skip
             return True
         return elapsed > max_seconds
 
@@ -100,6 +100,20 @@ def search(extra: list[str], target: float | None, max_seconds: float) -> dict[s
         "feasible_tuning": bool(robust.get("summary", {}).get("tuned", {}).get("feasible")),
         "feasible_holdout": bool((robust.get("holdout") or {}).get("tuned", {}).get("feasible")),
     }
+
+
+def rollouts(cost: Any, evaluations: int) -> int:
+    """Scenario rollouts a robust cost has simulated: the racing count, or every simulated
+    individual (the stability screen's survivors) times the scenarios."""
+    from pidga.tuning.screening import Screened
+    from pidga.tuning.tune import _raced
+
+    raced = _raced(cost)
+    if raced is not None:
+        return int(raced.rollouts)
+    inner = cost.cost if isinstance(cost, Screened) else cost
+    simulated = cost.evaluated - cost.screened if isinstance(cost, Screened) else evaluations
+    return int(simulated * len(inner.scenarios))
 
 
 def floor_keys(repeats: int) -> dict[str, float]:
@@ -143,7 +157,10 @@ def main(argv: list[str] | None = None) -> int:
     ap.add_argument("--repeats", type=int, default=3)
     ap.add_argument("--skip-floor", action="store_true")
     ap.add_argument("--make-reference", action="store_true", help="run the long reference run and store it")
+    ap.add_argument("--optimizer", help="the runs to 1 %% with this --optimizer (keys get its name)")
     args = ap.parse_args(argv)
+    extra = ["--optimizer", args.optimizer] if args.optimizer else []
+    tag = f"_{args.optimizer}" if args.optimizer else ""
     if args.make_reference:
         run = search(REFERENCE_ARGS, None, float("inf"))
         data = {"best_cost": run["best_cost"], "gains": run["gains"], "generations": run["generations"],
@@ -159,14 +176,14 @@ def main(argv: list[str] | None = None) -> int:
     out: dict[str, Any] = {"reference_cost_robust_ur5": reference}
     if not args.skip_floor:
         out.update(floor_keys(args.repeats))
-    runs = [search(["--seed", str(seed)], reference, args.max_seconds) for seed in range(args.runs)]
-    out["runs_robust_ur5"] = runs
+    runs = [search(["--seed", str(seed), *extra], reference, args.max_seconds) for seed in range(args.runs)]
+    out[f"runs_robust_ur5{tag}"] = runs
     hits = [r["hit"] for r in runs]
-    for name in ("seconds", "rollouts", "generations"):
-        values = [h[name] for h in hits if h is not None]
-        out[f"{name}_to_1pct_robust_ur5"] = float(np.median(values)) if len(values) == len(hits) else None
-    out["feasible_tuning_robust_ur5"] = all(r["feasible_tuning"] for r in runs)
-    out["feasible_holdout_robust_ur5"] = all(r["feasible_holdout"] for r in runs)
+    for name in ("seconds", "rollouts", "generations", "evaluations"):
+        values = [h[name] for h in hits if h is not None and h[name] is not None]
+        out[f"{name}_to_1pct_robust_ur5{tag}"] = float(np.median(values)) if len(values) == len(hits) else None
+    out[f"feasible_tuning_robust_ur5{tag}"] = all(r["feasible_tuning"] for r in runs)
+    out[f"feasible_holdout_robust_ur5{tag}"] = all(r["feasible_holdout"] for r in runs)
     if args.json:
         print(json.dumps(out, indent=2))
     else:
