@@ -13,6 +13,7 @@ they generalise.
 from __future__ import annotations
 
 import math
+from collections.abc import Callable
 from concurrent.futures import Executor
 from dataclasses import dataclass, field, replace
 from functools import partial
@@ -25,7 +26,7 @@ from pidga.exceptions import ConfigError, WorkerError
 from pidga.model.robot import Robot, RobotSpec
 from pidga.sim.config import SimConfig
 from pidga.sim.metrics import compute_metrics
-from pidga.sim.simulate import simulate
+from pidga.sim.simulate import Rollouts, advance, finish, simulate
 from pidga.sim.task import Task
 from pidga.tuning.constraints import Constraints, feasibility_key, margins, violation
 from pidga.tuning.scenarios import RANGES, Scenario, ScenarioSpace, draw, variant_robot
@@ -88,10 +89,16 @@ def scenario_rows(
     objective: Any,
     constraints: Constraints,
     x: np.ndarray,
+    rollouts: Rollouts | None = None,
 ) -> tuple[np.ndarray, np.ndarray]:
-    """``(costs (B,), violations (B,))`` of gain vectors ``x`` on one scenario's robot and task."""
+    """``(costs (B,), violations (B,))`` of gain vectors ``x`` on one scenario's robot and task
+    (on a kept rollout of ``rollouts`` when given: the same numbers, without building it again)."""
     record = sim.record or constraints.needs_trajectories
-    result = simulate(robot, Gains.from_vector(x, robot.n), task, controller, replace(sim, record=record))
+    gains = Gains.from_vector(x, robot.n)
+    if rollouts is not None and not record:
+        result = finish(advance(rollouts.prepare(gains, slot=len(x))))
+    else:
+        result = simulate(robot, gains, task, controller, replace(sim, record=record))
     costs = objective(result)
     if not constraints.active:
         return costs, np.zeros(len(costs))
@@ -126,6 +133,9 @@ class RobustCost:
         self.robots = [loaded[s.variant] for s in scenarios]
         self.scenarios, self.config = scenarios, config
         self.controller, self.sim, self.objective, self.executor = controller, sim, objective, executor
+        # Each scenario's rollouts kept between generations (one per batch size), as the
+        # nominal path keeps its own.
+        self.kept = [Rollouts(r, s.task, controller, sim) for r, s in zip(self.robots, scenarios, strict=True)]
 
     def rows(self, x: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
         """Per-scenario costs and violations ``(B, S)``."""
@@ -139,15 +149,21 @@ class RobustCost:
         from pidga.tuning.distributed import is_thread_pool, run_on_threads
 
         cfg = self.config.constraints
+        # A kept rollout serves one job at a time: a scenario named twice gets a fresh one.
+        seen: set[int] = set()
+        kept = [None if s in seen or seen.add(s) else self.kept[s] for s, _ in jobs]  # type: ignore[func-returns-value]
         work = [(self.robots[s], (self.scenarios[s].task, self.controller, self.sim, self.objective, cfg, x[rows]))
                 for s, rows in jobs]  # fmt: skip
         if self.executor is None:
-            return [scenario_rows(r, *a) for r, a in work]
+            return [scenario_rows(r, *a, k) for k, (r, a) in zip(kept, work, strict=True)]
         if is_thread_pool(self.executor):  # this process's threads: the robots themselves
             # Longest first (horizon times rows), so that no thread is left with a long one at the end.
             size = [self.scenarios[s].task.duration * len(rows) for s, rows in jobs]
             order = sorted(range(len(jobs)), key=lambda i: -size[i])
-            return list(run_on_threads(self.executor, [partial(scenario_rows, r, *a) for r, a in work], order=order))
+            calls: list[Callable[[], Any]] = [
+                partial(scenario_rows, r, *a, k) for k, (r, a) in zip(kept, work, strict=True)
+            ]
+            return list(run_on_threads(self.executor, calls, order=order))
         from concurrent.futures.process import BrokenProcessPool
 
         futures = [self.executor.submit(_remote_rows, r.spec(), *a) for r, a in work]
