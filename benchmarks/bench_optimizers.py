@@ -1,8 +1,9 @@
 """The paper's GA beside CMA-ES, differential evolution and random search, on one simulator.
 
 Three tasks: (a) the paper's arm and task in [0, 100]^6; (b) a UR5 and (c) a Panda, each on
-its default task with its default gain bounds and effort limits. Every method gets the same budget of evaluations and the
-same seeds (each generation one batched simulation, spread over two local worker processes).
+its default task with its default gain bounds and effort limits. Every method gets the same
+budget of evaluations and the same seeds (each generation one batched simulation, spread over
+two local worker processes).
 The reference is the best cost of a long CMA-ES run with IPOP restarts (16000 evaluations,
 seed 999) or of any run of the comparison, whichever is lower; the JSON says which.
 

@@ -97,7 +97,8 @@ def add_parser(sub: Any) -> None:
     p = sub.add_parser("reproduce", help="the paper's study in one command: table and figures")
     p.add_argument("--out", help="output folder (default pidga-reproduce)")
     p.add_argument("--seed", help="random seed (default 0)")
-    p.add_argument("--generations", help="maximum generations (default 1000, the paper's)")
+    p.add_argument("--generations", "--max-generations", dest="generations",
+                   help="maximum generations (default 1000, the paper's; the library's max_generations)")  # fmt: skip
     p.add_argument("--json", action="store_true", default=None, help="print the result as one JSON object")
     p.add_argument("--quiet", action="store_true", default=None, help="no progress line")
     p.add_argument(

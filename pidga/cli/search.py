@@ -102,7 +102,8 @@ def add_ga_options(p: argparse.ArgumentParser, tune: bool = True) -> None:
     s = p.add_argument_group("search and stopping")
     s.add_argument("--seed", help="random seed; the same seed gives the same result (default 0)")
     s.add_argument("--population", help="individuals per generation (default 20)")
-    s.add_argument("--generations", help="maximum generations (default 1000)")
+    s.add_argument("--generations", "--max-generations", dest="generations",
+                   help="maximum generations (default 1000; the library's max_generations)")  # fmt: skip
     s.add_argument(
         "--stall-generations", help="stop as converged after this many generations without progress (default 100)"
     )

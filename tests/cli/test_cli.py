@@ -194,3 +194,14 @@ def test_widen_bounds_with_per_joint_bounds_widens_each_bound_once():
     assert "joint2.kd=0:5.71429" in text  # six significant digits
     lo, hi = parse_bounds(text, robot.n, joint_names=robot.joint_names)  # the re-run's parse
     assert hi[0, 0] == 20.0
+
+
+def test_max_generations_is_the_same_option_as_generations(capsys, tmp_path):
+    """One name for one setting: the library's ``GAConfig(max_generations=)`` is also
+    ``--max-generations`` on the command line (``--generations`` stays)."""
+    code = main(["tune", "--generations", "2", "--population", "4", "--json", "--workers", "0"])
+    first = json.loads(capsys.readouterr().out)
+    code2 = main(["tune", "--max-generations", "2", "--population", "4", "--json", "--workers", "0"])
+    second = json.loads(capsys.readouterr().out)
+    assert code == code2 == 0 and first["generations"] == second["generations"] == 2
+    assert first["best"] == second["best"]
