@@ -15,7 +15,7 @@ from pidga.tuning.config import TuneConfig
 from pidga.tuning.tune import tune
 
 preset = pidga.paper_preset()
-result = tune(preset, TuneConfig(preset.lower, preset.upper, ga=GAConfig(max_generations=60), seed=0))
+result = tune(preset, TuneConfig(preset.lower, preset.upper, ga=GAConfig(max_generations=60), optimizer=None, seed=0))
 print(f"tuned ISE {result.best.cost:.4f} (PID1 {result.baselines[0].cost:.4f})")
 gains = pidga.Gains.stack([result.gains, preset.baseline])
 sim = pidga.simulate(preset.robot, gains, preset.task)

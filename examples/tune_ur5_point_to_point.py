@@ -29,12 +29,13 @@ config = TuneConfig(
     lower=preset.lower,
     upper=preset.upper,
     ga=GAConfig(max_generations=generations, population=24),
+    optimizer=None,  # the GA (the default for the UR5 is CMA-ES): the README's figures were measured with it
     objective=Objective(metric="iae", effort_weight=1e-6),
     controller=pidga.PIDConfig(derivative="measurement", anti_windup=True),
     seed=1,
 )
 result = tune(
-    preset, config, callback=lambda ga: print(f"\rgeneration {ga.generation}: best {ga.costs[0]:.4f}", end="")
+    preset, config, callback=lambda opt: print(f"\rgeneration {opt.generation}: best {opt.best_cost:.4f}", end="")
 )
 print()
 for ev in (result.best, *result.baselines):

@@ -45,9 +45,10 @@ def table(result: Comparison) -> str:
 def run(args: argparse.Namespace, parser: argparse.ArgumentParser) -> int:
     apply_config_file(args, parser)
     names = [n.strip() for n in str(option(args, "optimizers", DEFAULTS)).split(",") if n.strip()]
-    unknown = [n for n in names if n not in OPTIMIZER_NAMES]
+    valid = [n for n in OPTIMIZER_NAMES if n != "auto"]  # compare names the methods themselves
+    unknown = [n for n in names if n not in valid]
     if unknown or not names:
-        raise ConfigError("--optimizers", f"unknown {unknown or 'empty list'} (valid: {', '.join(OPTIMIZER_NAMES)})")
+        raise ConfigError("--optimizers", f"unknown {unknown or 'empty list'} (valid: {', '.join(valid)})")
     seeds = parse_int(option(args, "seeds", DEFAULTS), "--seeds", 1)
     if seeds > MAX_SEEDS:
         raise ConfigError("--seeds", f"{seeds} seeds per method is more than pidga compares ({MAX_SEEDS})")

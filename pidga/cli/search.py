@@ -28,11 +28,11 @@ from pidga.optim.ga import (
 from pidga.tuning.config import TuneConfig
 from pidga.tuning.objective import METRICS, Objective
 
-OPTIMIZER_NAMES = ("ga", "cmaes", "de", "random")
+OPTIMIZER_NAMES = ("auto", "ga", "cmaes", "de", "random")
 
 TUNE_DEFAULTS: dict[str, Any] = {
     "seed": "0",
-    "population": "20",
+    "population": None,  # the method's own: 20 for the GA, 4 + 3 ln d for CMA-ES
     "generations": "1000",
     "crossover_prob": "0.6",
     "mutation_prob": "0.4",
@@ -50,7 +50,7 @@ TUNE_DEFAULTS: dict[str, Any] = {
     "target_cost": None,
     "max_time": None,
     "max_evaluations": None,
-    "optimizer": "ga",
+    "optimizer": "auto",
     "restarts": "0",
     "sigma0": "0.3",
     "de_strategy": "rand1bin",
@@ -101,7 +101,7 @@ def add_ga_options(p: argparse.ArgumentParser, tune: bool = True) -> None:
     widening the bounds), which ``compare`` does not use."""
     s = p.add_argument_group("search and stopping")
     s.add_argument("--seed", help="random seed; the same seed gives the same result (default 0)")
-    s.add_argument("--population", help="individuals per generation (default 20)")
+    s.add_argument("--population", help="individuals per generation (default: 20 for the GA, 4 + 3 ln d for CMA-ES)")
     s.add_argument("--generations", "--max-generations", dest="generations",
                    help="maximum generations (default 1000; the library's max_generations)")  # fmt: skip
     s.add_argument(
@@ -111,7 +111,12 @@ def add_ga_options(p: argparse.ArgumentParser, tune: bool = True) -> None:
     s.add_argument("--target-cost", help="stop when the best cost reaches this")
     s.add_argument("--max-time", help="wall-time limit [s]")
     s.add_argument("--max-evaluations", help="stop after this many cost evaluations")
-    s.add_argument("--optimizer", choices=OPTIMIZER_NAMES, help="ga (default), cmaes, de or random")
+    s.add_argument(
+        "--optimizer",
+        choices=OPTIMIZER_NAMES,
+        help="auto (default: the GA for the paper's arm, robust runs and GA options; CMA-ES with IPOP restarts "
+        "for a nominal tune of any other robot), ga, cmaes, de or random",
+    )
     g = p.add_argument_group("genetic algorithm operators (defaults: the paper's)")
     g.add_argument("--crossover-prob", help="probability a pair is crossed (default 0.6)")
     g.add_argument("--mutation-prob", help="probability a child is mutated (default 0.4)")
@@ -195,7 +200,7 @@ def ga_config_from(args: argparse.Namespace, defaults: dict[str, Any] = TUNE_DEF
     max_time = option(args, "max_time", defaults)
     budget = option(args, "max_evaluations", defaults)
     return GAConfig(
-        population=whole("population", 2),
+        population=20 if option(args, "population", defaults) is None else whole("population", 2),
         max_generations=whole("generations", 1),
         crossover_prob=num("crossover_prob"),
         mutation_prob=num("mutation_prob"),
@@ -211,12 +216,41 @@ def ga_config_from(args: argparse.Namespace, defaults: dict[str, Any] = TUNE_DEF
     )
 
 
-def optimizer_config_from(args: argparse.Namespace, ga: GAConfig, defaults: dict[str, Any] = TUNE_DEFAULTS) -> Any:
+#: Options only the GA reads: given, ``--optimizer auto`` is the GA.
+GA_OPTIONS = ("crossover_prob", "mutation_prob", "elitism", "selection", "tournament_size", "crossover",
+              "blend_alpha", "sbx_eta", "mutation", "mutation_eta", "mutation_scale", "seed_population")  # fmt: skip
+
+
+def chooses_cmaes(args: argparse.Namespace, ga: GAConfig, problem: Any, robust: Any, defaults: dict[str, Any]) -> bool:
+    """Whether ``--optimizer auto`` is CMA-ES here (:func:`pidga.tuning.presets.default_optimizer`'s
+    rule, with "a GA option given" read from the command line)."""
+    from pidga.tuning.presets import default_optimizer
+
+    if problem is None or any(getattr(args, k, None) not in (None, False) for k in GA_OPTIONS):
+        return False
+    probe = TuneConfig(ga=GAConfig(), robust=robust)
+    return default_optimizer(problem.preset, probe) is not None
+
+
+def optimizer_config_from(
+    args: argparse.Namespace, ga: GAConfig, defaults: dict[str, Any] = TUNE_DEFAULTS, problem: Any = None,
+    robust: Any = None,
+) -> Any:  # fmt: skip
     """The settings of ``--optimizer`` (``None`` for the GA), sharing the GA's stopping options
-    and, where given, its ``--population``."""
+    and, where given, its ``--population``; ``auto`` resolved for ``problem`` (without one: the GA)."""
     from pidga.optim.methods import CMAESConfig, DEConfig, RandomConfig
 
     name = str(option(args, "optimizer", defaults))
+    restarts = option(args, "restarts", defaults)
+    if name == "auto":
+        name = "cmaes" if chooses_cmaes(args, ga, problem, robust, defaults) else "ga"
+        if name == "cmaes" and getattr(args, "restarts", None) is None:
+            from pidga.tuning.presets import AUTO_RESTARTS
+
+            restarts = str(AUTO_RESTARTS)
+            args.restarts = restarts
+        # What auto chose is what the run's options say (results.json, and a resume).
+        args.optimizer = name
     for flag, only in (("restarts", "cmaes"), ("sigma0", "cmaes")):
         given = getattr(args, flag, None)  # a resumed run's stored options hold the defaults
         if given is not None and str(given) != str(defaults.get(flag)) and name != only:
@@ -233,7 +267,7 @@ def optimizer_config_from(args: argparse.Namespace, ga: GAConfig, defaults: dict
         return CMAESConfig(
             population=None if population is None else parse_int(population, "--population", 2),
             sigma0=parse_number(option(args, "sigma0", defaults), "--sigma0"),
-            restarts=parse_int(option(args, "restarts", defaults), "--restarts"),
+            restarts=parse_int(restarts, "--restarts"),
             log_scale=log_scale,
             **stopping,
         )
@@ -273,16 +307,17 @@ def tune_config_from(
         velocity_weight=parse_number(option(args, "velocity_weight", defaults), "--velocity-weight"),
     )
     ga = ga_config_from(args, defaults)
+    robust = robust_config_from(args, problem)
     return TuneConfig(
         lower=lower,
         upper=upper,
         ga=ga,
-        optimizer=optimizer_config_from(args, ga, defaults),
+        optimizer=optimizer_config_from(args, ga, defaults, problem, robust),
         objective=objective,
         sim=problem.sim,
         controller=problem.controller,
         seed=parse_int(option(args, "seed", defaults), "--seed"),
-        robust=robust_config_from(args, problem),
+        robust=robust,
         requirements=requirements_from(args),
         stability=getattr(args, "stability", None),
     )

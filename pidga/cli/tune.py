@@ -164,18 +164,19 @@ def _run(args: argparse.Namespace, parser: argparse.ArgumentParser, made: list[P
     )
     executor, client, chunks = make_executor(args, problem, config.ga.population, config.ga.max_generations)
     if not quiet:
-        from pidga.tuning.distributed import generation_workload
+        from pidga.tuning.distributed import generation_size, generation_workload
 
         def say_workload() -> None:
             rollouts, seconds = generation_workload(problem.preset.robot, problem.task, config)
             count = chunks or next((getattr(executor, k) for k in ("pidga_workers", "_max_workers", "workers")
                                     if getattr(executor, k, None)), None)  # fmt: skip
             runners = f", spread over {count} runner{'s' * (count != 1)}" if executor is not None and count else ""
-            per = rollouts // config.ga.population
+            size = generation_size(config, 3 * problem.preset.robot.n)
+            per = rollouts // size
             scenarios = f" x {per} scenarios" if per > 1 else ""
             raced = config.robust is not None and config.robust.racing and config.optimizer is None and per > 1
             scenarios += "; racing simulates most individuals on a few of them" if raced else ""
-            text = f"a generation costs at most {rollouts:,} rollouts ({config.ga.population} individuals{scenarios})"
+            text = f"a generation costs at most {rollouts:,} rollouts ({size} individuals{scenarios})"
             print(f"pidga: {text}, about {seconds:.2g} s of simulation on one core{runners}", file=sys.stderr)
 
         tuning.on_start.append(say_workload)

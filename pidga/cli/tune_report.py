@@ -40,9 +40,10 @@ def print_tune_report(result: Any, problem: Problem, written: list[Path]) -> Non
     rows = [("tuned", result.best.metrics)] + [(b.label, b.metrics) for b in result.baselines]
     ga = result.ga
     state = f"converged at generation {ga.converged_generation}" if ga.converged else f"stopped ({ga.stop_reason})"
+    method = {"ga": "the GA", "cmaes": "CMA-ES", "de": "differential evolution", "random": "random search"}
     print(
-        f"{problem.preset.robot.name}: {ga.generations} generations, {ga.evaluations} evaluations, "
-        f"{state}, {result.elapsed:.1f} s"
+        f"{problem.preset.robot.name}: {method.get(result.optimizer, result.optimizer)}, {ga.generations} generations, "
+        f"{ga.evaluations} evaluations, {state}, {result.elapsed:.1f} s"
     )
     g = result.best.gains
     print("tuned gains (Kp, Ki, Kd per joint):")

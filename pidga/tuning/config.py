@@ -23,7 +23,10 @@ class TuneConfig:
     Attributes:
         ga: GA settings (paper defaults).
         optimizer: Another search method's settings (:class:`pidga.optim.methods.CMAESConfig`,
-            ``DEConfig``, ``RandomConfig``); ``None`` uses the GA of ``ga``.
+            ``DEConfig``, ``RandomConfig``); ``None`` uses the GA of ``ga``; ``"auto"`` (the
+            default): the preset's choice, filled in by :func:`pidga.tune`
+            (:func:`pidga.tuning.presets.default_optimizer`: the GA for the paper's study and for
+            robust runs, CMA-ES for a nominal tune of any other robot).
         objective: What to minimise.
         sim: Simulation settings; recording is turned off while tuning.
         controller: PID options, shared by tuned and baseline gains.
@@ -51,7 +54,7 @@ class TuneConfig:
     lower: np.ndarray = None  # type: ignore[assignment]
     upper: np.ndarray = None  # type: ignore[assignment]
     ga: GAConfig = field(default_factory=GAConfig)
-    optimizer: Any = None
+    optimizer: Any = "auto"
     objective: Objective = field(default_factory=Objective)
     sim: SimConfig = field(default_factory=SimConfig)
     controller: PIDConfig = field(default_factory=PIDConfig)
@@ -67,7 +70,9 @@ class TuneConfig:
             raise ConfigError("stability", f"must be one of {', '.join(STABILITY)}, got {self.stability!r}")
         if not isinstance(self.requirements, Requirements):
             raise ConfigError("requirements", f"must be a Requirements, got {type(self.requirements).__name__}")
-        if self.seed_population is not None and self.optimizer is not None:
+        if isinstance(self.optimizer, str) and self.optimizer != "auto":
+            raise ConfigError("optimizer", f"must be settings (CMAESConfig, ...), None or 'auto': {self.optimizer!r}")
+        if self.seed_population is not None and self.optimizer not in (None, "auto"):
             raise ConfigError("seed_population", "only the GA takes a seed population (optimizer is not None)")
         if (self.lower is None) != (self.upper is None):
             raise ConfigError("bounds", "give both lower and upper, or neither (the preset's)")

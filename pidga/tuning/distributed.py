@@ -246,8 +246,19 @@ def generation_workload(robot: Robot, task: Task, config: Any) -> tuple[int, flo
 
         durations = [s.task.duration for s in draw(robot, task, config.robust.space)]
     steps = sum(durations) / config.sim.dt
-    seconds = config.ga.population * steps * (robot.model.nv * ABA_US_PER_DOF + 0.1) * 1e-6
-    return config.ga.population * len(durations), seconds
+    population = generation_size(config, 3 * robot.n)
+    seconds = population * steps * (robot.model.nv * ABA_US_PER_DOF + 0.1) * 1e-6
+    return population * len(durations), seconds
+
+
+def generation_size(config: Any, dimension: int) -> int:
+    """Individuals in one generation of ``config``'s optimizer (CMA-ES's first run for CMA-ES)."""
+    import math
+
+    method = config.optimizer
+    if method is None or method == "auto":
+        return int(config.ga.population)
+    return int(getattr(method, "population", None) or 4 + int(3 * math.log(dimension)))
 
 
 def uses_threads(robot: Robot, sim: SimConfig) -> bool:

@@ -10,6 +10,7 @@ import math
 from dataclasses import dataclass
 from importlib import resources
 from pathlib import Path
+from typing import Any
 
 import numpy as np
 
@@ -185,3 +186,31 @@ def robot_preset(robot: Robot, task: Task | None = None) -> Preset:
         dt=dt,
         why=bounds.why,
     )
+
+
+#: IPOP restarts of the CMA-ES that ``optimizer="auto"`` gives a robot other than the paper's.
+AUTO_RESTARTS = 9
+#: The GA settings that only the GA reads: changing one asks for the GA.
+GA_ONLY = ("crossover_prob", "mutation_prob", "elitism", "selection", "crossover", "mutation")
+
+
+def default_optimizer(preset: Preset, config: Any) -> Any:
+    """The search method ``optimizer="auto"`` (the default) stands for, from a
+    :class:`~pidga.tuning.config.TuneConfig`: ``None`` (the GA of ``config.ga``) for the paper's
+    study, for a robust run (the GA races the scenarios, :mod:`pidga.tuning.racing`), with a
+    seed population or with any GA-only setting changed; else CMA-ES with
+    :data:`AUTO_RESTARTS` IPOP restarts and the GA's stopping options. Measured by
+    ``benchmarks/bench_optimizers.py`` (10 seeds, evaluations to come within 1 % of the best
+    known cost, median): the paper's GA 2063 against CMA-ES's 1278 on the UR5 (1.61x), 2387
+    against 1079 on the Panda (2.21x)."""
+    from pidga.optim.ga import GAConfig
+    from pidga.optim.methods import CMAESConfig
+
+    ga, defaults = config.ga, GAConfig()
+    robust = config.robust is not None and config.robust.active
+    chosen = any(getattr(ga, name) != getattr(defaults, name) for name in GA_ONLY)
+    if preset.name == "paper" or robust or config.seed_population is not None or chosen:
+        return None
+    stopping = ("max_generations", "max_evaluations", "stall_generations", "tolerance", "target_cost", "max_time")
+    population = None if ga.population == defaults.population else ga.population
+    return CMAESConfig(population=population, restarts=AUTO_RESTARTS, **{k: getattr(ga, k) for k in stopping})

@@ -32,7 +32,7 @@ from pidga.sim.task import Task
 from pidga.tuning.config import TuneConfig
 from pidga.tuning.distributed import Abandoned
 from pidga.tuning.objective import Objective
-from pidga.tuning.presets import Preset
+from pidga.tuning.presets import Preset, default_optimizer
 from pidga.tuning.record import Evaluation, TuneResult
 from pidga.tuning.run import Run
 
@@ -65,7 +65,8 @@ def make_cost(
 
         scenarios = draw(robot, task, config.robust.space)
         robust = RobustCost(robot, scenarios, config.robust, config.controller, sim, config.objective, executor)
-        if config.robust.racing and config.optimizer is None and config.ga.elitism > 0 and len(scenarios) > 1:
+        ga = config.optimizer is None or config.optimizer == "auto"
+        if config.robust.racing and ga and config.ga.elitism > 0 and len(scenarios) > 1:
             from pidga.tuning.racing import RacedCost
 
             return _screened(RacedCost(robust, config.ga.elitism), robot, task, config, robust.models)
@@ -207,12 +208,14 @@ def tune(
         config = replace(config, lower=preset.lower, upper=preset.upper)
     if config.stability is None:
         config = replace(config, stability=preset.stability)
+    if isinstance(config.optimizer, str):  # "auto": the preset's choice
+        config = replace(config, optimizer=default_optimizer(preset, config))
     if config.lower.shape != (robot.n, 3):
         raise ConfigError(
             "bounds", f"need one (Kp, Ki, Kd) row for each of {robot.n} joints, got {config.lower.shape[0]}"
         )
     task.check(robot)
-    population = getattr(config.optimizer or config.ga, "population", None) or 0
+    population = getattr(config.optimizer or config.ga, "population", None) or 0  # (resolved above)
     check_memory(64.0 * population * 3 * robot.n * 4, f"a population of {population:,}", "population")
     run = run or Run(out)
     opt = optimizer or new_optimizer(config)
@@ -314,7 +317,7 @@ def new_ga(config: TuneConfig) -> Optimizer:
     """A fresh optimizer over the configured gain box (the GA unless ``config.optimizer`` names
     another method), seeded from ``config.seed``."""
     rng = np.random.default_rng(config.seed)
-    if config.optimizer is None:
+    if config.optimizer is None or config.optimizer == "auto":  # unresolved (outside tune()): the GA
         return GeneticAlgorithm(
             config.lower.ravel(), config.upper.ravel(), config.ga, rng=rng, initial=config.seed_population
         )

@@ -129,7 +129,7 @@ def test_gains_tuned_on_the_identified_model_do_as_well_as_on_the_truth(standin,
             preset = pidga.robot_preset(model)
             config = pidga.TuneConfig(
                 lower=preset.lower, upper=preset.upper, sim=pidga.SimConfig(dt=preset.dt), seed=0,
-                ga=pidga.GAConfig(max_generations=20, stall_generations=20),
+                ga=pidga.GAConfig(max_generations=20, stall_generations=20), optimizer=None,
             )  # fmt: skip
             gains = pidga.tune(preset, config).gains
             res, _, _ = run_mujoco(truth, gains, preset.task, pidga.PIDConfig(), pidga.SimConfig(dt=preset.dt))

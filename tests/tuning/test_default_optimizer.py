@@ -1,0 +1,80 @@
+"""``optimizer="auto"``: the GA where it wins or is asked for, CMA-ES for a nominal robot tune."""
+
+from __future__ import annotations
+
+import json
+from dataclasses import replace
+
+import pytest
+
+import pidga
+from pidga.cli import main
+from pidga.optim.ga import GAConfig, Tournament
+from pidga.optim.methods import CMAESConfig
+from pidga.tuning.config import TuneConfig
+from pidga.tuning.presets import AUTO_RESTARTS, default_optimizer
+from pidga.tuning.robust import RobustConfig
+from pidga.tuning.scenarios import ScenarioSpace
+
+
+@pytest.fixture(scope="module")
+def ur5_preset() -> pidga.Preset:
+    return pidga.robot_preset(pidga.load_robot("ur5"))
+
+
+def test_a_nominal_robot_tune_is_cmaes_with_restarts_and_the_gas_stopping(ur5_preset):
+    config = TuneConfig(ga=GAConfig(max_generations=7, stall_generations=3, max_time=9.0))
+    chosen = default_optimizer(ur5_preset, config)
+    assert isinstance(chosen, CMAESConfig) and chosen.restarts == AUTO_RESTARTS
+    assert (chosen.max_generations, chosen.stall_generations, chosen.max_time) == (7, 3, 9.0)
+    assert chosen.population is None  # CMA-ES's own rule unless the GA's population was changed
+    assert default_optimizer(ur5_preset, TuneConfig(ga=GAConfig(population=30))).population == 30
+
+
+@pytest.mark.parametrize(
+    "config",
+    [
+        TuneConfig(ga=GAConfig(elitism=3)),
+        TuneConfig(ga=GAConfig(selection=Tournament(size=5))),
+        TuneConfig(robust=RobustConfig(ScenarioSpace(payload=(0.0, 1.0), samples=2))),
+    ],
+    ids=["a GA option", "a GA operator", "a robust run"],
+)
+def test_the_ga_where_it_is_asked_for_or_races(ur5_preset, config):
+    assert default_optimizer(ur5_preset, config) is None
+
+
+def test_the_papers_study_is_the_ga():
+    assert default_optimizer(pidga.paper_preset(), TuneConfig()) is None
+
+
+def test_tune_resolves_auto_from_the_preset(ur5_preset):
+    preset = replace(ur5_preset, task=pidga.Task.step(ur5_preset.task.q0, ur5_preset.task.reference.target, 0.3))
+    ga = GAConfig(max_generations=2)
+    assert pidga.tune(preset, TuneConfig(ga=ga)).optimizer == "cmaes"
+    assert pidga.tune(preset, TuneConfig(ga=ga, optimizer=None)).optimizer == "ga"
+    seeded = TuneConfig(ga=ga, seed_population=preset.baseline.to_vector())
+    assert pidga.tune(preset, seeded).optimizer == "ga"
+    with pytest.raises(pidga.ConfigError, match="optimizer"):
+        TuneConfig(optimizer="cma")
+
+
+def test_the_command_line_says_what_auto_chose_and_resumes_it(tmp_path, capsys):
+    out = tmp_path / "run"
+    argv = ["tune", "--robot", "ur5", "--duration", "0.3", "--workers", "0", "--quiet", "--out", str(out)]
+    assert main([*argv, "--generations", "2"]) == 0
+    stored = json.loads((out / "checkpoint.json").read_text())["options"]
+    assert stored["optimizer"] == "cmaes" and stored["restarts"] == str(AUTO_RESTARTS)
+    first = json.loads((out / "results.json").read_text())
+    # The stored choice resumes as it ran (the configuration's identity is the same).
+    assert main(["tune", "--resume", str(out), "--quiet"]) == 0
+    again = json.loads((out / "results.json").read_text())
+    assert first["optimizer"] == again["optimizer"] == "cmaes"
+    assert again["history"]["best"] == first["history"]["best"]
+    capsys.readouterr()
+    assert main(["tune", "--robot", "ur5", "--duration", "0.3", "--workers", "0", "--generations", "1"]) == 0
+    assert "ur5: CMA-ES, 1 generations" in capsys.readouterr().out
+    # A GA option given: the GA.
+    assert main(["tune", "--robot", "ur5", "--duration", "0.3", "--workers", "0", "--generations", "1",
+                 "--crossover", "sbx"]) == 0  # fmt: skip
+    assert "ur5: the GA, 1 generations" in capsys.readouterr().out
