@@ -161,27 +161,38 @@ class DistributedCost:
         return np.concatenate(run_on_threads(self.executor, jobs, self._wait, order, then=partial(prepare, 0)))
 
     def _wait(self, futures: list[Any]) -> None:
-        """Wait for the chunks, never forever: a stop request (Ctrl-C) abandons the generation,
-        and a cluster without a live worker for ``worker_wait`` seconds is a fault."""
-        from concurrent.futures import wait
+        wait_for(futures, self.should_stop, self.live_workers, self.worker_wait)
 
-        lonely_since: float | None = None
-        while True:
-            _, pending = wait(futures, timeout=POLL_S)
-            if not pending:
-                return
-            if self.should_stop is not None and self.should_stop():
-                for f in pending:
-                    f.cancel()
-                raise Abandoned("the generation was abandoned on request")
-            if self.live_workers is None:
-                continue
-            if self.live_workers() > 0:
-                lonely_since = None
-            elif lonely_since is None:
-                lonely_since = time.monotonic()
-            elif time.monotonic() - lonely_since > self.worker_wait:
-                raise WorkerError(f"the cluster has had no live worker for {self.worker_wait:g} s")
+
+def wait_for(
+    futures: list[Any],
+    should_stop: Callable[[], bool] | None = None,
+    live_workers: Callable[[], int] | None = None,
+    worker_wait: float | None = None,
+) -> None:
+    """Wait for a generation's futures, never forever: a stop request (Ctrl-C) abandons the
+    generation (:class:`Abandoned`), and a cluster without a live worker for ``worker_wait``
+    seconds (default :data:`WORKER_WAIT_S`) is a :class:`~pidga.WorkerError`."""
+    from concurrent.futures import wait
+
+    limit = WORKER_WAIT_S if worker_wait is None else worker_wait
+    lonely_since: float | None = None
+    while True:
+        _, pending = wait(futures, timeout=POLL_S)
+        if not pending:
+            return
+        if should_stop is not None and should_stop():
+            for f in pending:
+                f.cancel()
+            raise Abandoned("the generation was abandoned on request")
+        if live_workers is None:
+            continue
+        if live_workers() > 0:
+            lonely_since = None
+        elif lonely_since is None:
+            lonely_since = time.monotonic()
+        elif time.monotonic() - lonely_since > limit:
+            raise WorkerError(f"the cluster has had no live worker for {limit:g} s")
 
 
 def _ignore_interrupts() -> None:

@@ -123,7 +123,9 @@ class RobustCost:
         sim: SimConfig,
         objective: Any,
         executor: Executor | None = None,
+        should_stop: Callable[[], bool] | None = None,
     ) -> None:
+        self.should_stop = should_stop
         loaded: dict[Any, Robot] = {}
         for s in scenarios:  # one model per variant, shared by the tasks run on it
             if s.variant not in loaded:
@@ -164,13 +166,18 @@ class RobustCost:
                 partial(scenario_rows, r, *a, k) for k, (r, a) in zip(kept, work, strict=True)
             ]
             return list(run_on_threads(self.executor, calls, order=order))
-        from concurrent.futures.process import BrokenProcessPool
+        from concurrent.futures import BrokenExecutor, CancelledError
 
-        futures = [self.executor.submit(_remote_rows, r.spec(), *a) for r, a in work]
+        from pidga.tuning.distributed import wait_for
+
         try:
+            futures = [self.executor.submit(_remote_rows, r.spec(), *a) for r, a in work]
+            # Never forever: a stop request, or a cluster that lost every worker, ends the wait.
+            wait_for(futures, self.should_stop, getattr(self.executor, "pidga_live_workers", None))
             return [f.result() for f in futures]
-        except BrokenProcessPool:
-            raise WorkerError("a worker process died while simulating the scenarios") from None
+        except (BrokenExecutor, CancelledError, EOFError, ConnectionError, OSError) as exc:
+            kind = type(exc).__name__
+            raise WorkerError(f"a worker stopped while simulating the scenarios ({kind})") from None
 
     def __call__(self, x: np.ndarray) -> np.ndarray:
         costs, violations = self.rows(x)

@@ -64,7 +64,8 @@ def make_cost(
         from pidga.tuning.scenarios import draw
 
         scenarios = draw(robot, task, config.robust.space)
-        robust = RobustCost(robot, scenarios, config.robust, config.controller, sim, config.objective, executor)
+        robust = RobustCost(robot, scenarios, config.robust, config.controller, sim, config.objective, executor,
+                            should_stop)  # fmt: skip
         ga = config.optimizer is None or config.optimizer == "auto"
         if config.robust.racing and ga and config.ga.elitism > 0 and len(scenarios) > 1:
             from pidga.tuning.racing import RacedCost

@@ -122,3 +122,51 @@ def test_distributed_cost_default_chunks_follow_the_batch():
     cost = DistributedCost(pidga.paper_robot(), pidga.paper_task(), pidga.PIDConfig(), pidga.SimConfig(), Objective(),
                            ThreadPoolExecutor(2))  # fmt: skip
     assert cost.workers == 2 and cost.chunks is None
+
+
+class _Deserted:
+    """A cluster whose workers are all gone: the futures never finish and no worker is live."""
+
+    pidga_workers = 2
+
+    def __init__(self) -> None:
+        self.pidga_live_workers = lambda: 0
+
+    def submit(self, fn, *args):
+        return Future()
+
+    def shutdown(self, wait: bool = True) -> None:
+        pass
+
+
+def test_a_robust_run_on_a_cluster_without_workers_is_one_error_not_a_hang(tmp_path, monkeypatch):
+    """The scenario rows wait as a nominal generation does: a cluster with no live worker for
+    the wait limit is a WorkerError naming the checkpoint, never a hang."""
+    import time
+
+    import pidga.tuning.distributed as distributed
+    from pidga.tuning.robust import RobustConfig
+    from pidga.tuning.scenarios import ScenarioSpace
+
+    monkeypatch.setattr(distributed, "WORKER_WAIT_S", 0.5)
+    monkeypatch.setattr(distributed, "POLL_S", 0.05)
+    preset = pidga.paper_preset()
+    robust = RobustConfig(ScenarioSpace(payload=(0.0, 1.0), samples=1))
+    config = TuneConfig(preset.lower, preset.upper, ga=GAConfig(population=4, max_generations=3), robust=robust)
+    import threading
+
+    box: dict[str, BaseException] = {}
+
+    def run() -> None:
+        try:
+            tune(preset, config, executor=_Deserted(), out=tmp_path / "run")
+        except BaseException as exc:  # noqa: BLE001 - what the run raised is the test's subject
+            box["error"] = exc
+
+    start = time.monotonic()
+    thread = threading.Thread(target=run, daemon=True)
+    thread.start()
+    thread.join(30.0)
+    assert not thread.is_alive(), "the run still waits on a cluster without workers"
+    assert isinstance(box.get("error"), pidga.WorkerError) and "no live worker" in str(box["error"])
+    assert time.monotonic() - start < 30
