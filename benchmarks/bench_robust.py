@@ -179,7 +179,7 @@ def main(argv: list[str] | None = None) -> int:
     runs = [search(["--seed", str(seed), *extra], reference, args.max_seconds) for seed in range(args.runs)]
     out[f"runs_robust_ur5{tag}"] = runs
     hits = [r["hit"] for r in runs]
-    for name in ("seconds", "rollouts", "generations", "evaluations"):
+    for name in ("seconds", "rollouts", "generations", "evaluations") if runs else ():
         values = [h[name] for h in hits if h is not None and h[name] is not None]
         out[f"{name}_to_1pct_robust_ur5{tag}"] = float(np.median(values)) if len(values) == len(hits) else None
     out[f"feasible_tuning_robust_ur5{tag}"] = all(r["feasible_tuning"] for r in runs)

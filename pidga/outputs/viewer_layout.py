@@ -18,7 +18,10 @@ import pinocchio as pin
 
 #: Meshcat's default perspective camera: vertical field of view [rad]; the aspect framed for.
 FOV = math.radians(75.0)
-ASPECT = 16.0 / 9.0
+#: The narrowest window (width / height) the first camera frames for: 900 x 1000. Meshcat's own
+#: page (the live viewer) cannot refit to its window as pidga's replay page does, so its camera
+#: frames the robots for this aspect, and every wider window holds them too.
+ASPECT = 0.9
 #: Fraction of the limiting image side the robots' box fills.
 FILL = 0.8
 #: The three-quarter view: from the front right, above (world x, y, z; looking at the box).
