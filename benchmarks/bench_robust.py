@@ -182,8 +182,9 @@ def main(argv: list[str] | None = None) -> int:
     for name in ("seconds", "rollouts", "generations", "evaluations") if runs else ():
         values = [h[name] for h in hits if h is not None and h[name] is not None]
         out[f"{name}_to_1pct_robust_ur5{tag}"] = float(np.median(values)) if len(values) == len(hits) else None
-    out[f"feasible_tuning_robust_ur5{tag}"] = all(r["feasible_tuning"] for r in runs)
-    out[f"feasible_holdout_robust_ur5{tag}"] = all(r["feasible_holdout"] for r in runs)
+    if runs:
+        out[f"feasible_tuning_robust_ur5{tag}"] = all(r["feasible_tuning"] for r in runs)
+        out[f"feasible_holdout_robust_ur5{tag}"] = all(r["feasible_holdout"] for r in runs)
     if args.json:
         print(json.dumps(out, indent=2))
     else:
