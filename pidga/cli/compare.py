@@ -59,7 +59,7 @@ def run(args: argparse.Namespace, parser: argparse.ArgumentParser) -> int:
     problem = resolve_problem(args)
     # Every method runs for the whole budget: no stall or generation limit cuts one short.
     args.stall_generations, args.generations = "0", str(10**6)
-    config = tune_config_from(args, problem)
+    config = tune_config_from(copy.copy(args), problem)  # (it records its choices in the copy)
     methods: dict[str, Any] = {}
     for name in names:
         method_args = copy.copy(args)  # the same options, this method's name

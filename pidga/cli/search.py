@@ -251,6 +251,8 @@ def optimizer_config_from(
             args.restarts = restarts
         # What auto chose is what the run's options say (results.json, and a resume).
         args.optimizer = name
+    if name != "cmaes" and getattr(args, "population", None) is None:
+        args.population = str(ga.population)  # the population in force, in the run's options
     for flag, only in (("restarts", "cmaes"), ("sigma0", "cmaes")):
         given = getattr(args, flag, None)  # a resumed run's stored options hold the defaults
         if given is not None and str(given) != str(defaults.get(flag)) and name != only:
