@@ -27,6 +27,7 @@ def run(args: argparse.Namespace) -> int:
     quiet = bool(option(args, "quiet", TUNE_DEFAULTS)) or bool(option(args, "json", TUNE_DEFAULTS))
     progress = Progress(enabled=not quiet, total=config.ga.max_generations)
     executor, _, chunks = make_executor(args, problem, config.ga.population, config.ga.max_generations)
+    finished = False
     try:
         result = tune(
             problem.preset,
@@ -37,10 +38,11 @@ def run(args: argparse.Namespace) -> int:
             chunks=chunks,
             run=Run(progress=[progress]),
         )
+        finished = True
     finally:
         progress.close()
         if executor is not None:
-            executor.shutdown(wait=True)
+            executor.shutdown(wait=finished)  # after a fault, never wait for what is still out
     paper = evaluate(problem.preset.robot, problem.task, Gains.from_vector(PAPER_GA, 2), config, ["paper GA"])[0]
     rows = [("PID1", result.baselines[0].metrics), ("paper GA", paper.metrics), ("pidga", result.best.metrics)]
     ga = result.ga

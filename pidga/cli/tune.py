@@ -181,6 +181,7 @@ def _run(args: argparse.Namespace, parser: argparse.ArgumentParser, made: list[P
 
         tuning.on_start.append(say_workload)
     baselines = {label: baseline}
+    finished = False
     try:
         if option(args, "compare_nominal", TUNE_DEFAULTS):
             baselines[NOMINAL_LABEL] = _tune_nominal(problem, config, executor, chunks, progress)
@@ -194,10 +195,13 @@ def _run(args: argparse.Namespace, parser: argparse.ArgumentParser, made: list[P
             resume=resume if resume is not None else False,
             run=tuning,
         )
+        finished = True
     finally:
         progress.close()
         if executor is not None:
-            executor.shutdown(wait=True)
+            # After a fault what is still out is dropped: waiting for it could wait forever
+            # (Dask's executor waits for every future, and a cluster without workers runs none).
+            executor.shutdown(wait=finished)
         if client is not None:
             client.close()  # type: ignore[attr-defined]
     written = list(result.written)

@@ -208,3 +208,45 @@ def test_a_huge_comment_is_read_whole_and_quietly(capfd):
     assert robot.n == 2
     captured = capfd.readouterr()
     assert "Comment too big" not in captured.out + captured.err
+
+
+def test_a_cluster_that_lost_its_workers_is_one_error_not_a_hang_at_shutdown(tmp_path, monkeypatch, capsys):
+    """Seen on a real Dask cluster (127.0.0.1, workers killed mid-run): the run raised its
+    no-live-worker error, then waited forever in Dask's ``executor.shutdown(wait=True)`` for the
+    futures no worker would run. After a fault the executor is shut down without waiting."""
+    import threading
+    from concurrent.futures import Future
+
+    import pidga.cli.tune as cli_tune
+    import pidga.tuning.distributed as distributed
+
+    class Deserted:
+        pidga_workers = 2
+
+        def __init__(self) -> None:
+            self.pidga_live_workers = lambda: 0
+            self.released = threading.Event()
+
+        def submit(self, fn, *args):
+            return Future()
+
+        def shutdown(self, wait: bool = True) -> None:
+            if wait:  # Dask's: until every future is done, and none ever will be
+                self.released.wait()
+
+    monkeypatch.setattr(distributed, "WORKER_WAIT_S", 0.5)
+    monkeypatch.setattr(distributed, "POLL_S", 0.05)
+    executor = Deserted()
+    monkeypatch.setattr(cli_tune, "make_executor", lambda *a, **k: (executor, None, 2))
+    box: dict[str, int] = {}
+
+    def run() -> None:
+        box["code"] = main(["tune", "--duration", "0.3", "--generations", "3", "--out", str(tmp_path / "run")])
+
+    thread = threading.Thread(target=run, daemon=True)
+    thread.start()
+    thread.join(30.0)
+    executor.released.set()
+    assert not thread.is_alive(), "the command waited on the executor after the fault"
+    err = capsys.readouterr().err
+    assert box["code"] != 0 and "no live worker" in err
