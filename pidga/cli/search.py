@@ -221,7 +221,7 @@ GA_OPTIONS = ("crossover_prob", "mutation_prob", "elitism", "selection", "tourna
               "blend_alpha", "sbx_eta", "mutation", "mutation_eta", "mutation_scale", "seed_population")  # fmt: skip
 
 
-def chooses_cmaes(args: argparse.Namespace, ga: GAConfig, problem: Any, robust: Any, defaults: dict[str, Any]) -> bool:
+def chooses_cmaes(args: argparse.Namespace, problem: Any, robust: Any) -> bool:
     """Whether ``--optimizer auto`` is CMA-ES here (:func:`pidga.tuning.presets.default_optimizer`'s
     rule, with "a GA option given" read from the command line)."""
     from pidga.tuning.presets import default_optimizer
@@ -243,7 +243,7 @@ def optimizer_config_from(
     name = str(option(args, "optimizer", defaults))
     restarts = option(args, "restarts", defaults)
     if name == "auto":
-        name = "cmaes" if chooses_cmaes(args, ga, problem, robust, defaults) else "ga"
+        name = "cmaes" if chooses_cmaes(args, problem, robust) else "ga"
         if name == "cmaes" and getattr(args, "restarts", None) is None:
             from pidga.tuning.presets import AUTO_RESTARTS
 

@@ -174,7 +174,7 @@ def _run(args: argparse.Namespace, parser: argparse.ArgumentParser, made: list[P
             size = generation_size(config, 3 * problem.preset.robot.n)
             per = rollouts // size
             scenarios = f" x {per} scenarios" if per > 1 else ""
-            raced = config.robust is not None and config.robust.racing and config.optimizer is None and per > 1
+            raced = config.robust is not None and config.robust.racing and config.uses_ga and per > 1
             scenarios += "; racing simulates most individuals on a few of them" if raced else ""
             text = f"a generation costs at most {rollouts:,} rollouts ({size} individuals{scenarios})"
             print(f"pidga: {text}, about {seconds:.2g} s of simulation on one core{runners}", file=sys.stderr)

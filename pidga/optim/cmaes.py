@@ -55,6 +55,11 @@ class CMAESConfig(Stopping):
         return CMAES(lower, upper, self, rng)
 
 
+def default_population(dimension: int) -> int:
+    """CMA-ES's own population rule, ``4 + 3 ln d``."""
+    return 4 + int(3 * math.log(dimension))
+
+
 def _cma() -> Any:
     try:
         import cma
@@ -73,7 +78,7 @@ class CMAES(Searcher):
         self.config = config
         self.space = UnitSpace(self.lower, self.upper, config.log_scale)
         d = self.dimension
-        self.base_population = config.population or 4 + int(3 * math.log(d))
+        self.base_population = config.population or default_population(d)
         self.runs: list[dict[str, Any]] = []
         self._pending: np.ndarray | None = None
         self._es = self._new_run()

@@ -64,6 +64,12 @@ class TuneConfig:
     requirements: Requirements = field(default_factory=Requirements)
     stability: str | None = None
 
+    @property
+    def uses_ga(self) -> bool:
+        """Whether the search is the GA of ``ga`` (``optimizer`` ``None``, or ``"auto"`` not yet
+        resolved: outside :func:`pidga.tune`, ``"auto"`` is the GA)."""
+        return self.optimizer is None or self.optimizer == "auto"
+
     def __post_init__(self) -> None:
         whole(self, "seed", low=0, allow_none=True)
         if self.stability is not None and self.stability not in STABILITY:
@@ -72,7 +78,7 @@ class TuneConfig:
             raise ConfigError("requirements", f"must be a Requirements, got {type(self.requirements).__name__}")
         if isinstance(self.optimizer, str) and self.optimizer != "auto":
             raise ConfigError("optimizer", f"must be settings (CMAESConfig, ...), None or 'auto': {self.optimizer!r}")
-        if self.seed_population is not None and self.optimizer not in (None, "auto"):
+        if self.seed_population is not None and not self.uses_ga:
             raise ConfigError("seed_population", "only the GA takes a seed population (optimizer is not None)")
         if (self.lower is None) != (self.upper is None):
             raise ConfigError("bounds", "give both lower and upper, or neither (the preset's)")

@@ -264,12 +264,11 @@ def generation_workload(robot: Robot, task: Task, config: Any) -> tuple[int, flo
 
 def generation_size(config: Any, dimension: int) -> int:
     """Individuals in one generation of ``config``'s optimizer (CMA-ES's first run for CMA-ES)."""
-    import math
+    from pidga.optim.cmaes import default_population
 
-    method = config.optimizer
-    if method is None or method == "auto":
+    if config.uses_ga:
         return int(config.ga.population)
-    return int(getattr(method, "population", None) or 4 + int(3 * math.log(dimension)))
+    return int(getattr(config.optimizer, "population", None) or default_population(dimension))
 
 
 def uses_threads(robot: Robot, sim: SimConfig) -> bool:

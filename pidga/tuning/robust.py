@@ -152,8 +152,9 @@ class RobustCost:
 
         cfg = self.config.constraints
         # A kept rollout serves one job at a time: a scenario named twice gets a fresh one.
-        seen: set[int] = set()
-        kept = [None if s in seen or seen.add(s) else self.kept[s] for s, _ in jobs]  # type: ignore[func-returns-value]
+        kept: list[Rollouts | None] = []
+        for i, (s, _) in enumerate(jobs):
+            kept.append(None if any(t == s for t, _ in jobs[:i]) else self.kept[s])
         work = [(self.robots[s], (self.scenarios[s].task, self.controller, self.sim, self.objective, cfg, x[rows]))
                 for s, rows in jobs]  # fmt: skip
         if self.executor is None:

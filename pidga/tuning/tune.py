@@ -66,8 +66,7 @@ def make_cost(
         scenarios = draw(robot, task, config.robust.space)
         robust = RobustCost(robot, scenarios, config.robust, config.controller, sim, config.objective, executor,
                             should_stop)  # fmt: skip
-        ga = config.optimizer is None or config.optimizer == "auto"
-        if config.robust.racing and ga and config.ga.elitism > 0 and len(scenarios) > 1:
+        if config.robust.racing and config.uses_ga and config.ga.elitism > 0 and len(scenarios) > 1:
             from pidga.tuning.racing import RacedCost
 
             return _screened(RacedCost(robust, config.ga.elitism), robot, task, config, robust.models)
@@ -318,7 +317,7 @@ def new_ga(config: TuneConfig) -> Optimizer:
     """A fresh optimizer over the configured gain box (the GA unless ``config.optimizer`` names
     another method), seeded from ``config.seed``."""
     rng = np.random.default_rng(config.seed)
-    if config.optimizer is None or config.optimizer == "auto":  # unresolved (outside tune()): the GA
+    if config.uses_ga:
         return GeneticAlgorithm(
             config.lower.ravel(), config.upper.ravel(), config.ga, rng=rng, initial=config.seed_population
         )
