@@ -155,6 +155,11 @@ def main(argv: Sequence[str] | None = None) -> int:
     if not getattr(args, "command", None):
         parser.print_help()
         return 2
+    from pidga.cli import shadow
+
+    shadowed = shadow.warning()
+    if shadowed:
+        print(f"pidga: warning: {shadowed}", file=sys.stderr)
     import shlex
 
     args.command_line = shlex.join(["pidga", *(sys.argv[1:] if argv is None else [str(a) for a in argv])])
