@@ -17,6 +17,7 @@ from pidga.tuning.presets import PAPER_GA
 from pidga.tuning.record import evaluation_dict, tune_result_dict
 from pidga.tuning.run import Run, check_out_dir, write_results
 from pidga.tuning.tune import evaluate, tune
+from pidga.tuning.waiting import close_executor
 
 
 def run(args: argparse.Namespace) -> int:
@@ -42,7 +43,7 @@ def run(args: argparse.Namespace) -> int:
     finally:
         progress.close()
         if executor is not None:
-            executor.shutdown(wait=finished)  # after a fault, never wait for what is still out
+            close_executor(executor, finished)  # never wait on a worker that does not answer
     paper = evaluate(problem.preset.robot, problem.task, Gains.from_vector(PAPER_GA, 2), config, ["paper GA"])[0]
     rows = [("PID1", result.baselines[0].metrics), ("paper GA", paper.metrics), ("pidga", result.best.metrics)]
     ga = result.ga

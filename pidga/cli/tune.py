@@ -35,6 +35,7 @@ from pidga.cli.tune_report import print_tune_report
 from pidga.exceptions import ConfigError
 from pidga.tuning.checkpoint import RUN_ONLY, load_checkpoint
 from pidga.tuning.run import Run
+from pidga.tuning.waiting import close_executor
 
 
 def add_output_options(p: argparse.ArgumentParser) -> None:
@@ -199,9 +200,10 @@ def _run(args: argparse.Namespace, parser: argparse.ArgumentParser, made: list[P
     finally:
         progress.close()
         if executor is not None:
-            # After a fault what is still out is dropped: waiting for it could wait forever
-            # (Dask's executor waits for every future, and a cluster without workers runs none).
-            executor.shutdown(wait=finished)
+            # Never waiting on a worker that does not answer; after a fault what is still out
+            # is dropped (Dask's executor waits for every future, and a cluster without workers
+            # runs none).
+            close_executor(executor, finished)
         if client is not None:
             client.close()  # type: ignore[attr-defined]
     written = list(result.written)

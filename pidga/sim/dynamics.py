@@ -85,6 +85,12 @@ def _busy_cores(sample: float) -> float:
     return (1.0 - idle / total) * (os.cpu_count() or 1)
 
 
+def rollout_seconds(rows: int, steps: float, nv: int) -> float:
+    """Estimated single-core time [s] of ``rows`` rollouts of ``steps`` steps each of a model
+    with ``nv`` degrees of freedom (:data:`ABA_US_PER_DOF` each, plus the controller's 0.1 us)."""
+    return rows * steps * (nv * ABA_US_PER_DOF + 0.1) * 1e-6
+
+
 def default_threads(batch: int, nv: int = 1) -> int:
     """Threads for the per-step batched ABA: 1, unless one step's work (``batch`` individuals of
     ``nv`` degrees of freedom, :data:`ABA_US_PER_DOF` each) reaches :data:`PARALLEL_STEP_US`;

@@ -17,7 +17,6 @@ from __future__ import annotations
 import hashlib
 import re
 import threading
-import time
 from collections.abc import Callable
 from concurrent.futures import Executor
 from dataclasses import replace
@@ -30,9 +29,11 @@ from pidga.control.controller import Gains, PIDConfig
 from pidga.exceptions import ConfigError, WorkerError
 from pidga.model.robot import Robot, RobotSpec, load_robot
 from pidga.sim.config import SimConfig
+from pidga.sim.dynamics import rollout_seconds
 from pidga.sim.simulate import Rollouts, advance, finish, simulate
 from pidga.sim.task import Task
 from pidga.sim.threads import is_thread_pool, run_on_threads, thread_pool
+from pidga.tuning.waiting import Pace, wait_for
 
 if TYPE_CHECKING:
     from pidga.tuning.objective import Objective
@@ -79,6 +80,8 @@ class DistributedCost:
         should_stop: Polled while waiting; ``True`` abandons the generation (:class:`Abandoned`).
         live_workers: How many workers the cluster has now (Dask); none for
             ``worker_wait`` seconds is a :class:`~pidga.WorkerError`.
+        pace: How long a generation may take before a worker is said not to answer
+            (:class:`~pidga.tuning.waiting.Pace`; a :class:`~pidga.WorkerError`).
         chunks: Number of chunks per generation; default: the executor's worker count
             (``_max_workers`` of a process pool, else 2), or twice that for generations of at
             least 64 individuals per worker, so that a worker slowed by other work on its core
@@ -97,6 +100,7 @@ class DistributedCost:
         should_stop: Callable[[], bool] | None = None,
         live_workers: Callable[[], int] | None = None,
         worker_wait: float | None = None,
+        pace: Pace | None = None,
     ) -> None:
         self.robot = robot
         self.spec = robot.spec()
@@ -110,7 +114,8 @@ class DistributedCost:
         self.chunks = chunks
         self.should_stop = should_stop
         self.live_workers = live_workers or getattr(executor, "pidga_live_workers", None)
-        self.worker_wait = WORKER_WAIT_S if worker_wait is None else worker_wait
+        self.worker_wait = worker_wait  # None: waiting.WORKER_WAIT_S when the wait begins
+        self.pace = pace or Pace()
 
     def __call__(self, x: np.ndarray) -> np.ndarray:
         from concurrent.futures import BrokenExecutor, CancelledError
@@ -125,7 +130,8 @@ class DistributedCost:
                 self.executor.submit(evaluate_chunk, self.spec, self.task, self.controller, self.sim, self.objective, p)
                 for p in parts
             ]
-            self._wait(futures)
+            estimate = rollout_seconds(len(x), self.task.duration / self.sim.dt, self.robot.model.nv)
+            self.pace.wait(futures, estimate, self.should_stop, self.live_workers, self.worker_wait)
             return np.concatenate([f.result() for f in futures])
         except (BrokenExecutor, CancelledError, EOFError, ConnectionError, OSError) as exc:
             kind = type(exc).__name__
@@ -164,37 +170,6 @@ class DistributedCost:
         wait_for(futures, self.should_stop, self.live_workers, self.worker_wait)
 
 
-def wait_for(
-    futures: list[Any],
-    should_stop: Callable[[], bool] | None = None,
-    live_workers: Callable[[], int] | None = None,
-    worker_wait: float | None = None,
-) -> None:
-    """Wait for a generation's futures, never forever: a stop request (Ctrl-C) abandons the
-    generation (:class:`Abandoned`), and a cluster without a live worker for ``worker_wait``
-    seconds (default :data:`WORKER_WAIT_S`) is a :class:`~pidga.WorkerError`."""
-    from concurrent.futures import wait
-
-    limit = WORKER_WAIT_S if worker_wait is None else worker_wait
-    lonely_since: float | None = None
-    while True:
-        _, pending = wait(futures, timeout=POLL_S)
-        if not pending:
-            return
-        if should_stop is not None and should_stop():
-            for f in pending:
-                f.cancel()
-            raise Abandoned("the generation was abandoned on request")
-        if live_workers is None:
-            continue
-        if live_workers() > 0:
-            lonely_since = None
-        elif lonely_since is None:
-            lonely_since = time.monotonic()
-        elif time.monotonic() - lonely_since > limit:
-            raise WorkerError(f"the cluster has had no live worker for {limit:g} s")
-
-
 def _ignore_interrupts() -> None:
     """Worker start-up: Ctrl-C goes to the whole terminal's process group; only the parent
     decides what it means (stop after this generation), so the workers ignore it."""
@@ -230,10 +205,9 @@ def auto_workers(robot: Robot, task: Task, sim: SimConfig, population: int, gene
     :data:`AUTO_THREADS_MIN_GENERATION_S` on threads (:func:`uses_threads`), or
     :data:`AUTO_WORKERS_MIN_GENERATION_S` and the run :data:`AUTO_WORKERS_MIN_RUN_S` on worker
     processes; 0 (serial) otherwise."""
-    from pidga.sim.dynamics import ABA_US_PER_DOF, idle_cores
+    from pidga.sim.dynamics import idle_cores
 
-    steps = task.duration / sim.dt
-    estimate = population * steps * (robot.model.nv * ABA_US_PER_DOF + 0.1) * 1e-6
+    estimate = rollout_seconds(population, task.duration / sim.dt, robot.model.nv)
     if uses_threads(robot, sim):
         enough = estimate >= AUTO_THREADS_MIN_GENERATION_S
     else:
@@ -249,8 +223,6 @@ def generation_workload(robot: Robot, task: Task, config: Any) -> tuple[int, flo
     (a robust run's tasks on its model variants), and the estimated single-core time of their
     steps (Pinocchio's ABA cost per joint, as :func:`auto_workers`). The stability screen may
     spare some rollouts."""
-    from pidga.sim.dynamics import ABA_US_PER_DOF
-
     durations = [task.duration]
     if config.robust is not None and config.robust.active:
         from pidga.tuning.scenarios import draw
@@ -258,7 +230,7 @@ def generation_workload(robot: Robot, task: Task, config: Any) -> tuple[int, flo
         durations = [s.task.duration for s in draw(robot, task, config.robust.space)]
     steps = sum(durations) / config.sim.dt
     population = generation_size(config, 3 * robot.n)
-    seconds = population * steps * (robot.model.nv * ABA_US_PER_DOF + 0.1) * 1e-6
+    seconds = rollout_seconds(population, steps, robot.model.nv)
     return population * len(durations), seconds
 
 
@@ -352,13 +324,3 @@ def _refuse_closed_port(address: str) -> None:
         raise ConfigError("--scheduler", f"cannot reach a Dask scheduler at {address} (connection refused)") from None
     except OSError:
         return
-
-
-class Abandoned(WorkerError):
-    """A generation was abandoned before its costs came back (a stop request)."""
-
-
-#: Seconds between two looks at a generation's chunks and the cluster while waiting.
-POLL_S = 0.5
-#: Seconds a generation waits on a cluster without a live worker before it is a fault.
-WORKER_WAIT_S = 60.0

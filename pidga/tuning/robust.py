@@ -138,6 +138,9 @@ class RobustCost:
         # Each scenario's rollouts kept between generations (one per batch size), as the
         # nominal path keeps its own.
         self.kept = [Rollouts(r, s.task, controller, sim) for r, s in zip(self.robots, scenarios, strict=True)]
+        from pidga.tuning.waiting import Pace
+
+        self.pace = Pace()  # a generation on remote workers that is not back in time is a fault
 
     def rows(self, x: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
         """Per-scenario costs and violations ``(B, S)``."""
@@ -169,12 +172,17 @@ class RobustCost:
             return list(run_on_threads(self.executor, calls, order=order))
         from concurrent.futures import BrokenExecutor, CancelledError
 
-        from pidga.tuning.distributed import wait_for
+        from pidga.sim.dynamics import rollout_seconds
 
+        steps = [self.scenarios[s].task.duration / self.sim.dt for s, _ in jobs]
+        estimate = sum(
+            rollout_seconds(len(r), n, self.robots[s].model.nv) for (s, r), n in zip(jobs, steps, strict=True)
+        )
         try:
             futures = [self.executor.submit(_remote_rows, r.spec(), *a) for r, a in work]
-            # Never forever: a stop request, or a cluster that lost every worker, ends the wait.
-            wait_for(futures, self.should_stop, getattr(self.executor, "pidga_live_workers", None))
+            # Never forever: a stop request, a cluster that lost every worker, or a worker that
+            # does not answer ends the wait.
+            self.pace.wait(futures, estimate, self.should_stop, getattr(self.executor, "pidga_live_workers", None))
             return [f.result() for f in futures]
         except (BrokenExecutor, CancelledError, EOFError, ConnectionError, OSError) as exc:
             kind = type(exc).__name__

@@ -30,11 +30,11 @@ from pidga.sim.resources import check_memory
 from pidga.sim.simulate import Rollouts, advance, finish, simulate
 from pidga.sim.task import Task
 from pidga.tuning.config import TuneConfig
-from pidga.tuning.distributed import Abandoned
 from pidga.tuning.objective import Objective
 from pidga.tuning.presets import Preset, default_optimizer
 from pidga.tuning.record import Evaluation, TuneResult
 from pidga.tuning.run import Run
+from pidga.tuning.waiting import Abandoned
 
 __all__ = ["Evaluation", "Objective", "TuneConfig", "TuneResult", "evaluate", "make_cost", "new_ga", "tune"]
 
@@ -92,7 +92,7 @@ def make_cost(
         out = []
         for start in range(0, len(x), SERIAL_ROWS):
             if should_stop is not None and should_stop():
-                from pidga.tuning.distributed import Abandoned
+                from pidga.tuning.waiting import Abandoned
 
                 raise Abandoned("stopped within a generation")
             out.append(batch(x[start : start + SERIAL_ROWS]))

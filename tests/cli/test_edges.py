@@ -218,7 +218,7 @@ def test_a_cluster_that_lost_its_workers_is_one_error_not_a_hang_at_shutdown(tmp
     from concurrent.futures import Future
 
     import pidga.cli.tune as cli_tune
-    import pidga.tuning.distributed as distributed
+    import pidga.tuning.waiting as waiting
 
     class Deserted:
         pidga_workers = 2
@@ -234,8 +234,8 @@ def test_a_cluster_that_lost_its_workers_is_one_error_not_a_hang_at_shutdown(tmp
             if wait:  # Dask's: until every future is done, and none ever will be
                 self.released.wait()
 
-    monkeypatch.setattr(distributed, "WORKER_WAIT_S", 0.5)
-    monkeypatch.setattr(distributed, "POLL_S", 0.05)
+    monkeypatch.setattr(waiting, "WORKER_WAIT_S", 0.5)
+    monkeypatch.setattr(waiting, "POLL_S", 0.05)
     executor = Deserted()
     monkeypatch.setattr(cli_tune, "make_executor", lambda *a, **k: (executor, None, 2))
     box: dict[str, int] = {}

@@ -17,7 +17,7 @@ import pytest
 
 import pidga
 from pidga.optim.ga import GAConfig
-from pidga.tuning import distributed
+from pidga.tuning import distributed, waiting
 from pidga.tuning.config import TuneConfig
 from pidga.tuning.run import Run
 from pidga.tuning.tune import tune
@@ -42,7 +42,7 @@ def _free_port() -> int:
 
 
 def test_cluster_without_workers_is_a_fault_not_a_hang(monkeypatch, tmp_path):
-    monkeypatch.setattr(distributed, "WORKER_WAIT_S", 2.0)
+    monkeypatch.setattr(waiting, "WORKER_WAIT_S", 2.0)
     with dask.LocalCluster(n_workers=0, processes=False, dashboard_address=":0") as cluster:
         executor, client = distributed.dask_executor(cluster.scheduler_address)
         try:
@@ -143,3 +143,56 @@ def test_killing_the_scheduler_mid_run_is_one_error_without_dask_logs(tmp_path):
             if proc is not None:
                 proc.kill()
                 proc.wait(timeout=30)
+
+
+def test_stopped_workers_are_one_error_naming_the_checkpoint_and_are_let_go(tmp_path, monkeypatch):
+    """Worker processes stopped mid-run (``kill -STOP``: a hung node) hold the generation without
+    dying, so no broken pool ends the wait: the generation not back long after its rollouts
+    should have taken is a WorkerError naming the checkpoint (it waited forever), and
+    close_executor kills what does not end (shutdown(wait=True) and the interpreter's exit
+    waited forever for them)."""
+    import os
+
+    monkeypatch.setattr(waiting, "POLL_S", 0.05)
+    monkeypatch.setattr(waiting, "CLOSE_GRACE_S", 1.0)
+    executor = distributed.process_pool(2)
+    stopped: list[int] = []
+
+    def stop_workers(opt) -> None:
+        # The first generation started the workers (seconds) within the default least wait.
+        monkeypatch.setattr(waiting, "WORKER_WAIT_S", 3.0)
+        if opt.generation == 3 and not stopped:
+            for pid in list(executor._processes):
+                os.kill(pid, signal.SIGSTOP)
+                stopped.append(pid)
+
+    out = tmp_path / "run"
+    try:
+        start = time.monotonic()
+        expected = r"not back after 3 s.*does not answer.*after generation 3.*--resume"
+        with pytest.raises(pidga.WorkerError, match=expected):
+            tune(_preset(), _config(50), executor=executor, chunks=2, out=out, callback=stop_workers)
+        assert time.monotonic() - start < 60
+    finally:
+        start = time.monotonic()
+        waiting.close_executor(executor, finished=False)
+        assert time.monotonic() - start < 10, "closing waited on the stopped workers"
+    assert len(stopped) == 2
+    for pid in stopped:  # killed and reaped: no such process any more
+        with pytest.raises(ProcessLookupError):
+            os.kill(pid, 0)
+    resumed = tune(_preset(), _config(50), out=out, resume=True)
+    straight = tune(_preset(), _config(50))
+    np.testing.assert_array_equal(resumed.best.gains.to_vector(), straight.best.gains.to_vector())
+
+
+def test_the_pace_allows_slow_generations_and_a_first_one_that_starts_the_workers():
+    """The limit is the least wait, or many times the expected time: the estimate, stretched as
+    much as the previous generation took longer than its estimate."""
+    pace = waiting.Pace(floor=10.0, factor=20.0)
+    assert pace.limit(0.01) == 10.0
+    assert pace.limit(2.0) == 40.0
+    pace.record(30.0, 0.01)  # a first generation that started the workers: 3000 times its estimate
+    assert pace.limit(0.01) == pytest.approx(600.0)
+    pace.record(0.02, 0.01)  # then at two times the estimate
+    assert pace.limit(0.01) == 10.0 and pace.limit(1.0) == pytest.approx(40.0)

@@ -144,12 +144,12 @@ def test_a_robust_run_on_a_cluster_without_workers_is_one_error_not_a_hang(tmp_p
     the wait limit is a WorkerError naming the checkpoint, never a hang."""
     import time
 
-    import pidga.tuning.distributed as distributed
+    import pidga.tuning.waiting as waiting
     from pidga.tuning.robust import RobustConfig
     from pidga.tuning.scenarios import ScenarioSpace
 
-    monkeypatch.setattr(distributed, "WORKER_WAIT_S", 0.5)
-    monkeypatch.setattr(distributed, "POLL_S", 0.05)
+    monkeypatch.setattr(waiting, "WORKER_WAIT_S", 0.5)
+    monkeypatch.setattr(waiting, "POLL_S", 0.05)
     preset = pidga.paper_preset()
     robust = RobustConfig(ScenarioSpace(payload=(0.0, 1.0), samples=1))
     config = TuneConfig(preset.lower, preset.upper, ga=GAConfig(population=4, max_generations=3), robust=robust)
