@@ -197,6 +197,12 @@ def _run(args: argparse.Namespace, parser: argparse.ArgumentParser, made: list[P
             run=tuning,
         )
         finished = True
+    except KeyboardInterrupt:
+        if not tuning.interrupts.requested:
+            raise
+        # Stopped within the first generation: nothing finished, nothing to resume.
+        print("pidga: interrupted in the first generation; nothing to resume", file=sys.stderr)
+        return tuning.interrupts.exit_code  # 130 for Ctrl-C, 143 for SIGTERM
     finally:
         progress.close()
         if executor is not None:

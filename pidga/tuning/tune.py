@@ -41,7 +41,8 @@ __all__ = ["Evaluation", "Objective", "TuneConfig", "TuneResult", "evaluate", "m
 CostFunction = Callable[[np.ndarray], np.ndarray]
 
 
-#: Rows a serial generation simulates at once; a larger one is sliced (see :func:`make_cost`).
+#: Rows a serial generation simulates at once (times the workers with an executor); a larger
+#: one is sliced (see :func:`_sliced`).
 SERIAL_ROWS = 4096
 
 
@@ -77,28 +78,32 @@ def make_cost(
         spread = DistributedCost(
             robot, task, config.controller, sim, config.objective, executor, chunks, should_stop=should_stop
         )
-        return _screened(spread, robot, task, config)
+        return _screened(_sliced(spread, SERIAL_ROWS * spread.workers, should_stop), robot, task, config)
 
     rollouts = Rollouts(robot, task, config.controller, sim)
 
     def batch(x: np.ndarray) -> np.ndarray:
         return config.objective(finish(advance(rollouts.prepare(Gains.from_vector(x, robot.n)))))
 
-    def cost(x: np.ndarray) -> np.ndarray:
-        if len(x) <= SERIAL_ROWS:
-            return batch(x)
-        # A huge generation in slices (each row's rollout is its own: the same costs), so that a
-        # Ctrl-C or SIGTERM is honoured within one slice, not after the whole generation.
-        out = []
-        for start in range(0, len(x), SERIAL_ROWS):
-            if should_stop is not None and should_stop():
-                from pidga.tuning.waiting import Abandoned
+    return _screened(_sliced(batch, SERIAL_ROWS, should_stop), robot, task, config)
 
+
+def _sliced(cost: CostFunction, rows: int, should_stop: Callable[[], bool] | None) -> CostFunction:
+    """``cost`` on slices of at most ``rows`` rows of a huge generation (each row's rollout is
+    its own: the same costs), so that a Ctrl-C or SIGTERM is honoured within one slice, not
+    after the whole generation (whose compiled loops do not look at signals)."""
+
+    def sliced(x: np.ndarray) -> np.ndarray:
+        if len(x) <= rows:
+            return cost(x)
+        out = []
+        for start in range(0, len(x), rows):
+            if should_stop is not None and should_stop():
                 raise Abandoned("stopped within a generation")
-            out.append(batch(x[start : start + SERIAL_ROWS]))
+            out.append(cost(x[start : start + rows]))
         return np.concatenate(out)
 
-    return _screened(cost, robot, task, config)
+    return sliced
 
 
 def _screened(

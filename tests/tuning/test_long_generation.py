@@ -8,6 +8,7 @@ import sys
 import time
 
 import numpy as np
+import pytest
 
 import pidga
 from pidga.tuning.tune import SERIAL_ROWS, make_cost
@@ -23,17 +24,20 @@ def test_sliced_generation_gives_the_same_costs():
     assert np.array_equal(cost(x), whole)
 
 
-def test_ctrl_c_in_a_long_generation_is_honoured_quickly(tmp_path):
+# Serial with Ctrl-C; on two threads (--workers auto's choice here) with SIGTERM (exit 128 + 15).
+@pytest.mark.parametrize(("workers", "sig"), [("0", signal.SIGINT), ("2", signal.SIGTERM)])
+def test_ctrl_c_in_a_long_generation_is_honoured_quickly(tmp_path, workers, sig):
+    """A population of 200000 (or 10 million) was one compiled call per thread, deaf to signals."""
     proc = subprocess.Popen(
         [sys.executable, "-m", "pidga.cli", "tune", "--population", "200000", "--generations", "2",
-         "--workers", "0", "--out", str(tmp_path / "o")],
+         "--workers", workers, "--out", str(tmp_path / "o")],
         stdout=subprocess.DEVNULL, stderr=subprocess.PIPE, text=True,
     )  # fmt: skip
     time.sleep(8)  # well into the first generation (200000 rollouts: minutes)
     sent = time.monotonic()
-    proc.send_signal(signal.SIGINT)
+    proc.send_signal(sig)
     _, err = proc.communicate(timeout=120)
     waited = time.monotonic() - sent
-    assert proc.returncode == 130, err
+    assert proc.returncode == 128 + sig, err
     assert waited < 30, f"the interrupt took {waited:.0f} s"
     assert "interrupted" in err
