@@ -42,7 +42,7 @@ CostFunction = Callable[[np.ndarray], np.ndarray]
 
 
 #: Rows a serial generation simulates at once (times the workers with an executor); a larger
-#: one is sliced (see :func:`_sliced`).
+#: one is sliced (see :class:`Sliced`).
 SERIAL_ROWS = 4096
 
 
@@ -78,32 +78,33 @@ def make_cost(
         spread = DistributedCost(
             robot, task, config.controller, sim, config.objective, executor, chunks, should_stop=should_stop
         )
-        return _screened(_sliced(spread, SERIAL_ROWS * spread.workers, should_stop), robot, task, config)
+        return _screened(Sliced(spread, SERIAL_ROWS * spread.workers, should_stop), robot, task, config)
 
     rollouts = Rollouts(robot, task, config.controller, sim)
 
     def batch(x: np.ndarray) -> np.ndarray:
         return config.objective(finish(advance(rollouts.prepare(Gains.from_vector(x, robot.n)))))
 
-    return _screened(_sliced(batch, SERIAL_ROWS, should_stop), robot, task, config)
+    return _screened(Sliced(batch, SERIAL_ROWS, should_stop), robot, task, config)
 
 
-def _sliced(cost: CostFunction, rows: int, should_stop: Callable[[], bool] | None) -> CostFunction:
+class Sliced:
     """``cost`` on slices of at most ``rows`` rows of a huge generation (each row's rollout is
     its own: the same costs), so that a Ctrl-C or SIGTERM is honoured within one slice, not
     after the whole generation (whose compiled loops do not look at signals)."""
 
-    def sliced(x: np.ndarray) -> np.ndarray:
-        if len(x) <= rows:
-            return cost(x)
-        out = []
-        for start in range(0, len(x), rows):
-            if should_stop is not None and should_stop():
-                raise Abandoned("stopped within a generation")
-            out.append(cost(x[start : start + rows]))
-        return np.concatenate(out)
+    def __init__(self, cost: CostFunction, rows: int, should_stop: Callable[[], bool] | None) -> None:
+        self.cost, self.rows, self.should_stop = cost, rows, should_stop
 
-    return sliced
+    def __call__(self, x: np.ndarray) -> np.ndarray:
+        if len(x) <= self.rows:
+            return self.cost(x)
+        out = []
+        for start in range(0, len(x), self.rows):
+            if self.should_stop is not None and self.should_stop():
+                raise Abandoned("stopped within a generation")
+            out.append(self.cost(x[start : start + self.rows]))
+        return np.concatenate(out)
 
 
 def _screened(

@@ -149,7 +149,8 @@ def test_thread_chunks_give_the_serial_costs(arm, rng, chunks):
     try:
         assert is_thread_pool(pool) and not is_thread_pool(ThreadPoolExecutor(1))
         cost = make_cost(arm, task, config, pool, chunks)
-        assert isinstance(cost, DistributedCost) and cost.local and cost.workers == 2
+        spread = cost.cost  # behind the slicing of huge generations
+        assert isinstance(spread, DistributedCost) and spread.local and spread.workers == 2
         np.testing.assert_array_equal(cost(x), serial)
     finally:
         pool.shutdown()

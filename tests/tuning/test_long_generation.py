@@ -30,10 +30,10 @@ def test_ctrl_c_in_a_long_generation_is_honoured_quickly(tmp_path, workers, sig)
     """A population of 200000 (or 10 million) was one compiled call per thread, deaf to signals."""
     proc = subprocess.Popen(
         [sys.executable, "-m", "pidga.cli", "tune", "--population", "200000", "--generations", "2",
-         "--workers", workers, "--out", str(tmp_path / "o")],
+         "--duration", "1", "--workers", workers, "--out", str(tmp_path / "o")],
         stdout=subprocess.DEVNULL, stderr=subprocess.PIPE, text=True,
     )  # fmt: skip
-    time.sleep(8)  # well into the first generation (200000 rollouts: minutes)
+    time.sleep(8)  # well into the first generation (200000 rollouts of 1 s: minutes)
     sent = time.monotonic()
     proc.send_signal(sig)
     _, err = proc.communicate(timeout=120)
