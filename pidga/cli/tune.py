@@ -200,8 +200,9 @@ def _run(args: argparse.Namespace, parser: argparse.ArgumentParser, made: list[P
     except KeyboardInterrupt:
         if not tuning.interrupts.requested:
             raise
-        # Stopped within the first generation: nothing finished, nothing to resume.
-        print("pidga: interrupted in the first generation; nothing to resume", file=sys.stderr)
+        # Stopped within the first generation, or at once by a second signal.
+        first = " in the first generation; nothing to resume" if tuning.finished == 0 else ""
+        print(f"pidga: interrupted{first}", file=sys.stderr)
         return tuning.interrupts.exit_code  # 130 for Ctrl-C, 143 for SIGTERM
     finally:
         progress.close()

@@ -25,11 +25,13 @@ from pidga.control.controller import Gains, PIDConfig
 from pidga.exceptions import ConfigError, WorkerError
 from pidga.model.robot import Robot, RobotSpec
 from pidga.sim.config import SimConfig
+from pidga.sim.dynamics import rollout_seconds
 from pidga.sim.metrics import compute_metrics
 from pidga.sim.simulate import Rollouts, advance, finish, simulate
 from pidga.sim.task import Task
 from pidga.tuning.constraints import Constraints, feasibility_key, margins, violation
 from pidga.tuning.scenarios import RANGES, Scenario, ScenarioSpace, draw, variant_robot
+from pidga.tuning.waiting import Pace
 
 AGGREGATES = ("mean", "worst", "cvar")
 #: Seed offset of the held-out draw.
@@ -138,8 +140,6 @@ class RobustCost:
         # Each scenario's rollouts kept between generations (one per batch size), as the
         # nominal path keeps its own.
         self.kept = [Rollouts(r, s.task, controller, sim) for r, s in zip(self.robots, scenarios, strict=True)]
-        from pidga.tuning.waiting import Pace
-
         self.pace = Pace()  # a generation on remote workers that is not back in time is a fault
 
     def rows(self, x: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
@@ -172,12 +172,9 @@ class RobustCost:
             return list(run_on_threads(self.executor, calls, order=order))
         from concurrent.futures import BrokenExecutor, CancelledError
 
-        from pidga.sim.dynamics import rollout_seconds
-
-        steps = [self.scenarios[s].task.duration / self.sim.dt for s, _ in jobs]
-        estimate = sum(
-            rollout_seconds(len(r), n, self.robots[s].model.nv) for (s, r), n in zip(jobs, steps, strict=True)
-        )
+        dt = self.sim.dt
+        estimate = sum(rollout_seconds(len(r), self.scenarios[s].task.duration / dt, self.robots[s].model.nv)
+                       for s, r in jobs)  # fmt: skip
         try:
             futures = [self.executor.submit(_remote_rows, r.spec(), *a) for r, a in work]
             # Never forever: a stop request, a cluster that lost every worker, or a worker that

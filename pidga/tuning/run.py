@@ -216,6 +216,11 @@ class Run:
             data["racing"] = self._racing_last
         return save_checkpoint(directory, data)
 
+    @property
+    def finished(self) -> int:
+        """Generations finished (and recorded for the checkpoint) so far."""
+        return self._finished
+
     def fault(self, optimizer: Optimizer) -> str:
         """After a failed generation: make sure a checkpoint of the last good one exists and
         say where (for the one-line error)."""
