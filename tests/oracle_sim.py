@@ -70,6 +70,8 @@ class _Rollout:
         self.dyn = BatchDynamics(robot.model, B, threads=config.threads)
         self.cont = np.flatnonzero(robot.continuous)
         self.has_cont = self.cont.size > 0
+        # The error of a continuous joint wraps only where the law's controller wraps it.
+        self.wrapped = self.cont if controller.wraps else self.cont[:0]
 
         self.th = np.tile(task.q0, (B, 1))
         self.v = np.tile(task.v0 if task.v0 is not None else np.zeros(n), (B, 1))
@@ -143,10 +145,10 @@ class _Rollout:
 
     # --- the controller -------------------------------------------------------------------
     def error(self, th: np.ndarray, qr: np.ndarray, out: np.ndarray) -> None:
-        """Tracking error ``qr - th`` into ``out``, wrapped on continuous joints."""
+        """Tracking error ``qr - th`` into ``out``, wrapped on continuous joints where the law wraps."""
         np.subtract(qr, th, out=out)
-        if self.has_cont:
-            out[:, self.cont] = _wrap(out[:, self.cont])
+        if self.wrapped.size:
+            out[:, self.wrapped] = _wrap(out[:, self.wrapped])
 
     def law(self, X: np.ndarray, q_pin: np.ndarray, v: np.ndarray, vr: np.ndarray, filt: np.ndarray | None) -> None:
         """PID torque from ``X = [e, z, .]`` into ``u``/``u_sat``; integrand of z into ``dz``.

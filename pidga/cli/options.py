@@ -25,7 +25,7 @@ from pidga.control.sensors import SensorConfig
 from pidga.exceptions import ConfigError
 from pidga.model.robot import load_robot
 from pidga.sim.config import SimConfig
-from pidga.sim.task import Task, retarget
+from pidga.sim.task import Task, retarget, wrap_notes
 from pidga.tuning.presets import PAPER_URDF, Preset, paper_preset, rebound, robot_preset
 
 _OPS = {ast.Add: operator.add, ast.Sub: operator.sub, ast.Mult: operator.mul, ast.Div: operator.truediv}
@@ -259,6 +259,8 @@ def resolve_problem(args: argparse.Namespace) -> Problem:
         i_clamp=parse_number(option(args, "i_clamp", d), "--i-clamp"),
     )
     controller.check_horizon(dt, duration)
+    for note in wrap_notes(robot, task, controller, dt):
+        print(f"pidga: warning: {note}", file=sys.stderr)
     threads_text = option(args, "threads", d)
     threads = None if threads_text is None else parse_int(threads_text, "--threads", 1)
     sim = SimConfig(dt=dt, integrator=str(option(args, "integrator", d)), threads=threads)

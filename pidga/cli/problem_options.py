@@ -56,8 +56,8 @@ def add_problem_options(
     c.add_argument(
         "--distro",
         choices=DISTROS,
-        help="ROS 2 distribution whose PID ros2-jtc runs (default jazzy: ros2_controllers 4.27 or later; "
-        "jazzy-4.26 for earlier Jazzy releases, which run Humble's law)",
+        help="ROS 2 target whose PID ros2-jtc runs (default jazzy: ros2_controllers 4.27 or later; "
+        "jazzy-4.16 and jazzy-4.26 for earlier Jazzy releases, which run Humble's law; rolling: master)",
     )
     c.add_argument("--ff-velocity-scale", help="ros2-jtc velocity feed-forward k_ff [N*m*s/rad] (default 0)")
     c.add_argument("--i-clamp", help="ros2-jtc integral clamp, as a fraction of the effort limit (default 1)")

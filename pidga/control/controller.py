@@ -25,7 +25,18 @@ from numba import njit
 
 from pidga.control.actuators import ActuatorConfig
 from pidga.control.gains import Gains
-from pidga.control.laws import DEFAULT_DISTRO, DISTROS, LAWS, LEGACY, MJCF_POSITION, ROS2, law_code, ros2_law
+from pidga.control.laws import (
+    DEFAULT_DISTRO,
+    DISTROS,
+    FEEDFORWARD_NOW,
+    LAWS,
+    LEGACY,
+    MJCF_POSITION,
+    ROS2,
+    law_code,
+    ros2_law,
+    wraps,
+)
 from pidga.control.sensors import SensorConfig
 from pidga.exceptions import ConfigError, real
 
@@ -109,6 +120,12 @@ class PIDConfig:
                 raise ConfigError(name, f"{what[self.law]} has no such option (law '{self.law}')")
 
     @property
+    def wraps(self) -> bool:
+        """The controller of this law wraps a continuous joint's error the short way round
+        (:func:`pidga.control.laws.wraps`); pidga simulates it so, and the long way elsewhere."""
+        return wraps(self.law)
+
+    @property
     def sampled_law(self) -> bool:
         """The law is a digital controller's, evaluated once per period (ros2_control's)."""
         return self.law == "ros2-jtc"
@@ -152,6 +169,8 @@ SETTINGS = np.dtype(
         ("gravity_feedforward", np.uint8),
         ("law", np.uint8),  # :data:`pidga.control.laws.LAWS` index
         ("legacy", np.uint8),  # ros2-jtc: Humble's integral
+        ("feedforward_now", np.uint8),  # ros2-jtc: the velocity feed-forward read now, not a period ahead
+        ("wrap", np.uint8),  # the error of a continuous joint wrapped into [-pi, pi) (the target wraps)
         ("conditional", np.uint8),  # ros2-jtc: conditional-integration anti-windup
         ("ff_velocity_scale", np.float64),  # ros2-jtc: k_ff [N*m*s/rad]
     ]
@@ -178,7 +197,7 @@ _TWO_PI = 2.0 * math.pi
 Options = namedtuple(
     "Options",
     "period filter filter_alpha filter_time_constant saturate anti_windup feedforward"
-    " ros2 legacy conditional ff_velocity held",
+    " ros2 legacy feedforward_now conditional ff_velocity held wrap",
 )
 
 
@@ -197,6 +216,8 @@ def settings(config: PIDConfig, dt: float) -> np.ndarray:
     rec["gravity_feedforward"] = config.gravity_feedforward
     rec["law"] = law_code(config.law)
     rec["legacy"] = config.distro in LEGACY
+    rec["feedforward_now"] = config.distro in FEEDFORWARD_NOW
+    rec["wrap"] = config.wraps
     rec["conditional"] = config.anti_windup and config.saturate
     rec["ff_velocity_scale"] = config.ff_velocity_scale
     return rec
@@ -230,10 +251,21 @@ def options(cfg) -> Options:  # pragma: no cover - compiled
         cfg.gravity_feedforward != 0,
         cfg.law == ROS2,
         cfg.legacy != 0,
+        cfg.feedforward_now != 0,
         cfg.conditional != 0,
         cfg.ff_velocity_scale,
         cfg.law == MJCF_POSITION,  # the target held over a step's stages, as MuJoCo holds ctrl
+        cfg.wrap != 0,
     )
+
+
+def tracking_errors(q_ref: np.ndarray, q: np.ndarray, continuous: np.ndarray, config: PIDConfig) -> np.ndarray:
+    """``q_ref - q`` as ``config``'s controller sees it, for a loop pidga does not run (another
+    engine): wrapped into [-pi, pi) on the ``continuous`` joints where the law wraps
+    (:attr:`PIDConfig.wraps`), the plain difference elsewhere."""
+    e = np.asarray(q_ref, dtype=float) - np.asarray(q, dtype=float)
+    wrap = np.asarray(continuous, dtype=bool) & config.wraps
+    return np.where(wrap, (e + math.pi) % _TWO_PI - math.pi, e)
 
 
 @njit(cache=True, nogil=True, error_model="numpy", inline="always")
@@ -312,9 +344,9 @@ def control_sample(
             c.filtered = c.filtered + (de - c.filtered) * opt.filter_alpha
         de = c.filtered
     if opt.ros2:
+        v_ff = v_ref if opt.feedforward_now else v_next
         torque, i_term = ros2_law(
-            c.kp, c.ki, c.kd, e, c.integral, de, opt.ff_velocity * (v_ref if opt.legacy else v_next), feedforward,
-            alive, opt.legacy,
+            c.kp, c.ki, c.kd, e, c.integral, de, opt.ff_velocity * v_ff, feedforward, alive, opt.legacy,
             opt.conditional, opt.saturate, limit, c.i_clamp, opt.period,
         )  # fmt: skip
         c.torque = torque

@@ -37,15 +37,30 @@ from numba import njit
 
 #: The laws pidga simulates: its own (the paper's), ros2_control's and MuJoCo's.
 LAWS = ("paper", "ros2-jtc", "mjcf-position")
-#: ROS 2 distributions whose ``control_toolbox`` PID ``"ros2-jtc"`` reproduces. ``"jazzy"`` is
-#: Jazzy from ros2_controllers 4.27.0 / control_toolbox 4.5.0 on (mid 2025: ``i_clamp_max/min``,
-#: ``u_clamp_*``, ``antiwindup_strategy``); ``"jazzy-4.26"`` the Jazzy releases before that, whose
-#: joint_trajectory_controller reads only ``i_clamp`` and runs Humble's law.
-DISTROS = ("humble", "jazzy", "kilted", "jazzy-4.26")
-#: The distributions that run Humble's PID (the integral updated first, its contribution clamped).
-LEGACY = ("humble", "jazzy-4.26")
-#: The git ref of each distribution's parameter files (a release branch, or the last tag).
-REF = {"jazzy-4.26": "4.26.0"}
+#: ROS 2 targets whose ``control_toolbox`` PID and joint_trajectory_controller ``"ros2-jtc"``
+#: reproduces, as ranges of ros2_controllers releases (each checked against the files of the
+#: tag named in :data:`RELEASE`, kept in ``tests/deploy/data/upstream``):
+#:
+#: - ``humble``: 2.x; Humble's PID, the velocity feed-forward read from the reference now;
+#: - ``jazzy-4.16``: 4.0.0-4.16.0; Humble's PID, feed-forward read now (``state_desired_``);
+#: - ``jazzy-4.26``: 4.17.0-4.26.0; Humble's PID, feed-forward read one controller period
+#:   ahead (``command_next_``);
+#: - ``jazzy``: 4.27.0 on (control_toolbox 4.5.0 on): ``i_clamp_max/min``, ``u_clamp_*``,
+#:   ``antiwindup_strategy``, feed-forward one period ahead;
+#: - ``kilted``: 5.x, as ``jazzy``; ``rolling``: master (6.x), as ``kilted``.
+DISTROS = ("humble", "jazzy-4.16", "jazzy-4.26", "jazzy", "kilted", "rolling")
+#: The targets that run Humble's PID (the integral updated first, its contribution clamped).
+LEGACY = ("humble", "jazzy-4.16", "jazzy-4.26")
+#: The targets whose joint_trajectory_controller reads the velocity feed-forward from the
+#: reference now (``state_desired_``); the others read it one period ahead (``command_next_``).
+FEEDFORWARD_NOW = ("humble", "jazzy-4.16")
+#: The git ref of each target's parameter files (a release branch, the last tag of a range, or master).
+REF = {"jazzy-4.16": "4.16.0", "jazzy-4.26": "4.26.0", "rolling": "master"}
+#: The ros2_controllers release each target was checked against (its files are test data).
+RELEASE = {
+    "humble": "2.54.0", "jazzy-4.16": "4.16.0", "jazzy-4.26": "4.26.0", "jazzy": "4.42.1", "kilted": "5.17.0",
+    "rolling": "master",
+}  # fmt: skip
 #: The default distribution (the current long-term-support release).
 DEFAULT_DISTRO = "jazzy"
 
@@ -53,7 +68,7 @@ DEFAULT_DISTRO = "jazzy"
 PAPER, ROS2, MJCF_POSITION = 0, 1, 2
 
 #: Upstream definitions of the parameters each exported format uses; ``{branch}`` is the ROS 2
-#: distribution's release branch (``humble``, ``jazzy``, ``kilted``), not master (rolling).
+#: distribution's release branch (``humble``, ``jazzy``, ``kilted``), a release tag, or master (rolling).
 UPSTREAM = {
     "ros2-jtc": "https://github.com/ros-controls/ros2_controllers/blob/{branch}/joint_trajectory_controller/src/"
     "joint_trajectory_controller_parameters.yaml",
@@ -68,6 +83,15 @@ def upstream(fmt: str, distro: str | None = None) -> str:
     """The link to ``fmt``'s parameter definitions, on ``distro``'s release branch."""
     distro = distro or DEFAULT_DISTRO
     return UPSTREAM[fmt].format(branch=REF.get(distro, distro))
+
+
+def wraps(law: str) -> bool:
+    """Whether the controller ``law`` stands for wraps a continuous joint's error into
+    [-pi, pi) (the short way round): ros2_control's controllers do (``angle_wraparound``, and
+    Jazzy's and later JTCs from the URDF's joint type); a MuJoCo position actuator, given the
+    target angle as ``ctrl``, and Drake's ``PidController`` (error ``x_d - x``) do not, and turn
+    the long way when the target is more than pi away."""
+    return law == "ros2-jtc"
 
 
 def law_code(law: str) -> int:

@@ -189,10 +189,12 @@ def pid_terms(source: GainSet, j: int, distro: str, fmt: str) -> list[tuple[str,
     ============  =======================  ======================================  ==============
     humble        joint_trajectory (2.x)   ``i_clamp`` (symmetric)                 angle_wraparound
     humble        pid_controller (2.x)     ``i_clamp_max`` / ``i_clamp_min``       angle_wraparound
+    jazzy-4.16    joint_trajectory (4.16)  ``i_clamp`` (Humble's law)              (from the URDF)
     jazzy-4.26    joint_trajectory (4.26)  ``i_clamp`` (Humble's law)              (from the URDF)
-    jazzy-4.26    pid_controller (4.26)    ``i_clamp_max`` / ``i_clamp_min``       angle_wraparound
+    jazzy-4.xx    pid_controller (4.x)     ``i_clamp_max`` / ``i_clamp_min``       angle_wraparound
     jazzy 4.27+   both (4.x)               ``i_clamp_max`` / ``i_clamp_min``,      pid_controller:
     kilted        both (5.x)               ``u_clamp_*``, ``antiwindup_strategy``  angle_wraparound
+    rolling       both (master, 6.x)       as kilted                               as kilted
     ============  =======================  ======================================  ==============
 
     Jazzy's and Kilted's JTC have no ``angle_wraparound`` key (it is not declared there).

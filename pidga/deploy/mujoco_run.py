@@ -13,7 +13,6 @@ two models, and notes saying how MuJoCo was set.
 
 from __future__ import annotations
 
-import math
 from contextlib import nullcontext
 from pathlib import Path
 from typing import Any
@@ -114,8 +113,8 @@ def run_mujoco(
     tau = np.zeros((1, n))
     law = stages.StageLaw(robot, gains, task, controller, qadr, dadr, model.nu) if per_stage else None
     with stages.installed(mujoco, law) if law is not None else nullcontext():
-        diverged_at = _loop(mujoco, model, data, robot, sim, rec, law, position, state, settings, per, limit,
-                            zeros, tau, q_ref, v_ref, steps, qadr, dadr)  # fmt: skip
+        diverged_at = _loop(mujoco, model, data, robot, controller, sim, rec, law, position, state, settings, per,
+                            limit, zeros, tau, q_ref, v_ref, steps, qadr, dadr)  # fmt: skip
     end = steps if diverged_at is None else diverged_at
     sl = slice(0, end + 1)
     result = SimResult(
@@ -160,13 +159,12 @@ def _spec(mujoco: Any, robot: Robot) -> tuple[Any, list[str]]:
     return spec, notes
 
 
-def _loop(mujoco, model, data, robot, sim, rec, law, position, state, settings, per, limit, zeros, tau, q_ref,
-          v_ref, steps, qadr, dadr):  # type: ignore[no-untyped-def]  # fmt: skip
+def _loop(mujoco, model, data, robot, controller, sim, rec, law, position, state, settings, per, limit, zeros, tau,
+          q_ref, v_ref, steps, qadr, dadr):  # type: ignore[no-untyped-def]  # fmt: skip
     """The engine's time steps, recording into ``rec``; the step it diverged at, else ``None``."""
     for k in range(steps + 1):
         q, v = data.qpos[qadr].copy(), data.qvel[dadr].copy()
-        e = q_ref[k] - q
-        e = np.where(robot.continuous, (e + math.pi) % (2 * math.pi) - math.pi, e)
+        e = control.tracking_errors(q_ref[k], q, robot.continuous, controller)
         if law is not None:
             mujoco.mj_forward(model, data)  # the callback sets the torque at t_k
             tau[0] = law.tau

@@ -14,14 +14,13 @@ arm with the paper's GA gains).
 
 from __future__ import annotations
 
-import math
 from collections.abc import Iterator
 from contextlib import contextmanager
 from typing import Any
 
 import numpy as np
 
-from pidga.control.controller import Gains, PIDConfig, filter_rate, pid_law
+from pidga.control.controller import Gains, PIDConfig, filter_rate, pid_law, tracking_errors
 from pidga.model.robot import Robot
 from pidga.sim.task import Task
 
@@ -63,7 +62,7 @@ class StageLaw:
         self.task, self.qadr, self.dadr = task, qadr, dadr
         self.kp, self.ki, self.kd = gains.kp[0], gains.ki[0], gains.kd[0]
         self.limit = np.asarray(robot.effort_limit, dtype=float)
-        self.continuous = np.asarray(robot.continuous, dtype=bool)
+        self.continuous, self.controller = np.asarray(robot.continuous, dtype=bool), controller
         self.saturate = bool(controller.saturate) and bool(np.isfinite(self.limit).any())
         self.anti_windup = bool(controller.anti_windup)
         self.measured = controller.derivative == "measurement"
@@ -78,8 +77,7 @@ class StageLaw:
     def __call__(self, model: Any, data: Any) -> None:
         q_ref, v_ref = self.task.reference.sample(np.array([data.time]))
         q, v = data.qpos[self.qadr], data.qvel[self.dadr]
-        e = q_ref[0] - q
-        e = np.where(self.continuous, (e + math.pi) % (2 * math.pi) - math.pi, e)
+        e = tracking_errors(q_ref[0], q, self.continuous, self.controller)
         de = -v if self.measured else v_ref[0] - v
         z = data.act[self.z]
         if self.f is not None:

@@ -114,14 +114,14 @@ def _sample_row(
     t = k * cfg.dt
     feedforward = cfg.controller.feedforward
     last = reference.shape[0] - 1
-    reads_ahead = cfg.controller.ros2 and not cfg.controller.legacy and cfg.controller.ff_velocity != 0.0
+    reads_ahead = cfg.controller.ros2 and not cfg.controller.feedforward_now and cfg.controller.ff_velocity != 0.0
     for j in range(state.shape[1]):
         s = state[b, j]
         c = s.controller
         jp = joints[j]
         ref = reference[k, j]
         vj = v[b, j]
-        continuous = cfg.plant.continuous and jp.plant.continuous != 0
+        continuous = cfg.controller.wrap and cfg.plant.continuous and jp.plant.continuous != 0
         e = tracking_error(ref.q, s.q, continuous)
         if evaluate:
             ff = gravity[b, j] if feedforward else 0.0
@@ -133,7 +133,7 @@ def _sample_row(
                 em = tracking_error(ref.q, qm, continuous)
             else:
                 vm, em = vj, e
-            # Jazzy's/Kilted's feed-forward reads the reference one period on; no other law does.
+            # The JTC from 4.17.0 on reads its feed-forward one period on (command_next_); no other law does.
             ahead = reference[min(k + cfg.period_steps, last), j].v if reads_ahead else ref.v
             control_sample(c, cfg.controller, em, ref.v, vm, ff, alive, jp.plant.effort_limit, update, ahead)
             if cfg.sensor.delay > 0:
@@ -308,7 +308,7 @@ def rk4_stage_law(
                     ref = reference[k + 1, j]
                 else:
                     ref = midpoint[k, j]
-                e = tracking_error(ref.q, g.q, cfg.plant.continuous and jp.plant.continuous != 0)
+                e = tracking_error(ref.q, g.q, ccfg.wrap and cfg.plant.continuous and jp.plant.continuous != 0)
                 de = ref.v - vj
                 if ccfg.filter:
                     g.df[s_idx] = filter_rate(g.filtered, de, ccfg.filter_time_constant)

@@ -17,10 +17,12 @@ plant (:mod:`pidga.sim.dynamics`), the control law (:mod:`pidga.control.controll
 
 from __future__ import annotations
 
+import warnings
+
 import numpy as np
 
 from pidga.control.controller import Gains, PIDConfig
-from pidga.exceptions import ConfigError
+from pidga.exceptions import ConfigError, PidgaWarning
 from pidga.model.robot import Robot, load_robot
 from pidga.sim import accumulators
 from pidga.sim.config import INTEGRALS, INTEGRATORS, SimConfig
@@ -28,7 +30,7 @@ from pidga.sim.integrators import RUNNERS
 from pidga.sim.native_rollout import RUNNERS as NATIVE_RUNNERS
 from pidga.sim.result import SimResult
 from pidga.sim.rollout import Rollout
-from pidga.sim.task import Task
+from pidga.sim.task import Task, wrap_notes
 
 __all__ = ["INTEGRALS", "INTEGRATORS", "SimConfig", "SimResult", "simulate"]
 
@@ -52,7 +54,9 @@ def simulate(
     Returns:
         A :class:`SimResult` with finite arrays for every individual.
     """
-    return finish(advance(prepare(robot, gains, task, controller, config)))
+    r = prepare(robot, gains, task, controller, config)
+    warn_wraps(r.robot, task, r.pid, r.dt)
+    return finish(advance(r))
 
 
 def prepare(
@@ -74,6 +78,14 @@ def prepare(
         )
     task.check(robot)
     return Rollout(robot, gains, task, controller, config)
+
+
+def warn_wraps(robot: Robot, task: Task, controller: PIDConfig, dt: float) -> None:
+    """A :class:`~pidga.exceptions.PidgaWarning` per continuous joint whose move turns one way
+    under this law's target and the other way under a target that wraps otherwise
+    (:func:`pidga.sim.task.wrap_notes`)."""
+    for note in wrap_notes(robot, task, controller, dt):
+        warnings.warn(note, PidgaWarning, stacklevel=3)
 
 
 class Rollouts:

@@ -8,6 +8,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
+from pidga.control.controller import PIDConfig
 from pidga.exceptions import ConfigError, real
 from pidga.model.robot import Robot
 from pidga.sim.reference import Reference, Setpoint
@@ -93,6 +94,44 @@ class Task:
         target = getattr(self.reference, "target", None)
         if target is not None:
             check_within_limits(robot, np.asarray(target), "target")
+
+
+#: What each law stands for on the robot, for the words of :func:`wrap_notes`.
+TARGETS = {
+    "paper": "Drake's PidController (law paper)",
+    "mjcf-position": "a MuJoCo position actuator given the target angle",
+    "ros2-jtc": "ros2_control (angle_wraparound)",
+}
+
+
+def wrap_notes(robot: Robot, task: Task, controller: PIDConfig, dt: float = 1e-3) -> list[str]:
+    """One line per continuous joint whose error is more than pi at some instant (a step, or a
+    reference that jumps), where a controller that wraps the error and one that does not turn
+    the joint opposite ways: what pidga simulated for ``controller``'s target, and what the
+    other kind would do."""
+    continuous = np.asarray(robot.continuous, dtype=bool)
+    if not continuous.any():
+        return []
+    steps = max(1, int(round(task.duration / dt)))
+    q_ref, _ = task.reference.sample(np.arange(steps + 1) * (task.duration / steps))
+    jumps = np.vstack([q_ref[:1] - task.q0, np.diff(q_ref, axis=0)])
+    out = []
+    for j in np.flatnonzero(continuous):
+        k = int(np.argmax(np.abs(jumps[:, j])))
+        jump = float(jumps[k, j])
+        if abs(jump) <= math.pi:
+            continue
+        short = (jump + math.pi) % (2 * math.pi) - math.pi
+        ways = {True: f"{short:+.3g} rad (the short way)", False: f"{jump:+.3g} rad (the long way)"}
+        wrapping = controller.wraps
+        other = TARGETS["ros2-jtc"] if not wrapping else f"{TARGETS['mjcf-position']} or Drake's PidController"
+        out.append(
+            f"joint {robot.joint_names[j]} is continuous and its reference jumps {jump:+.3g} rad at "
+            f"t = {k * task.duration / steps:g} s: {TARGETS[controller.law]} "
+            f"{'wraps' if wrapping else 'does not wrap'} the error, so the joint turns {ways[wrapping]}, as pidga "
+            f"simulates; {other} would turn it {ways[not wrapping]}"
+        )
+    return out
 
 
 def check_within_limits(robot: Robot, q: np.ndarray, field: str, tol: float = 1e-9) -> None:

@@ -17,12 +17,10 @@ import yaml
 
 import pidga
 from pidga.control.controller import PIDConfig
-from pidga.control.laws import REF
+from pidga.control.laws import DISTROS, FEEDFORWARD_NOW, LEGACY, REF, RELEASE
 from pidga.deploy.export import export_gains, gain_set
 
 DATA = Path(__file__).parent / "data" / "upstream"
-#: The release each ``--distro`` targets (the newest of its branch checked here).
-RELEASE = {"humble": "2.54.0", "jazzy": "4.42.1", "kilted": "5.17.0", "jazzy-4.26": "4.26.0"}
 FILES = {"ros2-jtc": "joint_trajectory_controller_parameters.yaml", "ros2-pid": "pid_controller.yaml"}
 #: Keys read by the controller manager or the controller's base class, not the parameter file.
 FRAMEWORK = {"type"}
@@ -130,7 +128,7 @@ def test_continuous_joints_wrap_where_the_release_has_the_switch(kinova, fmt, di
 def test_the_header_links_the_release_it_is_for(kinova, fmt, distro):
     _, text = _export(kinova, fmt, distro)
     head = "\n".join(line for line in text.splitlines() if line.startswith("#"))
-    assert "/blob/master/" not in head
+    assert ("/blob/master/" in head) is (distro == "rolling")
     assert f"/blob/{REF.get(distro, distro)}/" in head
 
 
@@ -162,3 +160,73 @@ def test_a_runs_results_carry_the_joint_kinds_to_the_export(tmp_path, capsys):
     for joint, kind in zip(kinova.joint_names, kinova.joint_types, strict=True):
         assert gains[joint]["angle_wraparound"] is (kind == "continuous")
         assert gains[joint]["i_clamp_max"] > 0 > gains[joint]["i_clamp_min"]
+
+
+def test_every_target_has_its_release_files():
+    assert set(RELEASE) == set(DISTROS)
+    for distro, tag in RELEASE.items():
+        for name in FILES.values():
+            assert (DATA / f"ros2_controllers-{tag}-{name}").is_file(), (distro, name)
+        assert (DATA / f"ros2_controllers-{tag}-joint_trajectory_controller.cpp").is_file(), distro
+
+
+def _feedforward_source(tag: str) -> str:
+    """Where the JTC at ``tag`` reads the velocity it scales by ``ff_velocity_scale_``."""
+    code = (DATA / f"ros2_controllers-{tag}-joint_trajectory_controller.cpp").read_text()
+    import re
+
+    (found,) = set(re.findall(r"\((\w+)\.velocities\[\w+\]\s*\*\s*ff_velocity_scale_", code))
+    return found
+
+
+@pytest.mark.parametrize("distro", DISTROS)
+def test_the_feed_forward_is_read_when_the_release_reads_it(distro):
+    """Humble and Jazzy up to 4.16.0 take the velocity feed-forward from the reference now
+    (``state_desired_``); from 4.17.0 on one period ahead (``command_next_``). pidga's law reads
+    it the same way for each target."""
+    from pidga.control.controller import settings
+
+    source = _feedforward_source(RELEASE[distro])
+    assert source == ("state_desired_" if distro in FEEDFORWARD_NOW else "command_next_"), distro
+    law = PIDConfig(law="ros2-jtc", distro=distro, ff_velocity_scale=1.0)
+    assert settings(law, 1e-3)["feedforward_now"][0] == (distro in FEEDFORWARD_NOW)
+    assert settings(law, 1e-3)["legacy"][0] == (distro in LEGACY)
+
+
+def test_the_jazzy_ranges_split_where_the_feed_forward_moved():
+    assert _feedforward_source("4.16.0") == "state_desired_"
+    assert _feedforward_source("4.17.0") == "command_next_"
+
+
+@pytest.mark.parametrize("distro", DISTROS)
+def test_the_feed_forward_timing_is_simulated(arm, distro):
+    """A moving reference with ``ff_velocity_scale``: the targets that read the feed-forward a
+    period ahead give another run than those that read it now, and equal runs within each."""
+    from pidga.sim.reference import QuinticMove
+
+    task = pidga.Task(q0=np.zeros(2), reference=QuinticMove(np.zeros(2), np.array([0.5, 0.3]), 0.5), duration=0.8)
+    gains = pidga.Gains(np.full((1, 2), 50.0), np.full((1, 2), 5.0), np.full((1, 2), 10.0))
+
+    def run(target: str) -> float:
+        law = PIDConfig(law="ros2-jtc", distro=target, ff_velocity_scale=5.0, control_period=0.004)
+        return float(pidga.simulate(arm, gains, task, law).ise.sum())
+
+    now, ahead = run("humble"), run("kilted")
+    assert abs(now - ahead) > 1e-6 * now
+    mine = run(distro)
+    if distro in LEGACY:
+        # Humble's PID; its feed-forward as the release reads it.
+        assert mine == (now if distro in FEEDFORWARD_NOW else run("jazzy-4.26"))
+    else:
+        assert mine == ahead
+
+
+def test_rollings_pid_is_kilteds():
+    """control_toolbox's PID on master is the kilted branch's line for line, but for the licence
+    header's comments (the law pidga simulates for ``rolling`` is ``kilted``'s)."""
+
+    def code(branch: str) -> list[str]:
+        text = (DATA / f"control_toolbox-{branch}-pid.cpp").read_text()
+        return [line.strip() for line in text.splitlines() if line.strip() and not line.strip().startswith("//")]
+
+    assert code("master") == code("kilted")

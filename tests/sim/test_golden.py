@@ -20,6 +20,10 @@ GOLDEN = np.load(Path(__file__).parent / "data" / "golden_sim.npz")
 CASES = sorted({key.split("/")[0] for key in GOLDEN.files})
 
 
+def robot_name(name: str) -> str:
+    return name.split("_")[0]
+
+
 def _setup(name: str):
     robot_name = name.split("_")[0]
     robot = pidga.paper_robot() if robot_name == "paper" else pidga.load_robot(robot_name)
@@ -49,6 +53,13 @@ def test_matches_the_previous_simulator(name, monkeypatch):
 
         rule = dynamics.coulomb_velocities
         monkeypatch.setattr(dynamics, "coulomb_velocities", lambda f, d, minv, *a: rule(f, d, np.diag(minv), *a))
+    if robot_name(name) == "kinova":
+        # Deliberate change: the recording wrapped every continuous joint's error, and pidga's
+        # paper law (Drake's PidController) now does not; the Kinova's spinning individuals turn
+        # the long way. The law as recorded is the one that wraps.
+        from pidga.control import controller as control
+
+        monkeypatch.setattr(control, "wraps", lambda law: True)
     x = GOLDEN[f"{name}/x"]
     res = pidga.simulate(robot, pidga.Gains.from_vector(x, robot.n), task, controller, config)
     g = {key.split("/", 1)[1]: GOLDEN[key] for key in GOLDEN.files if key.startswith(name + "/")}

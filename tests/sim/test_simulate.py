@@ -99,14 +99,18 @@ def test_pd_gravity_holds_kinova_continuous(kinova):
 
 
 def test_continuous_error_is_angle_aware(kinova):
-    # Target pi - 0.1 from -pi + 0.1 on a continuous joint is 0.2 rad away, not 6.08.
+    # Target pi - 0.1 from -pi + 0.1 on a continuous joint is 0.2 rad away where the controller wraps.
     q0 = kinova.home.copy()
     j = int(np.flatnonzero(kinova.continuous)[0])
     q0[j] = -np.pi + 0.1
     target = q0.copy()
     target[j] = np.pi - 0.1
-    res = pidga.simulate(kinova, pidga.default_gains(kinova), pidga.Task.step(q0, target, 0.01))
+    step = pidga.Task.step(q0, target, 0.01)
+    # ros2_control wraps the error (angle_wraparound); Drake's PidController (the paper law) does not.
+    res = pidga.simulate(kinova, pidga.default_gains(kinova), step, pidga.PIDConfig(law="ros2-jtc"))
     assert res.e[0, 0, j] == pytest.approx(-0.2, abs=1e-9)
+    res = pidga.simulate(kinova, pidga.default_gains(kinova), step)
+    assert res.e[0, 0, j] == pytest.approx(2 * np.pi - 0.2, abs=1e-9)
 
 
 def test_unstable_gains_diverge_with_finite_results(arm):
