@@ -83,11 +83,26 @@ def _into(args: argparse.Namespace, source: GainSet, fmt: str | None, dt: float 
     file, everything else kept (:mod:`pidga.deploy.into`); written back in place, or to --out."""
     from dataclasses import replace
 
-    from pidga.deploy.into import merge_mjcf, merge_ros2
+    from pidga.deploy.into import merge_mjcf
+    from pidga.deploy.ros2_into import merge_ros2
+    from pidga.deploy.splice import user_file_target, write_user_file
 
     if dt is not None and source.dt is None:
         source = replace(source, dt=dt)
-    if _is_mjcf(Path(args.into)):
+    into = Path(args.into)
+    if into.is_dir():
+        raise ConfigError("--into", f"{into} is a folder: give the controllers file to update")
+    if not into.exists():
+        raise ConfigError("--into", f"{into}: no such file")
+    if args.out is None:
+        user_file_target(into)  # a file pidga may not replace is refused before any work
+
+    def write(text: str) -> Path:
+        if args.out is not None:
+            return atomic_write_text(Path(args.out), text)
+        return write_user_file(into, text)
+
+    if _is_mjcf(into):
         if fmt not in (None, "mjcf"):
             raise ConfigError("--format", f"{args.into} is an MJCF file: --format mjcf, or leave --format out")
         notes = law_check("mjcf", source, source.distro, bool(args.force))
@@ -95,20 +110,17 @@ def _into(args: argparse.Namespace, source: GainSet, fmt: str | None, dt: float 
         notes += more
         for note in notes:
             print(f"pidga: warning: {note}", file=sys.stderr)
-        out = Path(args.out) if args.out is not None else Path(args.into)
-        print(f"wrote {atomic_write_text(out, text)} (position actuators of {len(source.joint_names)} joints)")
+        print(f"wrote {write(text)} (position actuators of {len(source.joint_names)} joints)")
         return 0
-    if not args.name:
-        raise ConfigError("--name", "name the controller of the --into file whose gains to update")
     distro = args.distro or source.distro
-    text, kind, notes = merge_ros2(args.into, source, args.name, distro)
+    text, kind, name, notes = merge_ros2(args.into, source, args.name, distro)
     if fmt is not None and kind != fmt:
-        raise ConfigError("--format", f"'{args.name}' in {args.into} is a {kind} controller, not {fmt}")
+        raise ConfigError("--format", f"'{name}' in {args.into} is a {kind} controller, not {fmt}")
     notes = law_check(kind, source, distro, bool(args.force)) + notes  # the file's controller runs the tuned law
     for note in notes:
         print(f"pidga: warning: {note}", file=sys.stderr)
-    out = Path(args.out) if args.out is not None else Path(args.into)
-    print(f"wrote {atomic_write_text(out, text)} (gains of '{args.name}', {len(source.joint_names)} joints)")
+    chosen = "" if args.name else ", the one controller of the file that commands these joints by effort"
+    print(f"wrote {write(text)} (gains of '{name}'{chosen}, {len(source.joint_names)} joints)")
     return 0
 
 
@@ -135,7 +147,11 @@ def add_parser(sub: Any) -> None:
     e.add_argument("--results", help="results.json (or its folder) of a tuning run; its law and limits are used")
     e.add_argument("--label", default="tuned", help="which gains of the results: tuned (default) or a baseline's label")
     e.add_argument("--gains", help="or gains Kp1,Ki1,Kd1,... with the robot and controller options below")
-    e.add_argument("--name", help="controller name in a ROS 2 file (default: its type's name)")
+    e.add_argument(
+        "--name",
+        help="controller name in a ROS 2 file (default: its type's name; with --into, the one controller of the file "
+        "that commands the tuned joints by effort)",
+    )
     e.add_argument(
         "--force", action="store_true", help="write even if the format runs another law than the gains', or over --out"
     )
