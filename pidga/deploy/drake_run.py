@@ -18,7 +18,6 @@ from typing import Any
 
 import numpy as np
 
-from pidga.deploy.mjcf import dynamics_urdf
 from pidga.exceptions import PidgaError
 from pidga.model.robot import Robot
 from pidga.sim.metrics import ise
@@ -49,8 +48,15 @@ def import_pydrake() -> dict[str, Any]:
 
 
 def plant_urdf(robot: Robot) -> str:
-    """``robot``'s URDF as Drake parses it: geometry and MuJoCo options dropped."""
-    root = ET.fromstring(dynamics_urdf(robot))
+    """``robot``'s own URDF as its user parses it into Drake, less what needs files Drake would
+    look for (geometry) and MuJoCo's options: its locked joints still move and its ``<mimic>``
+    joints are still coupled, as in the user's file, so the exported file's ``weld_locked``
+    is what makes the plant the one the gains were tuned on."""
+    root = ET.fromstring(robot.urdf_xml)
+    for link in root.iter("link"):
+        for tag in ("visual", "collision"):
+            for element in link.findall(tag):
+                link.remove(element)
     for extra in root.findall("mujoco"):
         root.remove(extra)
     return ET.tostring(root, encoding="unicode")
@@ -79,6 +85,7 @@ def run_exported(robot: Robot, text: str, task: Task, dt: float, urdf: str | Non
     plant = builder.AddSystem(d["MultibodyPlant"](0.0))
     d["Parser"](plant).AddModelsFromString(urdf or plant_urdf(robot), "urdf")
     file["weld_base"](plant)
+    file["weld_locked"](plant)
     file["add_actuators"](plant)
     plant.Finalize()
     order = file["actuator_order"](plant)

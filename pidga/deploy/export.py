@@ -240,7 +240,7 @@ def extra_terms(source: GainSet, distro: str, fmt: str) -> list[tuple[str, float
     return extra
 
 
-def _yaml_value(value: float | str | bool) -> str:
+def yaml_value(value: float | str | bool) -> str:
     if isinstance(value, bool):
         return "true" if value else "false"
     if isinstance(value, str):
@@ -272,7 +272,7 @@ def _gains_block(source: GainSet, distro: str, fmt: str, extra: Sequence[tuple[s
     for j, joint in enumerate(source.joint_names):
         terms = pid_terms(source, j, distro, fmt) + list(extra)
         lines.append(f"      {yaml_key(joint)}:")
-        lines += [f"        {key}: {_yaml_value(value)}" for key, value in terms]
+        lines += [f"        {key}: {yaml_value(value)}" for key, value in terms]
     return lines
 
 

@@ -4,7 +4,7 @@ a loaded robot (:func:`gain_set`) or a run's ``results.json`` (:func:`gain_set_f
 
 from __future__ import annotations
 
-import xml.etree.ElementTree as ET
+import math
 from dataclasses import dataclass
 from pathlib import Path
 from typing import Any
@@ -14,6 +14,7 @@ import numpy as np
 from pidga.control.controller import Gains
 from pidga.control.laws import DEFAULT_DISTRO, DISTROS, LAWS, upstream
 from pidga.exceptions import ConfigError
+from pidga.model.urdf import couplers, root_link
 
 
 @dataclass(frozen=True)
@@ -38,6 +39,10 @@ class GainSet:
             around); empty when unknown (read as none).
         base: The URDF's root link (the one a fixed-base arm is welded by); ``""``: unknown.
         armature: Per joint, the armature [kg*m^2 or kg] the gains were tuned with (empty: none).
+        locked: The joints pidga held fixed while tuning, with their positions [rad or m]: the
+            plant the gains run on must hold them so too.
+        couplers: How many ``<mimic>`` joints the URDF has (Drake parses each as a coupler
+            constraint, which a continuous-time plant cannot run).
     """
 
     joint_names: tuple[str, ...]
@@ -58,6 +63,8 @@ class GainSet:
     continuous: tuple[bool, ...] = ()
     base: str = ""
     armature: tuple[float, ...] = ()
+    locked: tuple[tuple[str, float], ...] = ()
+    couplers: int = 0
 
     def __post_init__(self) -> None:
         if self.gains.batch != 1:
@@ -113,6 +120,8 @@ def gain_set(
         continuous=tuple(t == "continuous" for t in robot.joint_types),
         base=root_link(robot.urdf_xml),
         armature=tuple(float(a) for a in robot.armature) if robot.armature.any() else (),
+        locked=tuple((str(k), float(v)) for k, v in robot.locked.items()),
+        couplers=couplers(robot.urdf_xml),
     )
 
 
@@ -160,7 +169,20 @@ def gain_set_from_results(path: str | Path, label: str = "tuned") -> GainSet:
         plain=_plain(c),
         continuous=tuple(k == "continuous" for k in kinds) if len(kinds) == len(names) else (),
         armature=_armature(armature, len(names), p),
+        locked=_locked((data.get("limits") or {}).get("locked"), p),
+        couplers=int((data.get("limits") or {}).get("couplers") or 0),
+        base=str((data.get("limits") or {}).get("base") or ""),
     )
+
+
+def _locked(values: Any, path: Path) -> tuple[tuple[str, float], ...]:
+    if not values:
+        return ()
+    if not isinstance(values, dict) or not all(
+        isinstance(v, (int, float)) and not isinstance(v, bool) and math.isfinite(v) for v in values.values()
+    ):
+        raise ConfigError("--results", f"{path}: limits.locked must map joint names to positions")
+    return tuple((str(k), float(v)) for k, v in values.items())
 
 
 def _armature(values: Any, n: int, path: Path) -> tuple[float, ...]:
@@ -169,17 +191,6 @@ def _armature(values: Any, n: int, path: Path) -> tuple[float, ...]:
     if len(values) != n or not all(isinstance(v, (int, float)) and not isinstance(v, bool) for v in values):
         raise ConfigError("--results", f"{path}: limits.armature must be {n} numbers")
     return tuple(float(v) for v in values)
-
-
-def root_link(urdf_xml: str) -> str:
-    """The URDF's root link: the one no joint has as its child (``""`` when there is not one)."""
-    try:
-        root = ET.fromstring(urdf_xml)
-    except ET.ParseError:
-        return ""
-    children = {c.get("link") for j in root.iter("joint") for c in j.findall("child")}
-    links = [link.get("name", "") for link in root.iter("link") if link.get("name") not in children]
-    return links[0] if len(links) == 1 else ""
 
 
 def header(source: GainSet, fmt: str, prefix: str, distro: str | None = None) -> list[str]:

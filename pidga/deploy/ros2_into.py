@@ -24,7 +24,7 @@ import re
 from pathlib import Path
 from typing import Any
 
-from pidga.deploy.export import _yaml_value, extra_terms, pid_terms, yaml_key
+from pidga.deploy.export import extra_terms, pid_terms, yaml_key, yaml_value
 from pidga.deploy.gainset import GainSet
 from pidga.deploy.splice import Splice, block_end, flow_span, read_user_yaml, scalar_end, split_flow
 from pidga.exceptions import ConfigError
@@ -230,7 +230,7 @@ def merge_ros2(
 
 
 def _entry_lines(key: str, terms: list[tuple[str, Any]], indent: int, step: int) -> list[str]:
-    return [" " * indent + f"{key}:"] + [" " * (indent + step) + f"{k}: {_yaml_value(v)}" for k, v in terms]
+    return [" " * indent + f"{key}:"] + [" " * (indent + step) + f"{k}: {yaml_value(v)}" for k, v in terms]
 
 
 def _set_block(edits: Splice, lines: list[str], gains: Any, key: Any, entry: Any, terms: list[tuple[str, Any]],
@@ -246,12 +246,12 @@ def _set_block(edits: Splice, lines: list[str], gains: Any, key: Any, entry: Any
         if name in wanted:
             if _mapping(entry[name]) or isinstance(entry[name], list):
                 raise ConfigError("--into", f"{where}.{name} is not a single value")
-            edits.replace(v_line, v_col, scalar_end(lines[v_line], v_col), _yaml_value(wanted[name]))
+            edits.replace(v_line, v_col, scalar_end(lines[v_line], v_col), yaml_value(wanted[name]))
         elif name in KNOWN:
             if v_line != k_line:
                 raise ConfigError("--into", f"{where}.{name} spans several lines: remove it by hand first")
             edits.delete(k_line)
-    new = [" " * child + f"{k}: {_yaml_value(v)}" for k, v in terms if k not in entry]
+    new = [" " * child + f"{k}: {yaml_value(v)}" for k, v in terms if k not in entry]
     if new:
         edits.insert(block_end(lines, e_line, e_col), new)
     return [name for name in entry if name not in wanted and name in KNOWN]
@@ -277,13 +277,13 @@ def _set_flow(edits: Splice, lines: list[str], gains: Any, key: Any, entry: Any,
         name = name_text.strip().strip("\"'")
         if name in wanted:
             head = item[: item.index(":") + 1]
-            out.append(f"{head} {_yaml_value(wanted[name])}")
+            out.append(f"{head} {yaml_value(wanted[name])}")
             seen.add(name)
         elif name in KNOWN:
             removed.append(name)
         else:
             out.append(item.rstrip())
-    out += [f"{lead}{k}: {_yaml_value(v)}" for k, v in terms if k not in seen]
+    out += [f"{lead}{k}: {yaml_value(v)}" for k, v in terms if k not in seen]
     text = ",".join(out).rstrip() + tail
     edits.replace(v_line, v_col + 1, end - 1, text)
     return removed

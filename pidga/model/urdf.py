@@ -348,3 +348,24 @@ def captured_stderr() -> Iterator[io.StringIO]:
             os.close(saved)
             tmp.seek(0)
             buffer.write(tmp.read().decode("utf-8", errors="replace"))
+
+
+def root_link(urdf_xml: str) -> str:
+    """The URDF's root link: the one no joint has as its child (``""`` when there is not one)."""
+    try:
+        root = ET.fromstring(urdf_xml)
+    except ET.ParseError:
+        return ""
+    children = {c.get("link") for j in root.iter("joint") for c in j.findall("child")}
+    links = [link.get("name", "") for link in root.iter("link") if link.get("name") not in children]
+    return links[0] if len(links) == 1 else ""
+
+
+def couplers(urdf_xml: str) -> int:
+    """How many joints of the URDF follow another (``<mimic>``): each is a coupler constraint
+    in a Drake plant parsed from it."""
+    try:
+        root = ET.fromstring(urdf_xml)
+    except ET.ParseError:
+        return 0
+    return sum(1 for j in root.iter("joint") if j.find("mimic") is not None)

@@ -24,6 +24,7 @@ from pathlib import Path
 from typing import TYPE_CHECKING, Any
 
 from pidga.exceptions import ConfigError, ResumeError
+from pidga.model.urdf import couplers, root_link
 from pidga.outputs.results import atomic_write_json, jsonable, package_versions, task_dict, urdf_hash
 from pidga.tuning.checkpoint import FILENAME, check_identity, check_urdf, describe, load_checkpoint, save_checkpoint
 from pidga.tuning.folder import check_out_dir, lock_folder
@@ -167,6 +168,9 @@ class Run:
                 "velocity": robot.velocity_limit,
                 "joint_types": list(robot.joint_types),
                 "armature": robot.armature,
+                "locked": dict(robot.locked),
+                "couplers": couplers(robot.urdf_xml),
+                "base": root_link(robot.urdf_xml),
             }  # fmt: skip
         )
         self.robot_name = robot.name

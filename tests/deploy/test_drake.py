@@ -10,6 +10,7 @@ sampled once a step and integrated by the trapezoidal rule, as pidga's ISE is.
 from __future__ import annotations
 
 import xml.etree.ElementTree as ET
+from pathlib import Path
 
 import numpy as np
 import pytest
@@ -128,3 +129,46 @@ def test_verify_runs_the_exported_drake_file(tmp_path, capsys):
     deployed.write_text(re.sub(r"KP = np.array\(\[[0-9.e+-]+", "KP = np.array([55.5", deployed.read_text()))
     assert main(check) == 1
     assert re.search(r"FAIL: the deployed joint1 kp is 55.5, the run's", capsys.readouterr().out)
+
+
+@pytest.fixture(scope="module")
+def panda():
+    import warnings
+
+    with warnings.catch_warnings():
+        warnings.simplefilter("ignore")
+        return pidga.load_robot("panda")
+
+
+@pytest.mark.parametrize("name", ["panda", "mjcf"])
+def test_the_exported_file_runs_on_the_users_own_urdf_with_its_locked_joints_welded(name, panda):
+    """erd's Panda: its fingers are locked by pidga (finger1 at 0.001 m) and coupled by a
+    ``<mimic>``, which Drake parses as a constraint a continuous plant refuses; the file's
+    ``weld_locked`` welds them where pidga held them, and the run is pidga's under RK4. The same
+    for an MJCF arm (pidga's URDF reading of it)."""
+    if name == "panda":
+        robot = panda
+        assert robot.locked and "mimic" in plant_urdf(robot)
+    else:
+        robot = pidga.load_robot(str(Path(__file__).parents[1] / "model" / "data" / "menagerie_style_arm.xml"))
+    gains = pidga.robot_preset(robot).baseline
+    task, dt = default_task(robot, duration=0.6), 1e-3
+    mine = pidga.simulate(robot, gains, task, NO_WINDUP, pidga.SimConfig(dt=dt, integrator="rk4"))
+    theirs, _ = drake_ise(robot, gains, task, dt)
+    np.testing.assert_allclose(theirs.sum(), np.asarray(mine.integrals["ise"])[0].sum(), rtol=1e-5)
+
+
+def test_a_locked_joint_left_free_is_refused_naming_it(panda):
+    text, _ = export_gains("drake", gain_set(panda, pidga.robot_preset(panda).baseline, NO_WINDUP))
+    file: dict = {}
+    exec(compile(text, "drake_pid.py", "exec"), file)
+    assert file["LOCKED"] == {"panda_finger_joint1": 0.001, "panda_finger_joint2": 0.0} and file["COUPLERS"] == 1
+    plant = MultibodyPlant(0.0)
+    Parser(plant).AddModelsFromString(plant_urdf(panda), "urdf")
+    for constraint in plant.GetConstraintIds():
+        plant.RemoveConstraint(constraint)
+    file["weld_base"](plant)
+    file["add_actuators"](plant)
+    plant.Finalize()
+    with pytest.raises(ValueError, match=r"'panda_finger_joint1', 'panda_finger_joint2'\] held \(call weld_locked"):
+        file["make_pid_controller"](plant)
