@@ -36,6 +36,29 @@ def example_robot_names() -> list[str]:
     return sorted(name for name, loader in erd.ROBOTS.items() if getattr(loader, "urdf_filename", ""))
 
 
+def example_robot_at(path: str | os.PathLike[str]) -> str | None:
+    """The example-robot-data robot whose URDF file ``path`` is (``None``: none is)."""
+    try:
+        import example_robot_data as erd
+    except ImportError:
+        return None
+    real = os.path.realpath(path)
+    if "example-robot-data" not in real and "example_robot_data" not in real:
+        return None  # only erd's own folders hold its files: no need to look further
+    found = []
+    for name in example_robot_names():
+        loader = erd.ROBOTS[name]
+        sub = os.path.join(loader.path, loader.urdf_subpath, loader.urdf_filename)
+        try:
+            if os.path.realpath(os.path.join(erd.getModelPath(sub), sub)) == real:
+                found.append(name)
+        except OSError:
+            continue
+    # Two loaders may share a file (erd's ur3 loads ur5.urdf): the one the file is named for.
+    named = [n for n in found if n in os.path.basename(real)]
+    return (named or found or [None])[0]
+
+
 def is_floating_base(name: str) -> bool:
     """Whether ``name`` is an example-robot-data robot that it loads with a free-flyer base."""
     try:
@@ -139,7 +162,12 @@ def resolve_source(source: str | os.PathLike[str]) -> Source:
         mjcf = mjcf_file(path) if path.is_file() else None
         if mjcf is not None:
             return _mjcf(mjcf, str(path), str(path))
-        return Source(str(path), read_urdf_file(path), (str(path.parent.resolve()),))
+        xml = read_urdf_file(path)
+        shipped = example_robot_at(path)
+        if shipped is not None:  # erd's own file by its path: erd's home pose and package folders too
+            _, _, dirs, posture = example_robot(shipped)
+            return Source(str(path), xml, (str(path.parent.resolve()), *dirs), posture)
+        return Source(str(path), xml, (str(path.parent.resolve()),))
     _, xml, dirs, posture = example_robot(text)
     return Source(text, xml, dirs, posture)
 

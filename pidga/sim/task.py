@@ -22,6 +22,11 @@ DEFAULT_DURATION = 3.0
 POSITION_MARGIN = 0.05
 #: Fraction of the velocity and (estimated) acceleration limits the default move may use.
 LIMIT_MARGIN = 0.5
+#: The joint speed a default move is timed for where the model gives none (an MJCF file has no
+#: velocity limits; a URDF may leave them out) [rad/s] and [m/s]: about a collaborative arm's
+#: (Panda 2.2-2.6 rad/s, UR5 3.1 rad/s).
+DEFAULT_VELOCITY_ROTATION = 2.0
+DEFAULT_VELOCITY_TRANSLATION = 0.2
 #: Shortest default move [s], and the time given after it to settle [s].
 MIN_MOVE_TIME = 0.5
 SETTLE_TIME = 1.5
@@ -187,9 +192,14 @@ def move_time(robot: Robot, q0: np.ndarray, target: np.ndarray, margin: float = 
     """Shortest quintic move time [s] from ``q0`` to ``target`` whose peak velocity
     (``15/8 d/T``) and peak acceleration (``10/sqrt(3) d/T^2``) stay within ``margin`` times each
     joint's velocity limit and estimated acceleration limit (:func:`acceleration_limits`); at
-    least :data:`MIN_MOVE_TIME`, rounded up to 10 ms."""
+    least :data:`MIN_MOVE_TIME`, rounded up to 10 ms. A joint without a velocity limit is timed
+    for :data:`DEFAULT_VELOCITY_ROTATION` (or ``_TRANSLATION``), so one arm gets one task whether
+    it comes as a URDF with limits or as an MJCF file without."""
     distance = np.abs(np.asarray(target, dtype=float) - np.asarray(q0, dtype=float))
-    velocity = margin * np.asarray(robot.velocity_limit, dtype=float)
+    limit = np.asarray(robot.velocity_limit, dtype=float)
+    stated = np.array([DEFAULT_VELOCITY_TRANSLATION if k == "prismatic" else DEFAULT_VELOCITY_ROTATION
+                       for k in robot.joint_types])  # fmt: skip
+    velocity = margin * np.where(np.isfinite(limit) & (limit > 0), limit, stated)
     accel = margin * acceleration_limits(robot, [np.asarray(q0, float), np.asarray(target, float)])
     with np.errstate(divide="ignore", invalid="ignore"):
         t_v = np.where(distance > 0, QUINTIC_PEAK_VELOCITY * distance / velocity, 0.0)
