@@ -82,7 +82,7 @@ def snippet(source: GainSet) -> str:
         f"KD = {vector(g.kd[0])}",
         f"EFFORT_LIMIT = np.array([{limits}])",
         "# The armature [kg*m^2 or kg] the gains were tuned with (zeros: none).",
-        f"ARMATURE = {vector(source.armature or [0.0] * len(source.joint_names))}",
+        f"ARMATURE = {vector(np.array(source.armature or [0.0] * len(source.joint_names)))}",
         "# The joints pidga held fixed while tuning, at these positions [rad or m], and how many",
         "# <mimic> joints the URDF has (each a coupler constraint in Drake).",
         f"LOCKED = {dict((str(k), float(v)) for k, v in source.locked)!r}",

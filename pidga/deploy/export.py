@@ -117,6 +117,12 @@ def law_check(fmt: str, source: GainSet, distro: str, force: bool = False) -> li
             raise ConfigError("format", "; ".join(problems) + "; pass --force to write them anyway")
         return [p + ": the controller will not behave as simulated" for p in problems]
     if same_law(source, target, distro):
+        wheels = [n for n, c in zip(source.joint_names, source.continuous, strict=False) if c]
+        if source.law != target and wheels:
+            # The same PID, but ros2_control wraps a continuous joint's error and the paper law does not.
+            listed = ", ".join(wheels)
+            return [f"{fmt} wraps the error of the continuous joints {listed} (angle_wraparound), the paper "
+                    "law does not: a move of more than pi turns the other way (tune with --law ros2-jtc)"]  # fmt: skip
         return []
     tuned = source.law + (f" ({source.distro})" if source.law == "ros2-jtc" else "")
     runs = target + (f" ({distro})" if target == "ros2-jtc" else "")

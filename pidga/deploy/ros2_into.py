@@ -44,11 +44,14 @@ def _mapping(node: Any) -> bool:
     return hasattr(node, "items") and hasattr(node, "lc")
 
 
+def _get(node: Any, key: str) -> Any:
+    """``node[key]`` of a mapping, ``None`` for anything else."""
+    return node.get(key) if _mapping(node) else None
+
+
 def _kind(data: Any, name: str, params: Any) -> str | None:
-    manager = data.get("controller_manager") if _mapping(data) else None
-    listed = (manager or {}).get("ros__parameters") if _mapping(manager) else None
-    entry = listed.get(name) if _mapping(listed) else None
-    kind = str(params.get("type") or (entry.get("type") if _mapping(entry) else "") or "")
+    entry = _get(_get(_get(data, "controller_manager"), "ros__parameters"), name)
+    kind = str(params.get("type") or _get(entry, "type") or "")
     for key, fmt in KINDS.items():
         if kind.endswith(key):
             return fmt
@@ -269,8 +272,9 @@ def _set_flow(edits: Splice, lines: list[str], gains: Any, key: Any, entry: Any,
     body = lines[v_line][v_col + 1 : end - 1]
     items = split_flow(body)
     wanted = dict(terms)
-    lead = re.match(r"\s*", items[1] if len(items) > 1 else (items[0] if items else " ")).group(0) or " "
-    tail = re.search(r"\s*$", body).group(0)  # type: ignore[union-attr]
+    second = items[1] if len(items) > 1 else " "
+    lead = second[: len(second) - len(second.lstrip())] or " "
+    tail = body[len(body.rstrip()) :]
     out, seen, removed = [], set(), []
     for item in items:
         name_text, _, _ = item.partition(":")
@@ -291,9 +295,7 @@ def _set_flow(edits: Splice, lines: list[str], gains: Any, key: Any, entry: Any,
 
 def _rate_note(p: Path, data: Any, source: GainSet) -> list[str]:
     period = source.control_period or source.dt
-    manager = data.get("controller_manager")
-    params = manager.get("ros__parameters") if _mapping(manager) else None
-    rate = params.get("update_rate") if _mapping(params) else None
+    rate = _get(_get(data.get("controller_manager"), "ros__parameters"), "update_rate")
     if not period:
         return []
     assumed = 1.0 / period

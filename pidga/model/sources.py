@@ -56,7 +56,7 @@ def example_robot_at(path: str | os.PathLike[str]) -> str | None:
             continue
     # Two loaders may share a file (erd's ur3 loads ur5.urdf): the one the file is named for.
     named = [n for n in found if n in os.path.basename(real)]
-    return (named or found or [None])[0]
+    return (named or found)[0] if found else None
 
 
 def is_floating_base(name: str) -> bool:
