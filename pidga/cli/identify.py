@@ -5,7 +5,10 @@ of JointState columns or a rosbag2 folder), fits (:mod:`pidga.ident.fit`), print
 parameter with its standard error and the held-out residuals, and writes ``DIR`` (
 ``identified.json``, ``robot.urdf``, ``report.html``, ``torque_fit.png``): a robot folder that
 ``--robot DIR`` and ``--scenarios-from DIR`` read. A log that cannot identify a parameter is
-refused (exit 2), naming it.
+refused (exit 2), naming it. With ``--params auto`` (the default) every candidate model is fit
+and the one with the lowest held-out residual kept (:mod:`pidga.ident.select`, a table of all of
+them printed); a result whose held-out residual is above 10 % of a joint's effort is not written
+(exit 1, the joints named; ``--force`` writes it).
 """
 
 from __future__ import annotations
@@ -15,13 +18,8 @@ import sys
 from pathlib import Path
 from typing import Any
 
-import numpy as np
-
 from pidga.cli.options import parse_number
 from pidga.exceptions import ConfigError
-
-#: A held-out residual above this fraction of a joint's effort is said as a warning.
-POOR_FIT = 0.1
 
 
 def robot_from(args: argparse.Namespace) -> Any:
@@ -46,9 +44,11 @@ def run(args: argparse.Namespace) -> int:
     from pidga.ident.fit import IdentConfig, identify
     from pidga.ident.log import read_log
     from pidga.ident.report import write_report
+    from pidga.ident.select import refusal, select, weak
     from pidga.ident.store import write_folder
 
-    params = tuple(p.strip() for p in args.params.split(",") if p.strip())
+    auto = args.params.strip() == "auto"
+    params = ("armature",) if auto else tuple(p.strip() for p in args.params.split(",") if p.strip())
     config = IdentConfig(
         params=params,
         payload_frame=args.payload_frame,
@@ -60,18 +60,47 @@ def run(args: argparse.Namespace) -> int:
         raise ConfigError("--out", f"{out} exists and is not a folder")
     robot = robot_from(args)
     log = read_log(args.log, robot.joint_names, args.topic)
-    result = identify(robot, log, config)
-    write_folder(out, robot, result, log.source)
-    write_report(out, result, robot.source, log.source)
+    model = None
+    if auto:
+        chosen = select(robot, log, config)
+        result = chosen.chosen
+        print(candidates_table(chosen))
+        model = {
+            "chosen": chosen.label,
+            "reason": chosen.reason,
+            "candidates": [c.as_dict() for c in chosen.candidates],
+        }
+    else:
+        result = identify(robot, log, config)
     print(summary(result))
-    share = result.rms_holdout / np.maximum(result.rms_effort, 1e-300)
-    for name, s in zip(robot.joint_names, share, strict=True):
-        if s > POOR_FIT:
-            hint = "" if "inertial" in config.params else " (the URDF's masses may be off: try --params ...,inertial)"
-            print(f"pidga: warning: {name}'s held-out residual is {s:.0%} of its effort: the model misses "
-                  f"something{hint}", file=sys.stderr)  # fmt: skip
+    loose = weak(result)
+    if loose:
+        print(f"pidga: warning: the log hardly excites {', '.join(loose)} (standard error above the estimate): "
+              "record an excitation (pidga excite) or larger motions of those joints", file=sys.stderr)  # fmt: skip
+    why = refusal(result)
+    if why and not args.force:
+        print(f"pidga: error: {why}; {out} not written (--force writes it anyway)", file=sys.stderr)
+        return 1
+    if why:
+        print(f"pidga: warning: {why}; written because of --force", file=sys.stderr)
+    write_folder(out, robot, result, log.source, model)
+    write_report(out, result, robot.source, log.source, model)
     print(f"wrote {out}/identified.json, robot.urdf, report.html; use it as --robot {out} (or --scenarios-from {out})")
     return 0
+
+
+def candidates_table(chosen: Any) -> str:
+    """The candidate models and their held-out residuals, the chosen one marked."""
+    lines = [f"{'model':<30}{'held-out residual, mean (worst joint)':>40}"]
+    for c in chosen.candidates:
+        mark = "* " if c.label == chosen.label else "  "
+        if c.result is None:
+            cell = f"not fit: {c.why}"
+            lines.append(f"{mark}{c.label:<28}  {cell}")
+            continue
+        lines.append(f"{mark}{c.label:<28}{f'{c.score:.2%} ({max(c.shares):.2%})':>40}")
+    lines.append(f"chosen: {chosen.label}: {chosen.reason}")
+    return "\n".join(lines)
 
 
 def summary(result: Any) -> str:
@@ -84,15 +113,24 @@ def summary(result: Any) -> str:
     head = f"{'joint':<22}" + "".join(f"{k + ' [' + JOINT_KINDS[k] + ']':>26}" for k in kinds)
     lines = [head + f"{'held-out RMS resid [N m]':>26}"]
     for j, name in enumerate(result.joint_names):
-        pairs = [(value[name + "." + k], std[name + "." + k]) for k in kinds]
-        cells = "".join(f"{x:.4g} +- {s:.2g}".rjust(26) for x, s in pairs)
+        keys = [name + "." + k for k in kinds]
+        cells = "".join(
+            ("not identified: bound" if key in result.at_zero else f"{value[key]:.4g} +- {std[key]:.2g}").rjust(26)
+            for key in keys
+        )
         share = result.rms_holdout[j] / max(result.rms_effort[j], 1e-300)
         resid = f"{result.rms_holdout[j]:.3g} ({share:.1%})"
         lines.append(f"{name:<22}{cells}{resid:>26}")
     if result.payload is not None:
         p = result.payload
         com = ", ".join(f"{c:.4g}" for c in p["com"])
-        lines.append(f"payload on {p['frame']}: {p['mass']:.4g} +- {p['mass_std']:.2g} kg at ({com}) m")
+        what = "payload" if p["mass"] >= 0 else "taken off (a removed tool or hand)"
+        mass = (
+            "not identified: bound"
+            if "payload.mass" in result.at_zero
+            else f"{p['mass']:.4g} +- {p['mass_std']:.2g} kg"
+        )
+        lines.append(f"{what} on {p['frame']}: {mass} at ({com}) m")
     lines.append(f"regressor condition number {result.condition:.3g}; {result.samples} samples fitted, "
                  f"{result.holdout_samples} held out")  # fmt: skip
     if result.inertial is not None:
@@ -103,7 +141,7 @@ def summary(result: Any) -> str:
         if fit.kept:
             lines.append(f"kept at the URDF (their effort is the armature's): {', '.join(fit.kept)}")
     if result.at_zero:
-        lines.append("held at their bound (negative estimate): " + ", ".join(result.at_zero))
+        lines.append("not identified, held at their bound (negative estimate): " + ", ".join(result.at_zero))
     return "\n".join(lines)
 
 
@@ -114,9 +152,13 @@ def add_parser(sub: Any) -> None:
     p.add_argument("--out", required=True, help="folder to write (identified.json, robot.urdf, report.html)")
     p.add_argument("--topic", help="rosbag2: the sensor_msgs/JointState topic (default: the first)")
     p.add_argument(
-        "--params", default="armature,damping,friction,payload",
-        help="what to fit: some of armature, damping, friction, payload, inertial (each link's mass "
-        "factor; not with payload) (default armature,damping,friction,payload)",
+        "--params", default="auto",
+        help="what to fit: auto (default: each candidate model, the lowest held-out residual kept) or some of "
+        "armature, damping, friction, payload, inertial (each link's mass factor; not with payload)",
+    )  # fmt: skip
+    p.add_argument(
+        "--force", action="store_true",
+        help="write the robot folder even when the held-out residual of a joint is above 10 %% of its effort",
     )  # fmt: skip
     p.add_argument("--payload-frame", help="link the payload is fixed to (default: the last controlled link)")
     p.add_argument("--cutoff", default="10", help="zero-phase low-pass cutoff [Hz] (default 10)")

@@ -39,6 +39,8 @@ class StandIn:
         payload: Mass [kg] fixed to ``payload_frame`` (default the last controlled link) at
             ``payload_com`` [m] in its axes.
         mass_scale: Factor on every link's mass and rotational inertia (the URDF's are off).
+        removed: Links taken off the arm with everything beyond them (a tool or hand the URDF
+            has and the robot does not: ``("panda_hand",)``).
     """
 
     armature: tuple[float, ...]
@@ -48,6 +50,33 @@ class StandIn:
     payload_com: tuple[float, float, float] = (0.0, 0.0, 0.0)
     payload_frame: str | None = None
     mass_scale: float = 1.0
+    removed: tuple[str, ...] = ()
+
+
+def _remove_subtree(root: ET.Element, link: str) -> set[str]:
+    """Take ``link``, the joint that carries it and everything beyond off the URDF tree; the
+    names of the joints removed."""
+    joints = {}
+    for j in root.findall("joint"):
+        child = j.find("child")
+        joints[child.get("link", "") if child is not None else ""] = j
+    gone: set[str] = set()
+    todo = [link]
+    while todo:
+        name = todo.pop()
+        for el in root.findall("link"):
+            if el.get("name") == name:
+                root.remove(el)
+        joint = joints.get(name)
+        if joint is not None and joint in list(root):
+            root.remove(joint)
+            gone.add(joint.get("name", ""))
+        for j in list(root.findall("joint")):
+            parent = j.find("parent")
+            if parent is not None and parent.get("link") == name:
+                child = j.find("child")
+                todo.append(child.get("link", "") if child is not None else "")
+    return gone
 
 
 def standin_robot(robot: Robot, truth: StandIn) -> Robot:
@@ -66,9 +95,13 @@ def standin_robot(robot: Robot, truth: StandIn) -> Robot:
     if truth.payload > 0:
         frame = truth.payload_frame or child_link(root, names[-1])
         add_payload(root, frame, truth.payload, truth.payload_com, robot=robot.name)
+    gone: set[str] = set()
+    for link in truth.removed:
+        gone |= _remove_subtree(root, link)
     spec = robot.spec()
+    locked = tuple((name, value) for name, value in spec.locked if name not in gone)
     xml = ET.tostring(root, encoding="unicode")
-    return load_robot(RobotSpec(xml, f"{robot.source} (stand-in)", spec.joints, spec.locked, spec.home,
+    return load_robot(RobotSpec(xml, f"{robot.source} (stand-in)", spec.joints, locked, spec.home,
                                 spec.package_dirs, tuple(float(a) for a in truth.armature)))  # fmt: skip
 
 

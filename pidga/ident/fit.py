@@ -19,8 +19,11 @@ period (so neighbouring rows are nearly independent and the standard errors mean
 say) and its last ``holdout`` fraction kept out of the fit. Weighted least squares: each joint's
 rows weighted by the inverse of its residual standard deviation from a first, unweighted fit.
 Armature, friction and mass are physical only >= 0: a negative estimate is held at 0 and the
-rest refitted. Each parameter's standard error comes from the weighted fit's covariance
-``s^2 (W^T W)^-1``.
+rest refitted. Each parameter's standard error comes from a covariance that holds for the
+coloured residuals of a real log, whose model error is correlated over seconds: the
+heteroscedasticity-and-autocorrelation-consistent (Newey-West, Bartlett kernel) sandwich
+``A^-1 S A^-1`` over the time rows, with a bandwidth of :data:`HAC_SECONDS`, never below the
+white-noise ``s^2 (W^T W)^-1``.
 
 A log that cannot identify a parameter is refused, naming it (:class:`NotExcited`): a joint
 that did not move, or parameters the regressor cannot tell apart (a singular value of the
@@ -50,6 +53,14 @@ RATE_PER_CUTOFF = 4.0
 MIN_MOTION = 1e-3
 MIN_SINGULAR = 1e-6
 PAYLOAD_ITERATIONS = 4
+#: The relative accuracy an estimate cannot beat whatever the log's length: the bias of
+#: differentiating logged positions and of the logged arm's own time stepping (0.5 % on
+#: armature measured on clean stand-in logs, far below the noise-only standard error's reach),
+#: added in quadrature to each joint parameter's standard error.
+REL_FLOOR = 0.01
+#: Bandwidth of the autocorrelation-consistent covariance [s]: residual correlation this long
+#: (the slow model error of a foreign log) widens the standard errors.
+HAC_SECONDS = 2.0
 #: The velocity whose tanh is the Coulomb column is filtered at this multiple of the cutoff.
 COULOMB_CUTOFF_FACTOR = 4.0
 
@@ -74,6 +85,8 @@ class IdentConfig:
         coulomb_velocity: ``vs`` of the Coulomb model [rad/s or m/s].
         slow: With friction fitted, a joint's samples slower than this [rad/s or m/s] are
             left out (its friction sticks there: no smooth model holds).
+        removed: The payload's mass may be negative (a tool or hand the URDF has and the arm
+            does not), down to the mass of the body it is fixed to (which stays physical).
     """
 
     params: tuple[str, ...] = ("armature", "damping", "friction", "payload")
@@ -84,6 +97,7 @@ class IdentConfig:
     trim: float | None = None
     coulomb_velocity: float = 1e-2
     slow: float = 0.05
+    removed: bool = False
 
     def __post_init__(self) -> None:
         unknown = [p for p in self.params if p not in (*JOINT_KINDS, "payload", "inertial")]
@@ -203,7 +217,16 @@ def identify(robot: Robot, log: JointLog, config: IdentConfig | None = None) -> 
     for _ in range(PAYLOAD_ITERATIONS if payload else 1):
         rot = _rotational(theta, names, y_pay) if payload else 0.0
         target = (measured - known - rot) * use
-        theta, cov, at_zero, cond = _solve(columns[fit_rows] * use[fit_rows, :, None], target[fit_rows], names)
+        lag = max(1, int(round(HAC_SECONDS / (step * dt))))
+        theta, cov, at_zero, cond = _solve(
+            columns[fit_rows] * use[fit_rows, :, None], target[fit_rows], names, lag, config.removed
+        )
+    if payload is not None and config.removed:
+        carried = float(model.inertias[payload.joint].mass)
+        taken = -float(theta[names.index("payload.mass")])
+        if taken > carried:
+            raise ConfigError("--params", f"the fit takes {taken:.3g} kg off {payload.frame}, whose body has "
+                              f"{carried:.3g} kg: not physical")  # fmt: skip
     fit_body = None
     if fitted_bodies is not None:
         first = len(names) - fitted_bodies.size
@@ -213,7 +236,9 @@ def identify(robot: Robot, log: JointLog, config: IdentConfig | None = None) -> 
         fit_body = links.InertialFit(robot.joint_names, scale, scale_std, kept)
     predicted = known + np.einsum("knp,p->kn", columns, theta) + (_rotational(theta, names, y_pay) if payload else 0.0)
     resid = measured - predicted
-    std = np.sqrt(np.maximum(np.diag(cov), 0.0))
+    joint_param = np.array([nm.endswith(tuple("." + k for k in JOINT_KINDS)) or nm == "payload.mass" for nm in names])
+    floor = np.where(joint_param, REL_FLOOR * np.abs(theta), 0.0)
+    std = np.sqrt(np.maximum(np.diag(cov), 0.0) + floor**2)
     out = dict(zip(names, theta, strict=True))
     per_joint = {k: np.array([out.get(f"{j}.{k}", np.nan) for j in robot.joint_names]) for k in JOINT_KINDS}
     return Identified(
@@ -295,15 +320,16 @@ def _rotational(theta, names, y_pay):  # type: ignore[no-untyped-def]
     """The point-mass payload's rotational-inertia torque ``(K, n)`` at the estimate ``theta``."""
     i = names.index("payload.mass")
     m, h = theta[i], theta[i + 1 : i + 4]
-    if m <= 1e-9:
+    if abs(m) <= 1e-9:
         return np.zeros(y_pay.shape[:2])
     hx, hy, hz = h
     inertia = np.array([hy * hy + hz * hz, -hx * hy, hx * hx + hz * hz, -hx * hz, -hy * hz, hx * hx + hy * hy]) / m
     return y_pay[:, :, 4:10] @ inertia
 
 
-def _solve(columns, target, names):  # type: ignore[no-untyped-def]
-    """Weighted, sign-constrained least squares: estimate, covariance, held at 0, condition."""
+def _solve(columns, target, names, lag=0, signed_mass=False):  # type: ignore[no-untyped-def]
+    """Weighted, sign-constrained least squares: estimate, covariance (autocorrelation-
+    consistent over ``lag`` time rows, see the module docstring), held at 0, condition."""
     k_rows, n, p = columns.shape
     norms = np.linalg.norm(columns.reshape(k_rows * n, p), axis=0)
     dead = norms <= MIN_SINGULAR * max(float(norms.max()), 1e-300)
@@ -314,7 +340,8 @@ def _solve(columns, target, names):  # type: ignore[no-untyped-def]
             "(not excited): move the joints that carry it, or leave it out with --params",
         )
     free = np.ones(p, dtype=bool)
-    signed = np.array([nm.endswith((".armature", ".damping", ".friction")) or nm == "payload.mass" for nm in names])
+    joint_terms = (".armature", ".damping", ".friction")
+    signed = np.array([nm.endswith(joint_terms) or (nm == "payload.mass" and not signed_mass) for nm in names])
     shift = np.array([1.0 if nm.endswith(".mass_scale") else 0.0 for nm in names])  # s - 1 >= -1
     weights = np.ones(n)
     for _ in range(2):  # unweighted, then weighted by each joint's residual scale
@@ -349,8 +376,19 @@ def _solve(columns, target, names):  # type: ignore[no-untyped-def]
     dof = max(int(np.count_nonzero(np.abs(W).sum(axis=1))) - int(free.sum()), 1)
     s2 = float(np.sum((y - W @ theta) ** 2) / dof)
     cov = np.zeros((p, p))
-    inv = (vt.T / s**2) @ vt
-    cov[np.ix_(free, free)] = s2 * inv / np.outer(scale, scale)
+    inv = (vt.T / s**2) @ vt / np.outer(scale, scale)  # (W^T W)^-1 on the free columns
+    white = s2 * inv
+    if lag > 0:
+        e = (y - W @ theta).reshape(k_rows, n)
+        g = np.einsum("knp,kn->kp", W.reshape(k_rows, n, p)[:, :, free], e)  # score per time row
+        meat = g.T @ g
+        for lg in range(1, min(lag, k_rows - 1) + 1):
+            gamma = g[lg:].T @ g[:-lg]
+            meat += (1.0 - lg / (lag + 1.0)) * (gamma + gamma.T)
+        hac = inv @ meat @ inv * (k_rows * n / max(dof, 1))  # small-sample factor, as s^2's
+        floor = np.maximum(np.diag(white) - np.diag(hac), 0.0)
+        white = hac + np.diag(floor)  # never below the white-noise variance
+    cov[np.ix_(free, free)] = white
     at_zero = tuple(nm for nm, f in zip(names, free, strict=True) if not f)
     return theta, cov, at_zero, float(s[0] / s[-1])
 
@@ -360,7 +398,7 @@ def _payload_result(theta, cov, names, payload: PayloadBody) -> dict[str, object
     m = float(theta[i])
     h = theta[i + 1 : i + 4]
     block = cov[i : i + 4, i : i + 4]
-    if m <= 1e-9:
+    if abs(m) <= 1e-9:
         com, com_std = np.zeros(3), np.full(3, math.inf)
     else:
         c_joint = h / m

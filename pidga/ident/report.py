@@ -7,6 +7,7 @@ from __future__ import annotations
 import base64
 import html
 from pathlib import Path
+from typing import Any
 
 import numpy as np
 
@@ -41,7 +42,30 @@ def _row(cells: list[str]) -> str:
     return "<tr>" + "".join(f"<td>{c}</td>" for c in cells) + "</tr>"
 
 
-def render(result: Identified, robot_label: str, log_source: str, figure: Path | None) -> str:
+def _models(model: dict[str, Any] | None) -> str:
+    """The candidate models' held-out residuals, the chosen one marked (empty: none chosen)."""
+    if not model:
+        return ""
+    rows = []
+    for c in model["candidates"]:
+        chosen = c["model"] == model["chosen"]
+        share = c["mean_held_out_share"]
+        cell = (
+            f"{share:.2%} (worst joint {max(c['held_out_share']):.2%})"
+            if share is not None
+            else html.escape(f"not fit: {c['why_not']}")
+        )
+        name = html.escape(c["model"]) + (" <b>(chosen)</b>" if chosen else "")
+        rows.append(_row([name, cell]))
+    return (
+        "<h2>Model chosen by held-out error</h2><table><tr><th>model</th><th>held-out RMS residual / RMS effort, "
+        f"mean</th></tr>{''.join(rows)}</table><p>{html.escape(model['reason'])}</p>"
+    )
+
+
+def render(
+    result: Identified, robot_label: str, log_source: str, figure: Path | None, model: dict[str, Any] | None = None
+) -> str:
     value = dict(zip(result.names, result.values, strict=True))
     std = dict(zip(result.names, result.std, strict=True))
     kinds = [k for k in JOINT_KINDS if f"{result.joint_names[0]}.{k}" in value]
@@ -49,7 +73,12 @@ def render(result: Identified, robot_label: str, log_source: str, figure: Path |
     rows = []
     for j, name in enumerate(result.joint_names):
         cells = [html.escape(name)]
-        cells += [f"{value[f'{name}.{k}']:.4g} &plusmn; {std[f'{name}.{k}']:.2g}" for k in kinds]
+        cells += [
+            "not identified: bound"
+            if f"{name}.{k}" in result.at_zero
+            else f"{value[f'{name}.{k}']:.4g} &plusmn; {std[f'{name}.{k}']:.2g}"
+            for k in kinds
+        ]
         cells += [f"{result.rms_holdout[j]:.3g} / {result.rms_effort[j]:.3g}", f"{result.motion[j]:.3g}"]
         rows.append(_row(cells))
     table = (
@@ -61,8 +90,9 @@ def render(result: Identified, robot_label: str, log_source: str, figure: Path |
         p = result.payload
         com = np.asarray(p["com"], dtype=float)
         com_std = np.asarray(p["com_std"], dtype=float)
+        what = "Payload" if float(p["mass"]) >= 0 else "Taken off (a removed tool or hand)"  # type: ignore[arg-type]
         payload = (
-            f"<h2>Payload on {html.escape(str(p['frame']))}</h2><p>mass {float(p['mass']):.4g} &plusmn; "  # type: ignore[arg-type]
+            f"<h2>{what} on {html.escape(str(p['frame']))}</h2><p>mass {float(p['mass']):.4g} &plusmn; "  # type: ignore[arg-type]
             f"{float(p['mass_std']):.2g} kg; centre of mass ("  # type: ignore[arg-type]
             + ", ".join(f"{c:.4g} &plusmn; {s:.2g}" for c, s in zip(com, com_std, strict=True))
             + ") m in the link's axes</p>"
@@ -83,7 +113,8 @@ def render(result: Identified, robot_label: str, log_source: str, figure: Path |
             f"<table><tr><th>joint</th><th>factor</th></tr>{''.join(cells)}</table>"
         )
     held = (
-        f"<p>Held at 0 (their estimate was negative): {html.escape(', '.join(result.at_zero))}</p>"
+        f"<p>Not identified, held at their bound (their estimate was negative): "
+        f"{html.escape(', '.join(result.at_zero))}</p>"
         if result.at_zero
         else ""
     )
@@ -102,12 +133,15 @@ table{{border-collapse:collapse}}img{{max-width:100%}}</style></head><body>
 <p>Log: {html.escape(log_source)}. {result.samples} samples fitted, the last {result.holdout_samples} held out
 ({cfg.holdout:.0%} of the log), at {result.rate:.3g} Hz after a zero-phase Butterworth low-pass
 (order {cfg.order}, {cfg.cutoff:g} Hz) of positions and efforts. Condition number of the column-scaled regressor:
-{result.condition:.3g}. Each value is given &plusmn; its standard error (from the weighted fit's covariance).</p>
-<h2>Per joint</h2>{table}{payload}{held}{image}
+{result.condition:.3g}. Each value is given &plusmn; its standard error (autocorrelation-consistent, with a
+floor of 1 % of the value for the processing's own bias).</p>
+{_models(model)}<h2>Per joint</h2>{table}{payload}{held}{image}
 </body></html>
 """
 
 
-def write_report(folder: Path, result: Identified, robot_label: str, log_source: str) -> Path:
+def write_report(
+    folder: Path, result: Identified, robot_label: str, log_source: str, model: dict[str, Any] | None = None
+) -> Path:
     figure = plot_fit(result, folder / FIGURE)
-    return atomic_write_text(folder / REPORT, render(result, robot_label, log_source, figure))
+    return atomic_write_text(folder / REPORT, render(result, robot_label, log_source, figure, model))

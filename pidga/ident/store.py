@@ -23,7 +23,7 @@ from pidga.ident.fit import JOINT_KINDS, PAYLOAD_KINDS, Identified
 from pidga.ident.inertial import write_links
 from pidga.model.identified import FORMAT, IDENTIFIED_JSON, IDENTIFIED_URDF, VERSION, read_json
 from pidga.model.robot import Robot
-from pidga.model.urdf_edit import PAYLOAD_LINK, add_payload, set_joint_dynamics
+from pidga.model.urdf_edit import PAYLOAD_LINK, add_payload, remove_mass, set_joint_dynamics
 from pidga.outputs.results import atomic_write_text
 
 #: Scenario ranges span this many standard errors each side of the identified value.
@@ -41,14 +41,26 @@ def identified_urdf(robot: Robot, result: Identified) -> str:
     )
     if result.inertial is not None:
         write_links(root, robot, result.inertial)
-    if result.payload is not None and float(result.payload["mass"]) > 0:  # type: ignore[arg-type]
-        com = np.asarray(result.payload["com"], dtype=float)
-        add_payload(root, str(result.payload["frame"]), float(result.payload["mass"]), com, robot=robot.name)  # type: ignore[arg-type]
+    mass = 0.0 if result.payload is None else float(result.payload["mass"])  # type: ignore[arg-type]
+    if result.payload is not None and mass != 0.0:
+        com = [float(c) for c in np.asarray(result.payload["com"], dtype=float)]
+        frame = str(result.payload["frame"])
+        if mass > 0:
+            add_payload(root, frame, mass, com, robot=robot.name)
+        else:  # a tool or hand the URDF has and the arm does not: taken off the link
+            remove_mass(root, frame, mass, com, robot=robot.name)
     return ET.tostring(root, encoding="unicode")
 
 
-def document(robot: Robot, result: Identified, log_source: str) -> dict[str, Any]:
-    """The content of ``identified.json``."""
+def _entry(result: Identified, name: str, value: float, std: float, unit: str) -> dict[str, Any]:
+    if name in result.at_zero:  # held at its bound: no estimate, so no error bar
+        return {"value": value, "std": None, "unit": unit, "identified": False,
+                "why": "held at its bound (its unconstrained estimate was negative): not identified"}  # fmt: skip
+    return {"value": value, "std": std, "unit": unit}
+
+
+def document(robot: Robot, result: Identified, log_source: str, model: dict[str, Any] | None = None) -> dict[str, Any]:
+    """The content of ``identified.json`` (``model``: how the model was chosen, when it was)."""
     value = dict(zip(result.names, result.values.tolist(), strict=True))
     std = dict(zip(result.names, result.std.tolist(), strict=True))
     parameters: dict[str, Any] = {}
@@ -56,13 +68,13 @@ def document(robot: Robot, result: Identified, log_source: str) -> dict[str, Any
         if f"{robot.joint_names[0]}.{kind}" not in value:
             continue
         parameters[kind] = {
-            j: {"value": value[f"{j}.{kind}"], "std": std[f"{j}.{kind}"], "unit": unit} for j in robot.joint_names
+            j: _entry(result, f"{j}.{kind}", value[f"{j}.{kind}"], std[f"{j}.{kind}"], unit) for j in robot.joint_names
         }
     if result.payload is not None:
         p = result.payload
         parameters["payload"] = {
             "frame": p["frame"],
-            "mass": {"value": p["mass"], "std": p["mass_std"], "unit": PAYLOAD_KINDS["mass"]},
+            "mass": _entry(result, "payload.mass", float(p["mass"]), float(p["mass_std"]), PAYLOAD_KINDS["mass"]),  # type: ignore[arg-type]
             "com": {"value": np.asarray(p["com"]).tolist(), "std": _finite(p["com_std"]), "unit": "m"},
         }
     if result.inertial is not None:
@@ -84,6 +96,7 @@ def document(robot: Robot, result: Identified, log_source: str) -> dict[str, Any
             "package_dirs": list(robot.package_dirs),
         },
         "parameters": parameters,
+        **({"model": model} if model else {}),
         "fit": {
             "log": log_source,
             "rms_residual_holdout": _per_joint(robot, result.rms_holdout, "N*m"),
@@ -112,7 +125,9 @@ def _per_joint(robot: Robot, values: np.ndarray, unit: str) -> dict[str, Any]:
     return {"unit": unit, **dict(zip(robot.joint_names, np.asarray(values, dtype=float).tolist(), strict=True))}
 
 
-def write_folder(folder: str | Path, robot: Robot, result: Identified, log_source: str) -> Path:
+def write_folder(
+    folder: str | Path, robot: Robot, result: Identified, log_source: str, model: dict[str, Any] | None = None
+) -> Path:
     """Write ``identified.json`` and ``robot.urdf`` into ``folder`` (created if needed)."""
     out = Path(folder)
     try:
@@ -120,7 +135,7 @@ def write_folder(folder: str | Path, robot: Robot, result: Identified, log_sourc
     except OSError as exc:
         raise ConfigError("--out", f"{out}: cannot create the folder ({exc.strerror or exc})") from None
     atomic_write_text(out / IDENTIFIED_URDF, identified_urdf(robot, result))
-    atomic_write_text(out / IDENTIFIED_JSON, json.dumps(document(robot, result, log_source), indent=2) + "\n")
+    atomic_write_text(out / IDENTIFIED_JSON, json.dumps(document(robot, result, log_source, model), indent=2) + "\n")
     return out
 
 
@@ -139,14 +154,17 @@ def scenario_ranges(folder: str | Path, robot: Robot) -> dict[str, tuple[float, 
         if not table:
             continue
         rel = [
-            min(SPREAD * float(e["std"]) / abs(float(e["value"])), 1.0) if float(e["value"]) else 1.0
+            min(SPREAD * float(e["std"]) / abs(float(e["value"])), 1.0)
+            if float(e["value"]) and e.get("std") is not None
+            else 1.0
             for e in table.values()
         ]
         spread = max(rel)
         out[key] = (max(0.0, 1.0 - spread), 1.0 + spread)
     payload = params.get("payload")
     if payload:
-        mass, std = float(payload["mass"]["value"]), float(payload["mass"]["std"])
+        mass = float(payload["mass"]["value"])
+        std = float(payload["mass"]["std"]) if payload["mass"].get("std") is not None else abs(mass)
         carried = any(link.get("name") == PAYLOAD_LINK for link in ET.fromstring(robot.urdf_xml).findall("link"))
         centre = 0.0 if carried else mass
         out["payload"] = (max(centre - SPREAD * std, -mass if carried else 0.0), centre + SPREAD * std)

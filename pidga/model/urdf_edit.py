@@ -61,3 +61,68 @@ def child_link(root: ET.Element, joint_name: str) -> str:
             if child is not None and child.get("link"):
                 return str(child.get("link"))
     raise ConfigError("payload_frame", f"cannot find the link after joint '{joint_name}'")
+
+
+def remove_mass(root: ET.Element, frame: str, mass: float, com: Sequence[float], robot: str = "the robot") -> None:
+    """Take a point ``mass`` [kg] at ``com`` [m] (in link ``frame``'s axes) off the rigid body of
+    that link and the links fixed to it (a tool or hand the URDF has and the arm does not): their
+    inertials are merged onto ``frame`` and what is left written there, refused when it is not a
+    physical body (positive mass, positive moments that satisfy the triangle inequality)."""
+    import numpy as np
+    import pinocchio as pin
+
+    links = {el.get("name"): el for el in root.findall("link")}
+    if frame not in links:
+        raise ConfigError("payload_frame", f"'{frame}' is not a link of {robot}")
+
+    def pose(el: ET.Element | None) -> pin.SE3:
+        xyz = [float(x) for x in (el.get("xyz", "0 0 0") if el is not None else "0 0 0").split()]
+        rpy = [float(x) for x in (el.get("rpy", "0 0 0") if el is not None else "0 0 0").split()]
+        return pin.SE3(pin.rpy.rpyToMatrix(*rpy), np.array(xyz))
+
+    def own(el: ET.Element) -> pin.Inertia:
+        inertial = el.find("inertial")
+        if inertial is None or inertial.find("mass") is None:
+            return pin.Inertia.Zero()
+        t = inertial.find("inertia")
+        i = {k: float(t.get(k, "0")) if t is not None else 0.0 for k in ("ixx", "ixy", "ixz", "iyy", "iyz", "izz")}
+        local = np.array(
+            [[i["ixx"], i["ixy"], i["ixz"]], [i["ixy"], i["iyy"], i["iyz"]], [i["ixz"], i["iyz"], i["izz"]]]
+        )
+        mass_el = inertial.find("mass")
+        assert mass_el is not None
+        return pose(inertial.find("origin")).act(pin.Inertia(float(mass_el.get("value", "0")), np.zeros(3), local))
+
+    # The rigid body the mass comes off: the link and every link fixed to it, merged onto it.
+    body, todo = own(links[frame]), [(frame, pin.SE3.Identity())]
+    while todo:
+        parent, placement = todo.pop()
+        for joint in root.findall("joint"):
+            p_el, c_el = joint.find("parent"), joint.find("child")
+            if joint.get("type") != "fixed" or p_el is None or c_el is None or p_el.get("link") != parent:
+                continue
+            child = str(c_el.get("link"))
+            where = placement * pose(joint.find("origin"))
+            body += where.act(own(links[child]))
+            for old in links[child].findall("inertial"):
+                links[child].remove(old)
+            todo.append((child, where))
+    taken = pin.Inertia(-abs(float(mass)), np.asarray(com, dtype=float), np.zeros((3, 3)))
+    left = body + taken
+    moments = np.linalg.eigvalsh(left.inertia)
+    a, b, c = sorted(moments)
+    if left.mass <= 0 or a <= 0 or a + b < c:
+        raise ConfigError(
+            "payload", f"{robot}: taking {abs(mass):.3g} kg off '{frame}' leaves no physical body "
+            f"(mass {left.mass:.3g} kg, moments {a:.3g}, {b:.3g}, {c:.3g})",
+        )  # fmt: skip
+    for old in links[frame].findall("inertial"):
+        links[frame].remove(old)
+    inertial = ET.SubElement(links[frame], "inertial")
+    ET.SubElement(inertial, "origin", xyz=" ".join(repr(float(x)) for x in left.lever), rpy="0 0 0")
+    ET.SubElement(inertial, "mass", value=repr(float(left.mass)))
+    tensor = ET.SubElement(inertial, "inertia")
+    m = left.inertia
+    for key, value in (("ixx", m[0, 0]), ("ixy", m[0, 1]), ("ixz", m[0, 2]), ("iyy", m[1, 1]), ("iyz", m[1, 2]),
+                       ("izz", m[2, 2])):  # fmt: skip
+        tensor.set(key, repr(float(value)))
