@@ -60,6 +60,8 @@ def run(args: argparse.Namespace) -> int:
         raise ConfigError("--out", f"{out} exists and is not a folder")
     robot = robot_from(args)
     log = read_log(args.log, robot.joint_names, args.topic)
+    for note in log.notes:
+        print(f"pidga: note: {note}", file=sys.stderr)
     model = None
     if auto:
         chosen = select(robot, log, config)
@@ -131,8 +133,15 @@ def summary(result: Any) -> str:
             else f"{p['mass']:.4g} +- {p['mass_std']:.2g} kg"
         )
         lines.append(f"{what} on {p['frame']}: {mass} at ({com}) m")
-    lines.append(f"regressor condition number {result.condition:.3g}; {result.samples} samples fitted, "
-                 f"{result.holdout_samples} held out")  # fmt: skip
+    used = result.samples + result.holdout_samples
+    cutoff = result.config.cutoff
+    lines.append(f"regressor condition number {result.condition:.3g}; of {result.log_samples} logged samples "
+                 f"{used} used at {result.rate:.3g} Hz (decimated to 4 per cutoff period, {cutoff:g} Hz; the "
+                 f"filter's edges trimmed): {result.samples} fitted, {result.holdout_samples} held out")  # fmt: skip
+    if result.rows_left_out:
+        rows = result.samples * len(result.joint_names)
+        lines.append(f"{result.rows_left_out} of {rows} joint rows left out of the fit: slower than "
+                     f"{result.config.slow:g} rad/s, where dry friction sticks")  # fmt: skip
     if result.inertial is not None:
         fit = result.inertial
         factors = [f"{j} {s:.4g} +- {e:.2g}" for j, s, e in zip(fit.bodies, fit.scale, fit.std, strict=True)

@@ -42,6 +42,7 @@ from pidga.exceptions import ConfigError
 from pidga.ident import inertial as links
 from pidga.ident.filtering import CUTOFF, ORDER, derivatives, lowpass
 from pidga.ident.log import JointLog
+from pidga.ident.lsq import NotExcited, solve
 from pidga.model.robot import Robot
 
 #: Parameter kinds per joint, their units, and the payload's.
@@ -49,9 +50,9 @@ JOINT_KINDS = {"armature": "kg*m^2", "damping": "N*m*s/rad", "friction": "N*m"}
 PAYLOAD_KINDS = {"mass": "kg", "mx": "kg*m", "my": "kg*m", "mz": "kg*m"}
 #: Decimated rate, in samples per cutoff period (4: twice the Nyquist rate of the filtered log).
 RATE_PER_CUTOFF = 4.0
-#: Refusal thresholds: joint velocity RMS [rad/s or m/s]; relative singular value.
+#: Refusal threshold: joint velocity RMS [rad/s or m/s] (the relative singular value's is
+#: :data:`pidga.ident.lsq.MIN_SINGULAR`).
 MIN_MOTION = 1e-3
-MIN_SINGULAR = 1e-6
 PAYLOAD_ITERATIONS = 4
 #: The relative accuracy an estimate cannot beat whatever the log's length: the bias of
 #: differentiating logged positions and of the logged arm's own time stepping (0.5 % on
@@ -63,10 +64,6 @@ REL_FLOOR = 0.01
 HAC_SECONDS = 2.0
 #: The velocity whose tanh is the Coulomb column is filtered at this multiple of the cutoff.
 COULOMB_CUTOFF_FACTOR = 4.0
-
-
-class NotExcited(ConfigError):
-    """The log cannot identify some parameters (named in the message)."""
 
 
 @dataclass(frozen=True)
@@ -131,6 +128,8 @@ class Identified:
         motion: Per joint RMS velocity of the log [rad/s or m/s].
         holdout_t, holdout_measured, holdout_predicted: The held-out samples, for plots.
         samples, holdout_samples, rate: Rows (samples) fitted and held out; the decimated rate [Hz].
+        log_samples: Samples in the log as read; rows_left_out: joint rows of the fitted
+            samples left out (near a velocity reversal, with friction fitted).
         config: The settings of the fit.
         inertial: The links' identified inertial parameters (:class:`pidga.ident.inertial.InertialFit`),
             or ``None`` when not asked for.
@@ -158,6 +157,8 @@ class Identified:
     rate: float = 0.0
     config: IdentConfig = field(default_factory=IdentConfig)
     inertial: links.InertialFit | None = None
+    log_samples: int = 0
+    rows_left_out: int = 0
 
 
 def identify(robot: Robot, log: JointLog, config: IdentConfig | None = None) -> Identified:
@@ -218,7 +219,7 @@ def identify(robot: Robot, log: JointLog, config: IdentConfig | None = None) -> 
         rot = _rotational(theta, names, y_pay) if payload else 0.0
         target = (measured - known - rot) * use
         lag = max(1, int(round(HAC_SECONDS / (step * dt))))
-        theta, cov, at_zero, cond = _solve(
+        theta, cov, at_zero, cond = solve(
             columns[fit_rows] * use[fit_rows, :, None], target[fit_rows], names, lag, config.removed
         )
     if payload is not None and config.removed:
@@ -264,6 +265,8 @@ def identify(robot: Robot, log: JointLog, config: IdentConfig | None = None) -> 
         holdout_samples=keep.size - split,
         rate=1.0 / (step * dt),
         config=config,
+        log_samples=int(log.t.size),
+        rows_left_out=int(np.count_nonzero(use[fit_rows] == 0)),
     )
 
 
@@ -325,72 +328,6 @@ def _rotational(theta, names, y_pay):  # type: ignore[no-untyped-def]
     hx, hy, hz = h
     inertia = np.array([hy * hy + hz * hz, -hx * hy, hx * hx + hz * hz, -hx * hz, -hy * hz, hx * hx + hy * hy]) / m
     return y_pay[:, :, 4:10] @ inertia
-
-
-def _solve(columns, target, names, lag=0, signed_mass=False):  # type: ignore[no-untyped-def]
-    """Weighted, sign-constrained least squares: estimate, covariance (autocorrelation-
-    consistent over ``lag`` time rows, see the module docstring), held at 0, condition."""
-    k_rows, n, p = columns.shape
-    norms = np.linalg.norm(columns.reshape(k_rows * n, p), axis=0)
-    dead = norms <= MIN_SINGULAR * max(float(norms.max()), 1e-300)
-    if dead.any():
-        raise NotExcited(
-            "--log",
-            f"no effort in the log depends on {', '.join(n for n, d in zip(names, dead, strict=True) if d)} "
-            "(not excited): move the joints that carry it, or leave it out with --params",
-        )
-    free = np.ones(p, dtype=bool)
-    joint_terms = (".armature", ".damping", ".friction")
-    signed = np.array([nm.endswith(joint_terms) or (nm == "payload.mass" and not signed_mass) for nm in names])
-    shift = np.array([1.0 if nm.endswith(".mass_scale") else 0.0 for nm in names])  # s - 1 >= -1
-    weights = np.ones(n)
-    for _ in range(2):  # unweighted, then weighted by each joint's residual scale
-        w = weights
-        W = (columns / w[None, :, None]).reshape(k_rows * n, p)
-        y = (target / w[None, :]).reshape(k_rows * n)
-        free[:] = True
-        for _ in range(p):
-            theta = np.zeros(p)
-            theta[free] = np.linalg.lstsq(W[:, free], y + W[:, ~free] @ shift[~free], rcond=None)[0]
-            theta[~free] = -shift[~free]
-            negative = free & (signed | (shift > 0)) & (theta + shift < 0)
-            if not negative.any():
-                break
-            free &= ~negative
-        resid = (target - np.einsum("knp,p->kn", columns, theta)).reshape(k_rows, n)
-        used = np.maximum(np.count_nonzero(np.abs(columns).sum(axis=2), axis=0), 1)
-        rms = np.sqrt(np.sum(resid**2, axis=0) / used)
-        weights = np.maximum(rms, 1e-9 * max(np.abs(target).max(), 1e-12))
-    Wf = W[:, free]
-    names_free = [nm for nm, f in zip(names, free, strict=True) if f]
-    scale = np.linalg.norm(Wf, axis=0)
-    u, s, vt = np.linalg.svd(Wf / scale, full_matrices=False)
-    weak = s < MIN_SINGULAR * s[0]
-    if weak.any():
-        involved = sorted({names_free[i] for row in vt[weak] for i in np.flatnonzero(np.abs(row) > 0.3)})
-        raise NotExcited(
-            "--log",
-            f"the log cannot tell {', '.join(involved)} apart (not excited): move those joints more, "
-            "or leave parameters out with --params",
-        )
-    dof = max(int(np.count_nonzero(np.abs(W).sum(axis=1))) - int(free.sum()), 1)
-    s2 = float(np.sum((y - W @ theta) ** 2) / dof)
-    cov = np.zeros((p, p))
-    inv = (vt.T / s**2) @ vt / np.outer(scale, scale)  # (W^T W)^-1 on the free columns
-    white = s2 * inv
-    if lag > 0:
-        e = (y - W @ theta).reshape(k_rows, n)
-        g = np.einsum("knp,kn->kp", W.reshape(k_rows, n, p)[:, :, free], e)  # score per time row
-        meat = g.T @ g
-        for lg in range(1, min(lag, k_rows - 1) + 1):
-            gamma = g[lg:].T @ g[:-lg]
-            meat += (1.0 - lg / (lag + 1.0)) * (gamma + gamma.T)
-        hac = inv @ meat @ inv * (k_rows * n / max(dof, 1))  # small-sample factor, as s^2's
-        floor = np.maximum(np.diag(white) - np.diag(hac), 0.0)
-        white = hac + np.diag(floor)  # never below the white-noise variance
-    cov[np.ix_(free, free)] = white
-    at_zero = tuple(nm for nm, f in zip(names, free, strict=True) if not f)
-    return theta, cov, at_zero, float(s[0] / s[-1])
 
 
 def _payload_result(theta, cov, names, payload: PayloadBody) -> dict[str, object]:  # type: ignore[no-untyped-def]

@@ -42,6 +42,7 @@ class JointLog:
         v: Measured velocities ``(N, n)``, or ``None`` when the log has none.
         joint_names: The columns' joints (the robot's controlled joints, in its order).
         source: Where the log came from (for messages and the report).
+        notes: What was done to the samples as read (e.g. uneven stamps resampled).
     """
 
     t: np.ndarray
@@ -50,6 +51,7 @@ class JointLog:
     v: np.ndarray | None
     joint_names: tuple[str, ...]
     source: str
+    notes: tuple[str, ...] = ()
 
     @property
     def dt(self) -> float:
@@ -105,7 +107,7 @@ def _read_bag(path: Path, topic: str | None) -> tuple[np.ndarray, dict[str, np.n
             "--log", f"{path}: reading a rosbag2 needs the rosbags package: pip install 'pidga[identify]'"
         ) from None
     folder = path if path.is_dir() else path.parent
-    times: list[float] = []
+    times: list[int] = []
     samples: dict[str, list[float]] = {}
     try:
         with AnyReader([folder]) as reader:
@@ -119,7 +121,9 @@ def _read_bag(path: Path, topic: str | None) -> tuple[np.ndarray, dict[str, np.n
             count = 0
             for connection, _, raw in reader.messages(connections=first):
                 msg: Any = reader.deserialize(raw, connection.msgtype)
-                stamp = msg.header.stamp.sec + 1e-9 * msg.header.stamp.nanosec
+                # Integer nanoseconds: seconds + 1e-9 * nanoseconds in one float64 loses the
+                # period on Unix-time stamps (1.7e9 s: 0.00099993 s for 1 ms).
+                stamp = int(msg.header.stamp.sec) * 1_000_000_000 + int(msg.header.stamp.nanosec)
                 for i, name in enumerate(msg.name):
                     for field, values in (
                         ("position", msg.position),
@@ -137,7 +141,9 @@ def _read_bag(path: Path, topic: str | None) -> tuple[np.ndarray, dict[str, np.n
         raise
     except Exception as exc:  # rosbags raises its own errors for a broken or foreign bag
         raise ConfigError("--log", f"{path}: cannot read this rosbag2 ({type(exc).__name__}: {exc})") from None
-    return np.array(times), {k: np.array(v) for k, v in samples.items()}, f"{path} ({first[0].topic})"
+    start = min(times) if times else 0
+    seconds = np.array([(t - start) * 1e-9 for t in times])  # exact differences, then seconds
+    return seconds, {k: np.array(v) for k, v in samples.items()}, f"{path} ({first[0].topic})"
 
 
 def _assemble(t: np.ndarray, columns: dict[str, np.ndarray], joints: tuple[str, ...], source: str) -> JointLog:
@@ -180,9 +186,14 @@ def _assemble(t: np.ndarray, columns: dict[str, np.ndarray], joints: tuple[str, 
 
         q, tau = on_grid(q), on_grid(tau)
         v = None if v is None else on_grid(v)
+        span = f"{periods.min():.4g} to {periods.max():.4g} s"
+        notes: tuple[str, ...] = (
+            f"{source}: uneven stamps (periods {span}): resampled onto a uniform {dt:.4g} s grid (the median "
+            f"period) by linear interpolation, {grid.size} samples",
+        )
     else:
-        grid = t - t[0]
-    return JointLog(grid, q, tau, v, tuple(joints), source)
+        grid, notes = t - t[0], ()
+    return JointLog(grid, q, tau, v, tuple(joints), source, notes)
 
 
 def write_csv(log: JointLog, path: str | Path) -> Path:
@@ -203,9 +214,12 @@ def write_csv(log: JointLog, path: str | Path) -> Path:
     return atomic_write_text(path, "\n".join(lines) + "\n")
 
 
-def write_rosbag(log: JointLog, path: str | Path, topic: str = "/joint_states", storage: str = "sqlite3") -> Path:
+def write_rosbag(
+    log: JointLog, path: str | Path, topic: str = "/joint_states", storage: str = "sqlite3", start_ns: int = 0
+) -> Path:
     """``log`` as a rosbag2 folder of ``sensor_msgs/JointState`` (``storage``: sqlite3 or mcap),
-    written with ``rosbags`` (as a robot's ``ros2 bag record`` would hold it)."""
+    written with ``rosbags`` (as a robot's ``ros2 bag record`` would hold it); its stamps start
+    at ``start_ns`` [ns] (a robot's are Unix time)."""
     try:
         from rosbags.rosbag2 import StoragePlugin, Writer
         from rosbags.typesys import Stores, get_typestore
@@ -221,8 +235,8 @@ def write_rosbag(log: JointLog, path: str | Path, topic: str = "/joint_states", 
     with Writer(Path(path), version=8, storage_plugin=plugin) as writer:
         connection = writer.add_connection(topic, kind, typestore=store)
         for k, t in enumerate(log.t):
-            sec = int(np.floor(t))
-            stamp = types["builtin_interfaces/msg/Time"](sec=sec, nanosec=int(round((t - sec) * 1e9)) % 1_000_000_000)
+            ns = int(start_ns) + int(round(float(t) * 1e9))
+            stamp = types["builtin_interfaces/msg/Time"](sec=ns // 1_000_000_000, nanosec=ns % 1_000_000_000)
             msg = types[kind](
                 header=types["std_msgs/msg/Header"](stamp=stamp, frame_id=""),
                 name=list(log.joint_names),
@@ -230,5 +244,5 @@ def write_rosbag(log: JointLog, path: str | Path, topic: str = "/joint_states", 
                 velocity=empty if log.v is None else np.asarray(log.v[k], dtype=np.float64),
                 effort=np.asarray(log.tau[k], dtype=np.float64),
             )
-            writer.write(connection, int(round(t * 1e9)), store.serialize_cdr(msg, kind))
+            writer.write(connection, ns, store.serialize_cdr(msg, kind))
     return Path(path)

@@ -110,10 +110,15 @@ def test_parameters_the_log_cannot_tell_apart_are_refused(standin, tmp_path, cap
     j = urdf.n - 1
     one = JointLog(log.t, log.q[:, j : j + 1], log.tau[:, j : j + 1], None, (urdf.joint_names[j],), "wrist only")
     write_csv(one, tmp_path / "wrist.csv")
-    code = main(["identify", "--robot", "ur5", "--joints", urdf.joint_names[j], "--log", str(tmp_path / "wrist.csv"),
-                 "--out", str(tmp_path / "o")])  # fmt: skip
+    args = ["identify", "--robot", "ur5", "--joints", urdf.joint_names[j], "--log", str(tmp_path / "wrist.csv"),
+            "--out", str(tmp_path / "o")]  # fmt: skip
+    code = main([*args, "--params", "armature,damping,friction,payload"])
     err = capsys.readouterr().err
     assert code == 2 and "payload.mass, payload.my" in err and "not excited" in err  # my: along the axis
+    # Chosen by held-out error, the payload model is one that cannot be fit, and says why.
+    code = main(args)
+    out = capsys.readouterr().out
+    assert "joint terms + payload" in out and "not fit: " in out and "* joint terms " in out
 
 
 def test_gains_tuned_on_the_identified_model_do_as_well_as_on_the_truth(standin, tmp_path, capsys):
@@ -203,7 +208,13 @@ def test_links_whose_urdf_masses_are_off_are_scaled_back_and_stay_physical(tmp_p
     # Without the links' masses the fit is poor, and says so.
     code = main(["identify", "--robot", "ur5", "--log", str(tmp_path / "log.csv"), "--out", str(tmp_path / "a"),
                  "--params", "armature,damping,friction"])  # fmt: skip
-    assert code == 0 and "try --params ...,inertial" in capsys.readouterr().err
+    err = capsys.readouterr().err
+    assert code == 1 and "held-out residual is above 10%" in err and "not written" in err, err
+    assert not (tmp_path / "a").exists()
+    # Chosen by held-out error: the links' masses.
+    code = main(["identify", "--robot", "ur5", "--log", str(tmp_path / "log.csv"), "--out", str(tmp_path / "auto")])
+    text = capsys.readouterr().out
+    assert code == 0 and "chosen: joint terms + link masses" in text, text
     out, doc, text = _identify(
         tmp_path / "b", capsys, tmp_path / "log.csv", "--params", "armature,damping,friction,inertial"
     )
