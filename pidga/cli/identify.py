@@ -18,6 +18,8 @@ import sys
 from pathlib import Path
 from typing import Any
 
+import numpy as np
+
 from pidga.cli.options import parse_number
 from pidga.exceptions import ConfigError
 
@@ -133,6 +135,9 @@ def summary(result: Any) -> str:
             else f"{p['mass']:.4g} +- {p['mass_std']:.2g} kg"
         )
         lines.append(f"{what} on {p['frame']}: {mass} at ({com}) m")
+        if "inertia" in p:
+            moments = ", ".join(f"{x:.3g}" for x in np.linalg.eigvalsh(np.asarray(p["inertia"], dtype=float)))
+            lines.append(f"  its principal moments about its centre of mass: {moments} kg*m^2 (a rigid body)")
     used = result.samples + result.holdout_samples
     cutoff = result.config.cutoff
     lines.append(f"regressor condition number {result.condition:.3g}; of {result.log_samples} logged samples "
@@ -163,7 +168,8 @@ def add_parser(sub: Any) -> None:
     p.add_argument(
         "--params", default="auto",
         help="what to fit: auto (default: each candidate model, the lowest held-out residual kept) or some of "
-        "armature, damping, friction, payload, inertial (each link's mass factor; not with payload)",
+        "armature, damping, friction, payload (a point mass), rigid (a payload with its inertia), inertial (each "
+        "link's mass factor; not with a payload)",
     )  # fmt: skip
     p.add_argument(
         "--force", action="store_true",

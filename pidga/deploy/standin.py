@@ -37,7 +37,8 @@ class StandIn:
         damping: Viscous friction [N*m*s/rad] per joint (replacing the URDF's).
         friction: Dry friction [N*m] per joint (MuJoCo's frictionloss; replacing the URDF's).
         payload: Mass [kg] fixed to ``payload_frame`` (default the last controlled link) at
-            ``payload_com`` [m] in its axes.
+            ``payload_com`` [m] in its axes, with principal moments ``payload_inertia``
+            [kg*m^2] about its centre (a tool; zeros: a point mass).
         mass_scale: Factor on every link's mass and rotational inertia (the URDF's are off).
         removed: Links taken off the arm with everything beyond them (a tool or hand the URDF
             has and the robot does not: ``("panda_hand",)``).
@@ -49,6 +50,7 @@ class StandIn:
     payload: float = 0.0
     payload_com: tuple[float, float, float] = (0.0, 0.0, 0.0)
     payload_frame: str | None = None
+    payload_inertia: tuple[float, float, float] = (0.0, 0.0, 0.0)
     mass_scale: float = 1.0
     removed: tuple[str, ...] = ()
 
@@ -94,7 +96,7 @@ def standin_robot(robot: Robot, truth: StandIn) -> Robot:
                         el.set(key, repr(float(el.get(key, "0")) * truth.mass_scale))
     if truth.payload > 0:
         frame = truth.payload_frame or child_link(root, names[-1])
-        add_payload(root, frame, truth.payload, truth.payload_com, robot=robot.name)
+        add_payload(root, frame, truth.payload, truth.payload_com, truth.payload_inertia, robot=robot.name)
     gone: set[str] = set()
     for link in truth.removed:
         gone |= _remove_subtree(root, link)

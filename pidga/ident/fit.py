@@ -48,6 +48,9 @@ from pidga.model.robot import Robot
 #: Parameter kinds per joint, their units, and the payload's.
 JOINT_KINDS = {"armature": "kg*m^2", "damping": "N*m*s/rad", "friction": "N*m"}
 PAYLOAD_KINDS = {"mass": "kg", "mx": "kg*m", "my": "kg*m", "mz": "kg*m"}
+#: A rigid payload's rotational inertia about the joint frame's origin, in Pinocchio's
+#: dynamic-parameter order (after ``m, m c``).
+RIGID_KINDS = {"ixx": "kg*m^2", "ixy": "kg*m^2", "iyy": "kg*m^2", "ixz": "kg*m^2", "iyz": "kg*m^2", "izz": "kg*m^2"}
 #: Decimated rate, in samples per cutoff period (4: twice the Nyquist rate of the filtered log).
 RATE_PER_CUTOFF = 4.0
 #: Refusal threshold: joint velocity RMS [rad/s or m/s] (the relative singular value's is
@@ -97,12 +100,15 @@ class IdentConfig:
     removed: bool = False
 
     def __post_init__(self) -> None:
-        unknown = [p for p in self.params if p not in (*JOINT_KINDS, "payload", "inertial")]
+        unknown = [p for p in self.params if p not in (*JOINT_KINDS, "payload", "rigid", "inertial")]
         if unknown or not self.params:
             raise ConfigError(
-                "--params", f"must name some of armature, damping, friction, payload, inertial; got {self.params}"
+                "--params",
+                f"must name some of armature, damping, friction, payload, rigid, inertial; got {self.params}",
             )
-        if "payload" in self.params and "inertial" in self.params:
+        if "rigid" in self.params and "payload" in self.params:
+            raise ConfigError("--params", "give payload (a point mass) or rigid (with its inertia), not both")
+        if ("payload" in self.params or "rigid" in self.params) and "inertial" in self.params:
             raise ConfigError(
                 "--params", "give payload or inertial, not both: a payload is a change of the last body's inertia"
             )
@@ -192,12 +198,13 @@ def identify(robot: Robot, log: JointLog, config: IdentConfig | None = None) -> 
     model = robot.model.copy()
     model.armature[:] = 0.0
     data = model.createData()
-    payload = payload_body(robot, model, config) if "payload" in config.params else None
+    rigid = "rigid" in config.params
+    payload = payload_body(robot, model, config) if ("payload" in config.params or rigid) else None
     rows = [dynamics_row(model, data, robot, qf[k], v[k], a[k], payload) for k in keep]
     known = np.array([r[0] for r in rows])  # (K, n)
     y_pay = np.array([r[1] for r in rows]) if payload else None  # (K, n, 10)
     columns, names = regressor_columns(
-        robot, v[keep], a[keep], y_pay, joint_kinds, config.coulomb_velocity, coulomb[keep]
+        robot, v[keep], a[keep], y_pay, joint_kinds, config.coulomb_velocity, coulomb[keep], rigid
     )
     measured = tau[keep]
     split = int(round(keep.size * (1.0 - config.holdout)))
@@ -215,8 +222,9 @@ def identify(robot: Robot, log: JointLog, config: IdentConfig | None = None) -> 
     if "friction" in config.params:
         use = (np.abs(v_fast[keep]) >= config.slow).astype(float)
     theta = np.zeros(len(names))
-    for _ in range(PAYLOAD_ITERATIONS if payload else 1):
-        rot = _rotational(theta, names, y_pay) if payload else 0.0
+    point = payload is not None and not rigid  # a point mass: its inertia follows m and h
+    for _ in range(PAYLOAD_ITERATIONS if point else 1):
+        rot = _rotational(theta, names, y_pay) if point else 0.0
         target = (measured - known - rot) * use
         lag = max(1, int(round(HAC_SECONDS / (step * dt))))
         theta, cov, at_zero, cond = solve(
@@ -235,7 +243,9 @@ def identify(robot: Robot, log: JointLog, config: IdentConfig | None = None) -> 
         scale[fitted_bodies] = 1.0 + theta[first:]
         scale_std[fitted_bodies] = np.sqrt(np.maximum(np.diag(cov)[first:], 0.0))
         fit_body = links.InertialFit(robot.joint_names, scale, scale_std, kept)
-    predicted = known + np.einsum("knp,p->kn", columns, theta) + (_rotational(theta, names, y_pay) if payload else 0.0)
+    predicted = known + np.einsum("knp,p->kn", columns, theta) + (_rotational(theta, names, y_pay) if point else 0.0)
+    if rigid and payload is not None:
+        _check_rigid(theta, names, payload)
     resid = measured - predicted
     joint_param = np.array([nm.endswith(tuple("." + k for k in JOINT_KINDS)) or nm == "payload.mass" for nm in names])
     floor = np.where(joint_param, REL_FLOOR * np.abs(theta), 0.0)
@@ -300,7 +310,7 @@ def dynamics_row(model, data, robot, q, v, a, payload):  # type: ignore[no-untyp
     return known, np.array(y[:, 10 * b : 10 * b + 10])
 
 
-def regressor_columns(robot, v, a, y_pay, kinds, vs, coulomb=None):  # type: ignore[no-untyped-def]
+def regressor_columns(robot, v, a, y_pay, kinds, vs, coulomb=None, rigid=False):  # type: ignore[no-untyped-def]
     """The regressor ``(K, n, p)`` of the fitted parameters and their names (``coulomb``: the
     Coulomb column as filtered, default ``tanh(v / vs)``)."""
     k_rows, n = v.shape
@@ -313,7 +323,7 @@ def regressor_columns(robot, v, a, y_pay, kinds, vs, coulomb=None):  # type: ign
             cols.append(c)
             names.append(f"{name}.{kind}")
     if y_pay is not None:
-        for i, kind in enumerate(PAYLOAD_KINDS):
+        for i, kind in enumerate([*PAYLOAD_KINDS, *(RIGID_KINDS if rigid else ())]):
             cols.append(y_pay[:, :, i])
             names.append(f"payload.{kind}")
     return np.stack(cols, axis=2), names
@@ -330,6 +340,21 @@ def _rotational(theta, names, y_pay):  # type: ignore[no-untyped-def]
     return y_pay[:, :, 4:10] @ inertia
 
 
+def _check_rigid(theta, names, payload: PayloadBody) -> None:  # type: ignore[no-untyped-def]
+    """Refuse a rigid payload that is no physical body: its pseudo-inertia matrix must be
+    positive definite (Wensing et al. 2017: positive mass, and moments that satisfy the
+    triangle inequality about the centre of mass)."""
+    i = names.index("payload.mass")
+    params = np.asarray(theta[i : i + 10], dtype=float)
+    pseudo = (
+        np.asarray(pin.PseudoInertia.FromDynamicParameters(params).toMatrix()) if np.isfinite(params).all() else None
+    )
+    smallest = float(np.linalg.eigvalsh(pseudo).min()) if pseudo is not None and np.isfinite(pseudo).all() else -1.0
+    if params[0] <= 0 or smallest <= 0:
+        raise ConfigError("--params", f"the rigid payload fit on {payload.frame} is no physical body (mass "
+                          f"{params[0]:.3g} kg, smallest pseudo-inertia eigenvalue {smallest:.3g})")  # fmt: skip
+
+
 def _payload_result(theta, cov, names, payload: PayloadBody) -> dict[str, object]:  # type: ignore[no-untyped-def]
     i = names.index("payload.mass")
     m = float(theta[i])
@@ -344,10 +369,15 @@ def _payload_result(theta, cov, names, payload: PayloadBody) -> dict[str, object
         r = payload.rotation
         com = r.T @ (c_joint - payload.offset)
         com_std = np.sqrt(np.maximum(np.diag(r.T @ c_cov @ r), 0.0))
-    return {
+    out: dict[str, object] = {
         "frame": payload.frame,
         "mass": m,
         "mass_std": float(math.sqrt(max(block[0, 0], 0.0))),
         "com": com,
         "com_std": com_std,
     }
+    if "payload.ixx" in names:  # rigid: its rotational inertia about its centre, in the frame's axes
+        body = pin.Inertia.FromDynamicParameters(np.asarray(theta[i : i + 10], dtype=float))
+        r = payload.rotation
+        out["inertia"] = r.T @ np.asarray(body.inertia) @ r
+    return out

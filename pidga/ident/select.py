@@ -2,7 +2,8 @@
 
 A log pidga did not design, of an arm that differs from its URDF in more than its joints, is fit
 best by another model than the default: a hand that was taken off is a negative payload, links
-whose masses are off need their inertial factors. :func:`select` fits every candidate of
+whose masses are off need their inertial factors, a tool's own rotational inertia is not a point
+mass's. :func:`select` fits every candidate of
 :data:`CANDIDATES` and keeps the one whose held-out residual (the log's last part, which no fit
 saw) is lowest, a richer model only when it beats a simpler one by :data:`MARGIN`; each
 candidate's residuals, or why it could not be fit, are kept for the terminal, ``identified.json``
@@ -28,6 +29,7 @@ CANDIDATES = (
     ("joint terms", JOINT_TERMS, False),
     ("joint terms + payload", (*JOINT_TERMS, "payload"), False),
     ("joint terms + removed tool", (*JOINT_TERMS, "payload"), True),
+    ("joint terms + rigid payload", (*JOINT_TERMS, "rigid"), False),
     ("joint terms + link masses", (*JOINT_TERMS, "inertial"), False),
 )
 #: A richer candidate is kept only when its mean held-out residual share is this much (relative)

@@ -46,7 +46,8 @@ def identified_urdf(robot: Robot, result: Identified) -> str:
         com = [float(c) for c in np.asarray(result.payload["com"], dtype=float)]
         frame = str(result.payload["frame"])
         if mass > 0:
-            add_payload(root, frame, mass, com, robot=robot.name)
+            inertia = np.asarray(result.payload.get("inertia", np.zeros((3, 3))), dtype=float)
+            add_payload(root, frame, mass, com, inertia, robot=robot.name)  # type: ignore[arg-type]
         else:  # a tool or hand the URDF has and the arm does not: taken off the link
             remove_mass(root, frame, mass, com, robot=robot.name)
     return ET.tostring(root, encoding="unicode")
@@ -77,6 +78,12 @@ def document(robot: Robot, result: Identified, log_source: str, model: dict[str,
             "mass": _entry(result, "payload.mass", float(p["mass"]), float(p["mass_std"]), PAYLOAD_KINDS["mass"]),  # type: ignore[arg-type]
             "com": {"value": np.asarray(p["com"]).tolist(), "std": _finite(p["com_std"]), "unit": "m"},
         }
+        if "inertia" in p:
+            parameters["payload"]["inertia"] = {
+                "value": np.asarray(p["inertia"], dtype=float).tolist(),
+                "unit": "kg*m^2",
+                "about": "its centre of mass, in the frame's axes",
+            }
     if result.inertial is not None:
         fit = result.inertial
         parameters["mass_scale"] = {

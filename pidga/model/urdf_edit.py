@@ -21,17 +21,21 @@ def add_payload(
     robot: str = "the robot",
 ) -> None:
     """Fix a payload of ``mass`` [kg] to link ``frame``: its centre of mass at ``com`` [m] in
-    that link's frame, principal moments ``inertia`` [kg*m^2] about it (0: a point mass, made
-    a tiny solid so every inertia check passes)."""
+    that link's frame, its inertia about it [kg*m^2] in the link's axes: principal moments
+    ``(ixx, iyy, izz)`` or a full 3x3 tensor (0: a point mass, made a tiny solid so every
+    inertia check passes)."""
+    import numpy as np
+
     if frame not in {link.get("name") for link in root.findall("link")}:
         raise ConfigError("payload_frame", f"'{frame}' is not a link of {robot}")
-    ix, iy, iz = (float(x) for x in inertia)
-    small = 1e-6 * float(mass)
+    tensor = np.asarray(inertia, dtype=float)
+    tensor = np.diag(tensor) if tensor.shape == (3,) else tensor.reshape(3, 3)
+    tensor = tensor + 1e-6 * float(mass) * np.eye(3)
     body = ET.SubElement(root, "link", name=PAYLOAD_LINK)
     inertial = ET.SubElement(body, "inertial")
     ET.SubElement(inertial, "mass", value=repr(float(mass)))
-    moments = {k: repr(float(x + small)) for k, x in (("ixx", ix), ("iyy", iy), ("izz", iz))}
-    ET.SubElement(inertial, "inertia", {"ixy": "0", "ixz": "0", "iyz": "0", **moments})
+    keys = (("ixx", 0, 0), ("ixy", 0, 1), ("ixz", 0, 2), ("iyy", 1, 1), ("iyz", 1, 2), ("izz", 2, 2))
+    ET.SubElement(inertial, "inertia", {k: repr(float(tensor[a, b])) for k, a, b in keys})
     joint = ET.SubElement(root, "joint", name=f"{PAYLOAD_LINK}_joint", type="fixed")
     ET.SubElement(joint, "parent", link=frame)
     ET.SubElement(joint, "child", link=PAYLOAD_LINK)

@@ -86,6 +86,9 @@ CASES = (
     Case("ur5-friction-excite", "ur5",
          StandIn((0.3, 0.3, 0.15, 0.04, 0.04, 0.04), (4.0, 4.0, 2.0, 0.8, 0.8, 0.8), (2.0, 2.0, 1.5, 0.5, 0.5, 0.5),
                  payload=1.5, payload_com=(0.0, 0.03, 0.05)), "excite", seed=2),
+    Case("ur5-tool-excite", "ur5",
+         StandIn((0.3, 0.3, 0.15, 0.04, 0.04, 0.04), (4.0, 4.0, 2.0, 0.8, 0.8, 0.8), _uniform(6, 0.0),
+                 payload=3.0, payload_com=(0.0, 0.0, 0.08), payload_inertia=(0.03, 0.03, 0.004)), "excite", seed=4),
     Case("panda-multisine", "panda", StandIn(_uniform(7, 0.1), _uniform(7, 1.0), _uniform(7, 0.0)), "multisine",
          seed=3),
 )  # fmt: skip

@@ -13,7 +13,7 @@ import pidga
 from pidga.cli import main
 from pidga.ident.fit import IdentConfig, identify
 from pidga.ident.log import JointLog, read_log, write_csv, write_rosbag
-from pidga.ident.select import select
+from pidga.ident.select import CANDIDATES, select
 from tests.ident.standins import CASES, coverage, make_log
 
 pytest.importorskip("mujoco")
@@ -89,7 +89,7 @@ def test_a_parameter_held_at_its_bound_is_not_identified(logs, tmp_path, capsys)
     held = [(j, e) for j, e in doc["parameters"]["friction"].items() if e.get("identified") is False]
     assert held, doc["parameters"]["friction"]
     assert all(e["std"] is None for _, e in held) and "not identified: bound" in text and "+- 0 " not in text
-    assert doc["model"]["chosen"] and len(doc["model"]["candidates"]) == 4
+    assert doc["model"]["chosen"] and len(doc["model"]["candidates"]) == len(CANDIDATES)
     assert "Model chosen by held-out error" in (out / "report.html").read_text()
 
 
@@ -116,3 +116,25 @@ def test_forcing_params_keeps_one_model(logs):
     r = identify(urdf, log, IdentConfig(params=("armature", "damping")))
     assert not any(n.startswith("payload") for n in r.names)
     assert pidga.Robot  # the library's names stay importable beside the selection
+
+
+def test_a_tool_is_identified_as_a_rigid_body(logs, chosen, tmp_path):
+    """A 3 kg tool with its own inertia (0.03, 0.03, 0.004 kg*m^2) on the UR5's flange: as a
+    point mass its inertia would go into the wrist armature; the rigid payload is chosen, its
+    mass and moments come out, and the identified robot is the stand-in's."""
+    case, urdf, truth, _ = logs["ur5-tool-excite"]
+    pick = chosen[case.name]
+    assert pick.label == "joint terms + rigid payload", [c.as_dict() for c in pick.candidates]
+    r = pick.chosen
+    assert abs(float(r.payload["mass"]) - 3.0) < 0.05 * 3.0
+    moments = np.sort(np.linalg.eigvalsh(np.asarray(r.payload["inertia"])))
+    np.testing.assert_allclose(moments, np.sort(case.truth.payload_inertia), rtol=0.1)
+    value = dict(zip(r.names, r.values, strict=True))
+    for j, name in enumerate(urdf.joint_names):
+        assert abs(value[f"{name}.armature"] / case.truth.armature[j] - 1) < 0.1, name
+    from pidga.ident.store import write_folder
+
+    write_folder(tmp_path / "tool", urdf, r, "tool log")
+    identified = pidga.load_robot(str(tmp_path / "tool"))
+    q = urdf.home + 0.3
+    np.testing.assert_allclose(identified.mass_matrix(q), truth.mass_matrix(q), rtol=0.02, atol=2e-3)
