@@ -138,3 +138,23 @@ def test_a_tool_is_identified_as_a_rigid_body(logs, chosen, tmp_path):
     identified = pidga.load_robot(str(tmp_path / "tool"))
     q = urdf.home + 0.3
     np.testing.assert_allclose(identified.mass_matrix(q), truth.mass_matrix(q), rtol=0.02, atol=2e-3)
+
+
+@pytest.mark.parametrize("name", [c.name for c in CASES])
+def test_well_excited_joint_terms_within_10_percent(logs, chosen, name):
+    """Every armature, damping and friction of the chosen model that the log excites (not held
+    at a bound, standard error below a tenth of the estimate) is within 10 % of the truth."""
+    from pidga.ident.select import weak
+
+    case, urdf, _, _ = logs[name]
+    r = chosen[name].chosen
+    loose = set(weak(r))
+    checked = 0
+    for key, value, std in zip(r.names, r.values, r.std, strict=True):
+        joint, _, kind = key.partition(".")
+        if kind not in ("armature", "damping", "friction") or key in r.at_zero or key in loose or std > 0.1 * value:
+            continue
+        truth = getattr(case.truth, kind)[urdf.joint_names.index(joint)]
+        assert abs(value - truth) <= 0.1 * truth, (key, value, std, truth)
+        checked += 1
+    assert checked >= urdf.n  # at least the armature of every joint, or as many terms
