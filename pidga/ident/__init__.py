@@ -1,6 +1,8 @@
 """Identification of the real arm from its own logs: the log (:mod:`~pidga.ident.log`: CSV or
 rosbag2), the zero-phase filter (:mod:`~pidga.ident.filtering`), the fit of armature, friction
-and a payload (:mod:`~pidga.ident.fit`), the excitation that makes a log identify them
+and a payload (:mod:`~pidga.ident.fit`, its least squares :mod:`~pidga.ident.lsq`), the model
+chosen by held-out error and the refusal of a fit that fails its own check
+(:mod:`~pidga.ident.select`), the excitation that makes a log identify them
 (:mod:`~pidga.ident.excite`), and the identified robot as a folder pidga loads
 (:mod:`~pidga.ident.store`, :mod:`~pidga.ident.report`).
 
