@@ -184,7 +184,15 @@ def main(argv: Sequence[str] | None = None) -> int:
 
             os.dup2(os.open(os.devnull, os.O_WRONLY), sys.stdout.fileno())
             return 0
-        if args.debug or exc.errno not in (errno.ENOSPC, errno.EDQUOT, errno.EROFS, errno.EIO):
+        if args.debug:
+            raise
+        user = (errno.EACCES, errno.EPERM, errno.EISDIR, errno.ENOTDIR, errno.EEXIST, errno.ENOENT, errno.ENAMETOOLONG)
+        if exc.errno in user:
+            # A path the user gave that cannot be read or written as asked: their mistake, one line.
+            where = f": {exc.filename}" if exc.filename else ""
+            print(f"pidga: error: {exc.strerror or exc}{where}", file=sys.stderr)
+            return 2
+        if exc.errno not in (errno.ENOSPC, errno.EDQUOT, errno.EROFS, errno.EIO):
             raise
         where = f" writing {exc.filename}" if exc.filename else ""
         print(f"pidga: error: {exc.strerror or exc}{where}; every file pidga wrote before is whole (written "

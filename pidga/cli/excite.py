@@ -9,6 +9,8 @@ joint_trajectory_controller plays (:mod:`pidga.ident.excite`).
 from __future__ import annotations
 
 import argparse
+import os
+import sys
 from pathlib import Path
 from typing import Any
 
@@ -40,6 +42,10 @@ def trajectory_yaml(joint_names: tuple[str, ...], t: np.ndarray, q: np.ndarray, 
     return "\n".join(lines) + "\n"
 
 
+#: The most samples a written excitation may have (a 10 s period at 100 Hz has 1000 a period).
+MAX_SAMPLES = 1e7
+
+
 def run(args: argparse.Namespace) -> int:
     from pidga.ident.excite import ExciteConfig, excite
     from pidga.outputs.results import atomic_write_text
@@ -47,8 +53,14 @@ def run(args: argparse.Namespace) -> int:
     out = Path(args.out)
     if out.suffix.lower() != ".csv":
         raise ConfigError("--out", f"{out}: give a .csv file (the JointTrajectory YAML is written beside it)")
-    if out.exists() and not args.force:
-        raise ConfigError("--out", f"{out} exists (add --force to overwrite it)")
+    folder = out.parent if str(out.parent) else Path(".")
+    if folder.exists() and not folder.is_dir():
+        raise ConfigError("--out", f"{folder} is a file, not a folder to write {out.name} into")
+    if folder.is_dir() and not os.access(folder, os.W_OK | os.X_OK):
+        raise ConfigError("--out", f"{folder}: permission denied (cannot write {out.name} there)")
+    for path in (out, out.with_suffix(".yaml")):
+        if path.exists() and not args.force:
+            raise ConfigError("--out", f"{path} exists (add --force to overwrite it)")
     config = ExciteConfig(
         period=parse_number(args.period, "--period"),
         harmonics=parse_int(args.harmonics, "--harmonics", 2),
@@ -58,8 +70,16 @@ def run(args: argparse.Namespace) -> int:
         evaluations=parse_int(args.evaluations, "--evaluations", 10),
         seed=parse_int(args.seed, "--seed"),
     )
+    samples = config.period * config.periods * config.rate
+    if samples > MAX_SAMPLES:
+        raise ConfigError("--rate", f"{config.periods} x {config.period:g} s at {config.rate:g} Hz is {samples:.3g} "
+                          f"samples, more than {MAX_SAMPLES:.0e}: lower --period, --periods or --rate")  # fmt: skip
     robot = robot_from(args)
     ex = excite(robot, config)
+    if not ex.within_limits and not args.force:
+        print("pidga: error: the search did not bring the trajectory inside every limit with its margin, so it was "
+              "not written (raise --evaluations or --period; --force writes it anyway)", file=sys.stderr)  # fmt: skip
+        return 1
     header = ",".join(["t", *robot.joint_names])
     body = "\n".join(",".join(repr(float(x)) for x in (t, *row)) for t, row in zip(ex.t, ex.q, strict=True))
     atomic_write_text(out, header + "\n" + body + "\n")
@@ -71,10 +91,9 @@ def run(args: argparse.Namespace) -> int:
         print(f"  {name:<22} range {span}  |v| <= {np.abs(ex.v[:, j]).max():.3f}"
               f"  |a| <= {np.abs(ex.a[:, j]).max():.3f}")  # fmt: skip
     if not ex.within_limits:
-        print("pidga: warning: the search did not bring the trajectory inside every limit with its margin: "
-              "raise --evaluations or --period")  # fmt: skip
+        print("pidga: warning: the trajectory leaves a limit's margin; written because of --force", file=sys.stderr)
     print(f"wrote {out} and {out.with_suffix('.yaml')}")
-    return 0 if ex.within_limits else 1
+    return 0
 
 
 def add_parser(sub: Any) -> None:
@@ -88,5 +107,7 @@ def add_parser(sub: Any) -> None:
     p.add_argument("--rate", default="100", help="sample rate of the written trajectory [Hz] (default 100)")
     p.add_argument("--evaluations", default="3000", help="budget of the coefficient search (default 3000)")
     p.add_argument("--seed", default="0", help="seed of the search (default 0)")
-    p.add_argument("--force", action="store_true", help="overwrite an existing --out")
+    p.add_argument(
+        "--force", action="store_true", help="overwrite an existing --out; write a trajectory that leaves the limits"
+    )
     p.set_defaults(func=run)

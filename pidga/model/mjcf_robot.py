@@ -50,13 +50,20 @@ class MjcfRobot:
     path: str
 
 
+#: Limits on an MJCF file's shape: joints, ``<default>`` nesting and ``<include>`` depth.
+MAX_JOINTS = 200
+MAX_DEFAULT_DEPTH = 50
+MAX_INCLUDE_DEPTH = 8
+
+
 def is_mjcf(text: str) -> bool:
     """Whether ``text`` is an MJCF document (its root element is ``<mujoco>``)."""
     head = text.lstrip()
     if head.startswith("<?xml"):
         head = head[head.find("?>") + 2 :].lstrip()
-    while head.startswith("<!--"):
-        head = head[head.find("-->") + 3 :].lstrip()
+    while head.startswith(("<!--", "<!DOCTYPE", "<!doctype")):
+        end = "-->" if head.startswith("<!--") else ">"
+        head = head[head.find(end) + len(end) :].lstrip()
     return head.startswith("<mujoco") and (len(head) == 7 or not head[7].isalnum())
 
 
@@ -70,7 +77,14 @@ def read_mjcf(xml: str, label: str, path: str | None = None) -> MjcfRobot:
         root = ET.fromstring(xml)
     except ET.ParseError as exc:
         raise RobotError(label, f"is not valid MJCF XML ({exc})") from None
-    if path is None:
+    base = Path(path).parent.resolve() if path else None
+    included = expand_includes(root, base, label)
+    _check_shape(root, label)
+    if included:  # Pinocchio's parser skips <include>: it reads the file with them spliced in
+        xml_flat = _absolute_assets(root, base)
+        with tempfile.TemporaryDirectory(prefix="pidga-mjcf-") as tmp:
+            model = _build(xml_flat, label, os.path.join(tmp, "robot.xml"))
+    elif path is None:
         with tempfile.TemporaryDirectory(prefix="pidga-mjcf-") as tmp:
             model = _build(xml, label, os.path.join(tmp, "robot.xml"))
     else:
@@ -78,6 +92,7 @@ def read_mjcf(xml: str, label: str, path: str | None = None) -> MjcfRobot:
     names = [model.names[j] for j in range(1, model.njoints)]
     if not names:
         raise RobotError(label, "has no joint pidga can control")
+    _check_physics(model, names, label)
     effort = _effort_limits(root, names)
     for j, name in enumerate(names, start=1):
         if name in effort:
@@ -208,3 +223,109 @@ def mjcf_file(path: str | os.PathLike[str]) -> str | None:
     except OSError:
         return None
     return text if is_mjcf(text) else None
+
+
+def expand_includes(root: ET.Element, base: Path | None, label: str, depth: int = 0) -> list[str]:
+    """Splice every ``<include file=...>`` of ``root`` in place (the included ``<mujoco>``'s
+    children), as MuJoCo does; the files included. A file outside the model's folder (``../``,
+    an absolute path), one that is missing or not MJCF, or includes nested deeper than
+    :data:`MAX_INCLUDE_DEPTH` are refused, naming the include."""
+    found: list[str] = []
+    for parent in list(root.iter()):
+        for child in list(parent):
+            if child.tag != "include":
+                continue
+            name = child.get("file", "")
+            if base is None:
+                raise RobotError(label, f"includes '{name}': give the MJCF as a file, so that its includes resolve")
+            target = (base / name).resolve()
+            if Path(name).is_absolute() or base not in target.parents:
+                raise RobotError(label, f"includes '{name}', outside the model's folder {base}: pidga reads only "
+                                 "includes inside it (copy the file beside the model)")  # fmt: skip
+            if depth >= MAX_INCLUDE_DEPTH:
+                raise RobotError(label, f"includes nest deeper than {MAX_INCLUDE_DEPTH} files (at '{name}')")
+            try:
+                sub = ET.fromstring(target.read_text(encoding="utf-8"))
+            except (OSError, UnicodeDecodeError, ET.ParseError) as exc:
+                raise RobotError(label, f"cannot read its include '{name}' ({exc})") from None
+            if sub.tag != "mujoco":
+                raise RobotError(label, f"its include '{name}' is not MJCF (its root is <{sub.tag}>)")
+            found += [name, *expand_includes(sub, base, label, depth + 1)]
+            at = list(parent).index(child)
+            parent.remove(child)
+            for k, element in enumerate(list(sub)):
+                parent.insert(at + k, element)
+    return found
+
+
+def _absolute_assets(root: ET.Element, base: Path | None) -> str:
+    """The flattened text with the compiler's asset folders made absolute (it is parsed from
+    another folder)."""
+    if base is not None:
+        compiler = root.find("compiler")
+        if compiler is None:
+            compiler = ET.SubElement(root, "compiler")
+        for key in ("meshdir", "texturedir", "assetdir"):
+            compiler.set(key, str((base / compiler.get(key, "")).resolve()))
+    return ET.tostring(root, encoding="unicode")
+
+
+def _check_shape(root: ET.Element, label: str) -> None:
+    """Refuse what no arm is before Pinocchio sees it: no ``<worldbody>``, too many joints, an
+    unnamed joint, ``<default>`` classes nested without end."""
+    if root.find("worldbody") is None:
+        raise RobotError(label, "has no <worldbody>: there is no robot in it")
+    joints = list(root.iter("joint"))
+    if len(joints) > MAX_JOINTS:
+        raise RobotError(label, f"has {len(joints)} joints, more than the {MAX_JOINTS} pidga tunes")
+    for body in root.iter("body"):
+        for joint in body.findall("joint"):
+            if joint.get("name") is not None and not joint.get("name", "").strip():
+                raise RobotError(label, "has a joint with an empty name: name every joint pidga is to control")
+
+    def depth(element: ET.Element, level: int) -> int:
+        if level > MAX_DEFAULT_DEPTH:
+            return level
+        inner = [depth(d, level + 1) for d in element.findall("default")]
+        return max(inner, default=level)
+
+    for top in root.findall("default"):
+        if depth(top, 1) > MAX_DEFAULT_DEPTH:
+            raise RobotError(label, f"nests <default> classes deeper than {MAX_DEFAULT_DEPTH}")
+    # The values as written (defaults included): a parser may drop what it finds odd, MuJoCo may take it.
+    checks = {"inertial": (("mass", True),), "geom": (("mass", False),),
+              "joint": (("armature", False), ("damping", False), ("frictionloss", False))}  # fmt: skip
+    for tag, fields in checks.items():
+        for element in root.iter(tag):
+            for field, positive in fields:
+                text = element.get(field)
+                if text is None:
+                    continue
+                try:
+                    value = float(text)
+                except ValueError:
+                    value = math.nan
+                if not math.isfinite(value) or value < 0 or (positive and value == 0):
+                    owner = element.get("name") or element.get("class") or tag
+                    need = "> 0" if positive else ">= 0"
+                    raise RobotError(label, f"<{tag}> '{owner}': {field}=\"{text}\" (must be finite and {need})")
+
+
+def _check_physics(model: pin.Model, names: list[str], label: str) -> None:
+    """Refuse the joint and body values no physical arm has: non-finite or negative armature,
+    damping or dry friction, and a body of non-finite or negative mass (MuJoCo takes some)."""
+    import numpy as np
+
+    for j, name in enumerate(names, start=1):
+        iv = model.joints[j].idx_v
+        for field, values in (
+            ("armature", model.armature),
+            ("damping", model.damping),
+            ("frictionloss", model.friction),
+        ):
+            value = float(values[iv])
+            if not math.isfinite(value) or value < 0:
+                raise RobotError(label, f"joint '{name}': {field}={value:g} (must be finite and >= 0)")
+        body = model.inertias[j]
+        if not (math.isfinite(body.mass) and body.mass >= 0 and np.isfinite(np.asarray(body.inertia)).all()):
+            raise RobotError(label, f"the body moved by joint '{name}' has mass {body.mass:g}: must be finite and >= 0")
