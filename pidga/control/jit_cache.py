@@ -41,9 +41,26 @@ def source_key(root: Path | None = None) -> str:
 
 
 def configure() -> None:
-    """Point numba's cache at the folder of this version of the sources."""
+    """Point numba's cache at the folder of this version of the sources (one pidga can write)."""
     if os.environ.get("NUMBA_CACHE_DIR"):
         return
     import numba
 
-    numba.config.CACHE_DIR = str(cache_dir() / f"numba-{source_key()}")  # type: ignore[attr-defined]
+    numba.config.CACHE_DIR = str(writable_cache(f"numba-{source_key()}"))  # type: ignore[attr-defined]
+
+
+def writable_cache(name: str) -> Path:
+    """``cache_dir() / name`` if pidga can write there, else a folder of this user's under the
+    system's temporary folder (a service account, or a home that is not writable: numba's
+    ``cache=True`` finds no cache otherwise and every kernel fails to compile)."""
+    import tempfile
+
+    uid = os.getuid() if hasattr(os, "getuid") else 0
+    for folder in (cache_dir() / name, Path(tempfile.gettempdir()) / f"pidga-{uid}" / name):
+        try:
+            folder.mkdir(parents=True, exist_ok=True)
+        except OSError:
+            continue
+        if os.access(folder, os.W_OK | os.X_OK):
+            return folder
+    return Path(tempfile.gettempdir()) / f"pidga-{uid}" / name

@@ -19,6 +19,7 @@ from __future__ import annotations
 
 import csv
 import math
+import re
 from dataclasses import dataclass
 from pathlib import Path
 from typing import Any
@@ -70,33 +71,48 @@ def read_log(path: str | Path, joints: tuple[str, ...], topic: str | None = None
     return _assemble(t, columns, joints, source)
 
 
+#: The largest position [rad or m] and effort [N*m or N] a log may hold: beyond, a column is in
+#: other units or broken.
+MAX_POSITION = 1e4
+MAX_EFFORT = 1e7
+#: The largest CSV log read [bytes] (about 17 million rows of a 7-joint log): larger ones are
+#: refused rather than read until memory runs out.
+MAX_LOG_BYTES = 2**30
+
+
 def _read_csv(path: Path) -> tuple[np.ndarray, dict[str, np.ndarray], str]:
+    if not path.is_file():
+        raise ConfigError("--log", f"{path} is not a regular file (a CSV log or a rosbag2 folder)")
+    size = path.stat().st_size
+    if size > MAX_LOG_BYTES:
+        raise ConfigError("--log", f"{path} has {size / 2**20:.0f} MiB, more than the {MAX_LOG_BYTES / 2**20:.0f} MiB "
+                          "pidga reads: cut the log to the motion to identify")  # fmt: skip
     try:
-        with path.open(newline="", encoding="utf-8") as f:
-            rows = [r for r in csv.reader(f) if r and any(c.strip() for c in r)]
+        with path.open(newline="", encoding="utf-8-sig") as f:  # -sig: a BOM is no part of the first name
+            header_line = ""
+            while not header_line.strip():
+                header_line = f.readline()
+                if not header_line:
+                    break
+            header = [h.strip() for h in next(csv.reader([header_line]), [])]
+            data = np.loadtxt((line for line in f if line.strip()), delimiter=",", ndmin=2, dtype=float)
     except (OSError, UnicodeDecodeError) as exc:
         raise ConfigError("--log", f"{path}: cannot read ({exc})") from None
-    if len(rows) < 3:
+    except ValueError as exc:  # numpy names the row: a value that is not a number, a row of another length
+        detail = " ".join(str(exc).split()).split("; use `usecols`")[0].rstrip(".")
+        # numpy counts rows from 1 where the columns change and from 0 where a value is bad
+        shift = 1 if detail.startswith("could not convert") else 0
+        detail = re.sub(r"at row (\d+)", lambda m: f"at data row {int(m.group(1)) + shift}", detail)
+        raise ConfigError(
+            "--log", f"{path}: {detail} (data rows counted after the header, blank lines skipped)"
+        ) from None
+    if not header or header[0] != "t":
+        raise ConfigError("--log", f"{path}: the first column must be 't' [s], got '{header[0] if header else ''}'")
+    if data.shape[0] < 2:
         raise ConfigError("--log", f"{path}: needs a header and at least 2 rows")
-    header = [h.strip() for h in rows[0]]
-    if header[0] != "t":
-        raise ConfigError("--log", f"{path}: the first column must be 't' [s], got '{header[0]}'")
-    try:
-        data = np.array([[float(x) for x in r] for r in rows[1:]], dtype=float)
-    except ValueError:
-        bad = next(i for i, r in enumerate(rows[1:], start=2) if not _numeric(r))
-        raise ConfigError("--log", f"{path}: row {bad} holds something that is not a number") from None
     if data.shape[1] != len(header):
         raise ConfigError("--log", f"{path}: rows have {data.shape[1]} values, the header {len(header)}")
     return data[:, 0], {h: data[:, i] for i, h in enumerate(header) if i}, str(path)
-
-
-def _numeric(row: list[str]) -> bool:
-    try:
-        [float(x) for x in row]
-    except ValueError:
-        return False
-    return True
 
 
 def _read_bag(path: Path, topic: str | None) -> tuple[np.ndarray, dict[str, np.ndarray], str]:
@@ -168,6 +184,15 @@ def _assemble(t: np.ndarray, columns: dict[str, np.ndarray], joints: tuple[str, 
     bad = ~np.isfinite(q).all(axis=1) | ~np.isfinite(tau).all(axis=1)
     if bad.any():
         raise ConfigError("--log", f"{source}: {int(bad.sum())} samples lack a finite position or effort")
+    for what, values, limit, unit in (
+        ("position", q, MAX_POSITION, "rad or m"),
+        ("effort", tau, MAX_EFFORT, "N*m or N"),
+    ):
+        worst = float(np.abs(values).max())
+        if worst > limit:
+            joint = joints[int(np.argmax(np.abs(values).max(axis=0)))]
+            raise ConfigError("--log", f"{source}: joint {joint}'s {what} reaches {worst:.3g} [{unit}], beyond "
+                              f"any arm's ({limit:g}): is the column in other units?")  # fmt: skip
     if v is not None and not np.isfinite(v).all():
         v = None
     periods = np.diff(t)

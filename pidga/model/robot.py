@@ -226,6 +226,11 @@ def load_robot(
     )
 
 
+#: The largest armature pidga takes [kg*m^2 or kg]: a rotor's reflected inertia, however
+#: geared, is far below (a 1e300 would leave the mass matrix's eigenvalues without a number).
+MAX_ARMATURE = 1e6
+
+
 def _set_armature(
     model: pin.Model, names: tuple[str, ...], value: float | Sequence[float] | Mapping[str, float], label: str
 ) -> None:
@@ -243,8 +248,8 @@ def _set_armature(
             raise JointError("armature", f"needs 1 value or {len(names)} (one per joint), got {arr.size}")
         values = dict(zip(names, np.broadcast_to(arr, (len(names),)).tolist(), strict=True))
     for name, v in values.items():
-        if not (math.isfinite(v) and v >= 0):
-            raise JointError(name, f"armature must be a finite number >= 0 [kg*m^2 or kg], got {v:g}")
+        if not (math.isfinite(v) and 0 <= v <= MAX_ARMATURE):
+            raise JointError(name, f"armature must be a number from 0 to {MAX_ARMATURE:g} [kg*m^2 or kg], got {v:g}")
         model.armature[model.joints[model.getJointId(name)].idx_v] = v
 
 

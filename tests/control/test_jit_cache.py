@@ -32,3 +32,16 @@ def test_a_users_numba_cache_dir_is_left_alone(tmp_path):
     env = {"NUMBA_CACHE_DIR": str(tmp_path / "mine"), "PATH": "/usr/bin:/bin"}
     out = subprocess.run([sys.executable, "-c", code], env=env, capture_output=True, text=True, check=True)
     assert out.stdout.strip() == str(tmp_path / "mine")
+
+
+def test_an_unwritable_cache_falls_back_to_the_temporary_folder(tmp_path, monkeypatch):
+    """A service account whose home cannot be written: numba's cache goes under the system's
+    temporary folder instead of failing every kernel ('no locator available')."""
+    from pidga.control import jit_cache
+
+    blocker = tmp_path / "not-a-folder"
+    blocker.write_text("a file where the cache folder would be")
+    monkeypatch.setattr(jit_cache, "cache_dir", lambda: blocker / "pidga")
+    monkeypatch.setattr("tempfile.gettempdir", lambda: str(tmp_path / "tmp"))
+    folder = jit_cache.writable_cache("numba-test")
+    assert folder.is_dir() and str(folder).startswith(str(tmp_path / "tmp"))
