@@ -154,6 +154,10 @@ def scenario_ranges(folder: str | Path, robot: Robot) -> dict[str, tuple[float, 
     the identified folder; otherwise the identified payload is the range's centre) and its
     centre of mass."""
     data = read_json(folder)
+    theirs = tuple(data["robot"]["joints"])
+    if set(theirs) != set(robot.joint_names):
+        raise ConfigError("--scenarios-from", f"{folder} was identified for the joints {', '.join(theirs)}, not "
+                          f"{robot.name}'s {', '.join(robot.joint_names)}: identify this robot")  # fmt: skip
     params = data.get("parameters") or {}
     out: dict[str, Any] = {}
     for kind, key in (("armature", "armature_scale"), ("damping", "damping_scale"), ("friction", "friction_scale")):
