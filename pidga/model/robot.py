@@ -249,7 +249,9 @@ def _set_armature(
         values = dict(zip(names, np.broadcast_to(arr, (len(names),)).tolist(), strict=True))
     for name, v in values.items():
         if not (math.isfinite(v) and 0 <= v <= MAX_ARMATURE):
-            raise JointError(name, f"armature must be a number from 0 to {MAX_ARMATURE:g} [kg*m^2 or kg], got {v:g}")
+            raise JointError(
+                name, f"armature must be a finite number >= 0 and at most {MAX_ARMATURE:g} [kg*m^2 or kg], got {v:g}"
+            )
         model.armature[model.joints[model.getJointId(name)].idx_v] = v
 
 

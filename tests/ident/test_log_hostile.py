@@ -56,4 +56,4 @@ def test_a_device_is_not_read(capsys):
 def test_a_huge_armature_is_one_line(capsys):
     code = main(["simulate", "--armature", "1e300", "--duration", "0.1"])
     err = capsys.readouterr().err
-    assert code == 2 and "armature must be a number from 0 to 1e+06" in err and err.count("\n") == 1, err
+    assert code == 2 and "armature must be a finite number >= 0 and at most 1e+06" in err and err.count("\n") == 1, err
