@@ -13,6 +13,7 @@ Layer 7, the top: may import every other part of pidga; nothing imports it.
 from __future__ import annotations
 
 import argparse
+import re
 import sys
 from collections.abc import Sequence
 from typing import NoReturn
@@ -132,6 +133,23 @@ def build_parser(full_help: bool = False) -> argparse.ArgumentParser:
     return parser
 
 
+#: A value that starts with a minus and is a number or a comma list of them (``-1,0,2e-3``):
+#: argparse reads it as an unknown option unless glued to its option with ``=``.
+_NEGATIVE_VALUE = re.compile(r"^-\.?\d[\d.eE+-]*(,\s*-?\.?\d[\d.eE+-]*)*$")
+
+
+def glue_negative_values(words: list[str]) -> list[str]:
+    """``--gains -1,2,3`` as ``--gains=-1,2,3`` (every option that takes a value: a negative
+    number after it is its value, not an option)."""
+    out: list[str] = []
+    for word in words:
+        if out and out[-1].startswith("--") and "=" not in out[-1] and _NEGATIVE_VALUE.match(word):
+            out[-1] = f"{out[-1]}={word}"
+        else:
+            out.append(word)
+    return out
+
+
 def main(argv: Sequence[str] | None = None) -> int:
     """Run the CLI; returns the exit code (0 ok, 2 user error)."""
     import warnings
@@ -146,7 +164,8 @@ def main(argv: Sequence[str] | None = None) -> int:
         return 128 + early
 
     warnings.simplefilter("ignore", PidgaWarning)  # printed as one 'pidga: warning:' line each
-    words = list(sys.argv[1:] if argv is None else argv)
+    words = glue_negative_values(list(sys.argv[1:] if argv is None else argv))
+    argv = words
     parser = build_parser(full_help="--help-all" in words)
     try:
         args = parser.parse_args(argv)

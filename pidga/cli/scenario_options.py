@@ -8,6 +8,7 @@ same keys (underscores or hyphens) plus ``[[task]]`` tables (``q0``, ``target``,
 from __future__ import annotations
 
 import argparse
+import math
 import tomllib
 from pathlib import Path
 from typing import Any
@@ -157,7 +158,7 @@ MODEL_KEYS = (
 )
 
 
-def _models(entries: Any, path: str) -> tuple[ModelVariant, ...]:
+def _models(entries: Any, path: str, joints: tuple[str, ...]) -> tuple[ModelVariant, ...]:
     """Model variants listed in ``[[model]]`` tables."""
     out = []
     for i, entry in enumerate(entries or []):
@@ -169,7 +170,7 @@ def _models(entries: Any, path: str) -> tuple[ModelVariant, ...]:
         if bad:
             raise ConfigError(f"{where} key '{bad[0]}'", f"unknown (valid: {', '.join(MODEL_KEYS)})")
         if "armature" in entry:
-            entry["armature"] = _armature(entry["armature"], f"{where} armature")
+            entry["armature"] = _armature(entry["armature"], f"{where} armature", joints)
         for key in ("payload", "mass_scale", "damping_scale", "friction_scale", "armature_scale"):
             value = entry.get(key)
             if value is not None and not (
@@ -184,10 +185,16 @@ def _models(entries: Any, path: str) -> tuple[ModelVariant, ...]:
     return tuple(out)
 
 
-def _armature(value: Any, field: str) -> float | tuple[float, ...]:
+def _armature(value: Any, field: str, joints: tuple[str, ...]) -> float | tuple[float, ...]:
     values = value if isinstance(value, (list, tuple)) else [value]
-    if not values or not all(isinstance(v, (int, float)) and not isinstance(v, bool) and v >= 0 for v in values):
+    if not values or not all(
+        isinstance(v, (int, float)) and not isinstance(v, bool) and math.isfinite(v) and v >= 0 for v in values
+    ):
         raise ConfigError(field, f"must be a number >= 0 or a list of them (one per joint), got {value!r}")
+    if len(values) not in (1, len(joints)):
+        raise ConfigError(
+            field, f"has {len(values)} values: give 1 or {len(joints)} (one per joint: {', '.join(joints)})"
+        )
     return float(values[0]) if not isinstance(value, (list, tuple)) else tuple(float(v) for v in values)
 
 
@@ -294,7 +301,7 @@ def _robust_config(args: argparse.Namespace, problem: Problem, from_file: dict[s
             values["scenario_seed"] = data["seed"]
             from_file["seed"] = str(values["scenarios"])
         tasks = _tasks(data.get("task"), problem, str(values["scenarios"]))
-        models = _models(data.get("model"), str(values["scenarios"]))
+        models = _models(data.get("model"), str(values["scenarios"]), problem.preset.robot.joint_names)
     ranges = {k: _span(values[k], "--" + k.replace("_", "-")) for k in RANGES}
     if values["scenarios_from"] is not None:
         from pidga.ident.store import scenario_ranges

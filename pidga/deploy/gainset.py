@@ -143,8 +143,8 @@ def gain_set_from_results(path: str | Path, label: str = "tuned") -> GainSet:
     try:
         g = entries[label]["gains"]
         gains = Gains(np.array([g["kp"]], float), np.array([g["ki"]], float), np.array([g["kd"]], float))
-    except (KeyError, TypeError, ValueError):
-        raise ConfigError("--results", f"{p}: the gains '{label}' are not Kp, Ki, Kd lists") from None
+    except (KeyError, TypeError, ValueError, OverflowError):  # OverflowError: a gain of 400 digits
+        raise ConfigError("--results", f"{p}: the gains '{label}' are not Kp, Ki, Kd lists of numbers") from None
     # Results written before pidga had control laws carry no "controller": they are the paper's law.
     c = data.get("controller") or {}
     effort = (data.get("limits") or {}).get("effort")

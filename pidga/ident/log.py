@@ -156,7 +156,8 @@ def _read_bag(path: Path, topic: str | None) -> tuple[np.ndarray, dict[str, np.n
     except ConfigError:
         raise
     except Exception as exc:  # rosbags raises its own errors for a broken or foreign bag
-        raise ConfigError("--log", f"{path}: cannot read this rosbag2 ({type(exc).__name__}: {exc})") from None
+        said = (str(exc).strip().splitlines() or [""])[0]
+        raise ConfigError("--log", f"{path}: cannot read this rosbag2 ({type(exc).__name__}: {said})") from None
     start = min(times) if times else 0
     seconds = np.array([(t - start) * 1e-9 for t in times])  # exact differences, then seconds
     return seconds, {k: np.array(v) for k, v in samples.items()}, f"{path} ({first[0].topic})"
