@@ -29,7 +29,26 @@ class _Parser(argparse.ArgumentParser):
     block is for ``--help``."""
 
     def error(self, message: str) -> NoReturn:
-        self.exit(2, f"pidga: error: {message} (see 'pidga {self._command()}--help')\n")
+        self.exit(2, f"pidga: error: {message}{self._suggestion(message)} (see 'pidga {self._command()}--help')\n")
+
+    def _suggestion(self, message: str) -> str:
+        """``; did you mean --robot?`` for a mistyped option (difflib over this command's own)."""
+        import difflib
+
+        if not message.startswith("unrecognized arguments:"):
+            return ""
+        parsers = [self] + [
+            sub for action in self._actions if isinstance(action, argparse._SubParsersAction)
+            for sub in action.choices.values()
+        ]  # fmt: skip  # the top-level parser reports a subcommand's unknown options
+        known = sorted({o for p in parsers for action in p._actions for o in action.option_strings if o[:2] == "--"})
+        hints = []
+        for word in message.split(":", 1)[1].split():
+            if word.startswith("--"):
+                close = difflib.get_close_matches(word.split("=", 1)[0], known, n=1, cutoff=0.6)
+                if close:
+                    hints.append(f"{word.split('=', 1)[0]} -> {close[0]}")
+        return f"; did you mean {', '.join(hints)}?" if hints else ""
 
     def _command(self) -> str:
         words = self.prog.split()[1:]

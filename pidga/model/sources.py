@@ -153,6 +153,10 @@ def resolve_source(source: str | os.PathLike[str]) -> Source:
     if text.startswith("<"):
         return _mjcf(str(source), "<mjcf string>", None) if is_mjcf(text) else Source(URDF_LABEL, str(source))
     path = Path(text).expanduser()
+    bare = os.sep not in text and not text.startswith(".")
+    if bare and path.is_dir() and text in example_robot_names():
+        raise RobotError(text, f"is both an example-robot-data robot and a folder here ({path.resolve()}): write "
+                         f"./{text} for the folder, or run from another folder for the robot")  # fmt: skip
     if path.is_dir():
         found = read_identified(path)
         return Source(found["label"], found["xml"], found["package_dirs"], found["posture"], found["armature"],
