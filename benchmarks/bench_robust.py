@@ -1,6 +1,6 @@
-"""Time to a robust result: the README's robust UR5 run, and its scenario rows against the floor.
+"""Time to a robust result: the robust UR5 run of docs/robust.md, and its scenario rows against the floor.
 
-The README's command (``pidga tune --robot ur5 --payload 0:3 --mass-scale 0.9:1.1
+The command of docs/robust.md (``pidga tune --robot ur5 --payload 0:3 --mass-scale 0.9:1.1
 --friction-scale 0.5:2 --samples 8 --moves 4 --aggregate cvar:0.2 --max-overshoot 10
 --max-velocity auto --holdout 8``: 45 scenarios, 5 tasks on 9 models), built by the CLI's own
 parser and run by the library with its default settings (GA, stability screen, scenario

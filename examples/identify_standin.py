@@ -57,7 +57,7 @@ def tuned(robot: pidga.Robot, generations: int | None, seed: int) -> tuple[pidga
     preset = pidga.robot_preset(robot)
     ga = pidga.GAConfig() if generations is None else pidga.GAConfig(max_generations=generations)
     config = pidga.TuneConfig(
-        lower=preset.lower, upper=preset.upper, ga=ga, optimizer=None,  # the GA: the README's figures
+        lower=preset.lower, upper=preset.upper, ga=ga, optimizer=None,  # the GA: the figures in docs/
         sim=pidga.SimConfig(dt=preset.dt), seed=seed,
     )  # fmt: skip
     result = pidga.tune(preset, config)

@@ -52,7 +52,7 @@ def main() -> None:
             preset.lower,
             preset.upper,
             ga=pidga.GAConfig(max_generations=generations),
-            optimizer=None,  # the GA: the README's survey was measured with it
+            optimizer=None,  # the GA: docs/stability.md's survey was measured with it
             sim=pidga.SimConfig(dt=preset.dt),
         )
         start = time.monotonic()

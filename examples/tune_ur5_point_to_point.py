@@ -29,7 +29,7 @@ config = TuneConfig(
     lower=preset.lower,
     upper=preset.upper,
     ga=GAConfig(max_generations=generations, population=24),
-    optimizer=None,  # the GA (the default for the UR5 is CMA-ES): the README's figures were measured with it
+    optimizer=None,  # the GA (the default for the UR5 is CMA-ES): the figures in docs/ were measured with it
     objective=Objective(metric="iae", effort_weight=1e-6),
     controller=pidga.PIDConfig(derivative="measurement", anti_windup=True),
     seed=1,

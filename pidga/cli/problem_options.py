@@ -31,7 +31,7 @@ def add_problem_options(
     if threads:
         g.add_argument(
             "--threads",
-            help="threads for the per-step batched ABA (default 1 unless a step is long: the README's Speed section)",
+            help="threads for the per-step batched ABA (default 1 unless a step is long: docs/speed.md)",
         )
     c = p.add_argument_group("controller")
     c.add_argument(
