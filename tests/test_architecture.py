@@ -217,11 +217,14 @@ def test_each_law_is_defined_once():
 
 def test_tests_mirror_the_layers():
     # One folder of tests per layer; at the top only the tests of the package as a whole (its
-    # public names, this architecture, the example scripts, how it is found once installed).
+    # public names, this architecture, the example scripts, the docs' runnable blocks, how it is
+    # found once installed).
     for layer in LAYERS:
         assert list((TESTS / layer).glob("test_*.py")), f"tests/{layer}/ has no tests"
     loose = sorted(p.name for p in TESTS.glob("test_*.py"))
-    assert loose == ["test_api.py", "test_architecture.py", "test_examples.py", "test_install.py"], loose
+    assert loose == ["test_api.py", "test_architecture.py", "test_docs.py", "test_examples.py", "test_install.py"], (
+        loose
+    )
 
 
 def test_every_package_is_in_the_wheel():
