@@ -31,7 +31,10 @@ def robot_from(args: argparse.Namespace) -> Any:
 
     joints = None if args.joints is None else [j.strip() for j in args.joints.split(",") if j.strip()]
     source = args.robot or "paper"
-    robot = load_robot(str(PAPER_URDF) if source == "paper" else source, joints=joints)
+    from pidga.cli.options import package_dirs
+
+    dirs = package_dirs(getattr(args, "package_dir", None))
+    robot = load_robot(str(PAPER_URDF) if source == "paper" else source, joints=joints, package_dirs=dirs)
     for note in robot.warnings:
         print(f"pidga: warning: {note}", file=sys.stderr)
     return robot
@@ -40,6 +43,7 @@ def robot_from(args: argparse.Namespace) -> Any:
 def add_robot_options(p: argparse.ArgumentParser) -> None:
     p.add_argument("--robot", help="URDF or MJCF file, an example-robot-data name, or 'paper' (default)")
     p.add_argument("--joints", help="comma-separated joints to identify and control; the others are locked")
+    p.add_argument("--package-dir", action="append", metavar="DIR", help="a folder where package:// paths resolve")
 
 
 def run(args: argparse.Namespace) -> int:

@@ -144,6 +144,7 @@ class Problem:
 PROBLEM_DEFAULTS: dict[str, Any] = {
     "robot": "paper",
     "joints": None,
+    "package_dir": None,
     "armature": None,
     "q0": None,
     "target": None,
@@ -178,6 +179,19 @@ def option(args: argparse.Namespace, name: str, defaults: dict[str, Any]) -> Any
     return defaults.get(name) if value is None else value
 
 
+def package_dirs(given: Any) -> tuple[str, ...] | None:
+    """The ``--package-dir`` folders, each checked to exist (``None``: none given)."""
+    if not given:
+        return None
+    out = []
+    for folder in given if isinstance(given, (list, tuple)) else [given]:
+        path = Path(str(folder)).expanduser()
+        if not path.is_dir():
+            raise ConfigError("--package-dir", f"{folder}: no such folder")
+        out.append(str(path.resolve()))
+    return tuple(out)
+
+
 def resolve_problem(args: argparse.Namespace) -> Problem:
     """Build preset, task and settings from parsed options."""
     d = PROBLEM_DEFAULTS
@@ -187,10 +201,13 @@ def resolve_problem(args: argparse.Namespace) -> Problem:
         raise ConfigError("--joints", f"'{joints_text}' names no joint (give comma-separated joint names)")
     source = str(option(args, "robot", d))
     armature = None if (text := option(args, "armature", d)) is None else parse_list(text, "--armature")
-    if source == "paper" and joints is None and armature is None:
+    dirs = package_dirs(option(args, "package_dir", d))
+    if source == "paper" and joints is None and armature is None and dirs is None:
         preset = paper_preset()
     else:
-        robot = load_robot(str(PAPER_URDF) if source == "paper" else source, joints=joints, armature=armature)
+        robot = load_robot(
+            str(PAPER_URDF) if source == "paper" else source, joints=joints, armature=armature, package_dirs=dirs
+        )
         preset = robot_preset(robot)
     robot = preset.robot
     for note in robot.warnings:

@@ -20,6 +20,11 @@ def add_problem_options(
     )
     g.add_argument("--joints", help="comma-separated joints to control; the others are locked")
     g.add_argument(
+        "--package-dir", action="append", metavar="DIR",
+        help="a folder where the URDF's package:// paths resolve (the folder holding the package), for its "
+        "meshes in the viewer and the replay; repeatable",
+    )  # fmt: skip
+    g.add_argument(
         "--armature", help="rotor inertia [kg*m^2] at each joint: one value or one per joint (default: none)"
     )
     if task:

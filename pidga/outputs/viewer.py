@@ -126,7 +126,12 @@ def _geometry(robot: Robot, kind: str = "auto") -> tuple[pin.GeometryModel, str]
         try:
             return pin.buildGeomFromUrdfString(robot.full_model, robot.urdf_xml, gtype, package_dirs=dirs)
         except (RuntimeError, ValueError) as exc:
-            raise ViewerError(f"{robot.source}: cannot load its geometry ({exc})") from None
+            hint = (
+                "; give the folders its package:// paths are in with --package-dir DIR"
+                if "package://" in str(robot.urdf_xml)
+                else ""
+            )
+            raise ViewerError(f"{robot.source}: cannot load its geometry ({exc}){hint}") from None
 
     if kind == "collision":
         return _as_triangles(build(pin.GeometryType.COLLISION)), "collision"
