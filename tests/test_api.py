@@ -89,3 +89,12 @@ def test_every_config_field_is_documented(cls):
 def test_the_public_names_are_pinned():
     assert sorted(pidga.__all__) == sorted(PUBLIC)
     assert len(set(pidga.__all__)) == len(pidga.__all__)
+
+
+def test_result_objects_have_a_short_repr():
+    """A result's repr is one line a user can read (``repr(TuneResult)`` ran to 19 KB)."""
+    import pidga
+
+    res = pidga.simulate(pidga.paper_robot(), pidga.paper_preset().baseline, pidga.paper_task())
+    text = repr(res)
+    assert text.startswith("SimResult(1 x 5001 samples x 2 joints") and len(text) < 200 and "\n" not in text

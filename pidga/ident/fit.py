@@ -116,7 +116,7 @@ class IdentConfig:
             raise ConfigError("--holdout", f"must be a fraction in (0, 0.9), got {self.holdout:g}")
 
 
-@dataclass(frozen=True)
+@dataclass(frozen=True, repr=False)
 class Identified:
     """The fit (units in :data:`JOINT_KINDS` and :data:`PAYLOAD_KINDS`).
 
@@ -165,6 +165,12 @@ class Identified:
     inertial: links.InertialFit | None = None
     log_samples: int = 0
     rows_left_out: int = 0
+
+    def __repr__(self) -> str:
+        """One line: parameters fitted, the worst held-out residual share, samples."""
+        share = float((self.rms_holdout / np.maximum(self.rms_effort, 1e-300)).max())
+        return (f"Identified({len(self.joint_names)} joints, {len(self.names)} parameters, worst held-out residual "
+                f"{share:.1%}, {self.samples} samples fitted)")  # fmt: skip
 
 
 def identify(robot: Robot, log: JointLog, config: IdentConfig | None = None) -> Identified:

@@ -10,7 +10,7 @@ from dataclasses import dataclass
 import numpy as np
 
 
-@dataclass(frozen=True)
+@dataclass(frozen=True, repr=False)
 class SimResult:
     """What a batched simulation gives: plain arrays, batch first.
 
@@ -61,6 +61,12 @@ class SimResult:
     peak_velocity: np.ndarray | None = None
     velocity_limit: np.ndarray | None = None
     effort_limit: np.ndarray | None = None
+
+    def __repr__(self) -> str:
+        """One line: batch, samples, joints, step, ISE range and how many diverged."""
+        ise = [float(x) for x in self.ise]
+        return (f"SimResult({self.batch} x {self.t.size} samples x {len(self.joint_names)} joints, dt {self.dt:g} s, "
+                f"ISE {min(ise):.4g}..{max(ise):.4g}, {int(self.diverged.sum())} diverged)")  # fmt: skip
 
     @property
     def batch(self) -> int:

@@ -22,7 +22,7 @@ class Evaluation:
     metrics: dict[str, object]
 
 
-@dataclass(frozen=True)
+@dataclass(frozen=True, repr=False)
 class TuneResult:
     """Outcome of :func:`tune`.
 
@@ -64,6 +64,14 @@ class TuneResult:
     robust: dict[str, Any] | None = None
     stability: dict[str, Any] | None = None
     screening: dict[str, Any] | None = None
+
+    def __repr__(self) -> str:
+        """One line: robot, method, tuned cost against the first baseline's, time (the full
+        record is in the fields; ``repr`` of all of them ran to 19 KB)."""
+        base = f", {self.baselines[0].label} {self.baselines[0].cost:.4g}" if self.baselines else ""
+        state = ", interrupted" if self.interrupted else ""
+        return (f"TuneResult({self.robot}: {self.optimizer}, {self.ga.generations} generations, cost "
+                f"{self.best.cost:.4g}{base}, {self.elapsed:.1f} s{state})")  # fmt: skip
 
     @property
     def gains(self) -> Gains:
