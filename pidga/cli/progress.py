@@ -66,8 +66,10 @@ class Progress:
         per = (now - self.start_gen_time) / max(done - 1, 1) if done > 1 else now
         left = max(self.total - ga.generation, 0) * per
         best = float(getattr(ga, "best_cost", math.nan))
+        gained = ga.improvement() if hasattr(ga, "improvement") else None
+        recent = "" if gained is None else f"  {-100 * gained:+.2g} % over {ga.window} gen"
         text = (
-            f"generation {ga.generation}/{self.total}  best {best:.6g}  evaluations {ga.evaluations}"
+            f"generation {ga.generation}/{self.total}  best {best:.6g}{recent}  evaluations {ga.evaluations}"
             f"  {_clock(now)} elapsed, at most {_clock(left)} left"
         )
         if self.terminal:

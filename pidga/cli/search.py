@@ -50,6 +50,7 @@ TUNE_DEFAULTS: dict[str, Any] = {
     "target_cost": None,
     "max_time": None,
     "max_evaluations": None,
+    "until": None,
     "optimizer": "auto",
     "restarts": "0",
     "sigma0": "0.3",
@@ -111,6 +112,11 @@ def add_ga_options(p: argparse.ArgumentParser, tune: bool = True) -> None:
     s.add_argument("--target-cost", help="stop when the best cost reaches this")
     s.add_argument("--max-time", help="wall-time limit [s]")
     s.add_argument("--max-evaluations", help="stop after this many cost evaluations")
+    s.add_argument(
+        "--until",
+        help="stop once the last N generations improved the best cost by less than PCT: PCT%%[/N] (N default 50), "
+        "or off (default: 0.5%%/50 for --optimizer auto on any robot but the paper's arm; off otherwise)",
+    )
     s.add_argument(
         "--optimizer",
         choices=OPTIMIZER_NAMES,
@@ -213,7 +219,27 @@ def ga_config_from(args: argparse.Namespace, defaults: dict[str, Any] = TUNE_DEF
         target_cost=None if target is None else parse_number(target, "--target-cost"),
         max_time=None if max_time is None else parse_number(max_time, "--max-time"),
         max_evaluations=None if budget is None else parse_int(budget, "--max-evaluations", 1),
+        **parse_until(option(args, "until", defaults)),
     )
+
+
+def parse_until(text: str | None) -> dict[str, Any]:
+    """``--until PCT%[/N]`` or ``off`` as the plateau fields of the stopping options."""
+    from pidga.optim.optimizer import PLATEAU
+
+    if text is None:
+        return {}
+    spec = str(text).strip().lower()
+    if spec in ("off", "none", "0"):
+        return {"plateau_generations": 0}
+    pct, _, n = spec.partition("/")
+    if not pct.endswith("%"):
+        raise ConfigError("--until", f"must be PCT%[/N] (e.g. 0.5%/50) or off, got {text!r}")
+    tolerance = parse_number(pct[:-1], "--until") / 100.0
+    if not 0 <= tolerance < 1:
+        raise ConfigError("--until", f"the percentage must be in [0, 100), got {pct}")
+    window = parse_int(n, "--until", 1) if n else PLATEAU[0]
+    return {"plateau_generations": window, "plateau_tolerance": tolerance}
 
 
 #: Options only the GA reads: given, ``--optimizer auto`` is the GA.
@@ -259,10 +285,9 @@ def optimizer_config_from(
             raise ConfigError(f"--{flag}", f"applies to --optimizer {only} only (this run uses {name})")
     if name == "ga":
         return None
-    stopping = {
-        k: getattr(ga, k)
-        for k in ("max_generations", "max_evaluations", "stall_generations", "tolerance", "target_cost", "max_time")
-    }
+    from pidga.optim.optimizer import STOPPING_FIELDS
+
+    stopping = {k: getattr(ga, k) for k in STOPPING_FIELDS}
     population = getattr(args, "population", None)
     log_scale = bool(option(args, "log_scale", defaults))
     if name == "cmaes":
@@ -308,6 +333,11 @@ def tune_config_from(
         overshoot_weight=parse_number(option(args, "overshoot_weight", defaults), "--overshoot-weight"),
         velocity_weight=parse_number(option(args, "velocity_weight", defaults), "--velocity-weight"),
     )
+    auto = str(option(args, "optimizer", defaults)) == "auto"
+    if auto and preset.name != "paper" and not getattr(args, "until", None):
+        from pidga.optim.optimizer import PLATEAU
+
+        args.until = f"{100 * PLATEAU[1]:g}%/{PLATEAU[0]}"  # auto's stopping rule, in the run's options
     ga = ga_config_from(args, defaults)
     robust = robust_config_from(args, problem)
     return TuneConfig(

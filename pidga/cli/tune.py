@@ -166,6 +166,7 @@ def _run(args: argparse.Namespace, parser: argparse.ArgumentParser, made: list[P
     executor, client, chunks = make_executor(args, problem, config.ga.population, config.ga.max_generations)
     if not quiet:
         from pidga.tuning.distributed import generation_size, generation_workload
+        from pidga.tuning.tune import racing_selection, resolve_optimizer
 
         def say_workload() -> None:
             rollouts, seconds = generation_workload(problem.preset.robot, problem.task, config)
@@ -175,7 +176,8 @@ def _run(args: argparse.Namespace, parser: argparse.ArgumentParser, made: list[P
             size = generation_size(config, 3 * problem.preset.robot.n)
             per = rollouts // size
             scenarios = f" x {per} scenarios" if per > 1 else ""
-            raced = config.robust is not None and config.robust.racing and config.uses_ga and per > 1
+            n = problem.preset.robot.n
+            raced = per > 1 and racing_selection(resolve_optimizer(problem.preset, config), n) is not None
             scenarios += "; racing simulates most individuals on a few of them" if raced else ""
             text = f"a generation costs at most {rollouts:,} rollouts ({size} individuals{scenarios})"
             print(f"pidga: {text}, about {seconds:.2g} s of simulation on one core{runners}", file=sys.stderr)

@@ -40,6 +40,10 @@ def print_tune_report(result: Any, problem: Problem, written: list[Path]) -> Non
     rows = [("tuned", result.best.metrics)] + [(b.label, b.metrics) for b in result.baselines]
     ga = result.ga
     state = f"converged at generation {ga.converged_generation}" if ga.converged else f"stopped ({ga.stop_reason})"
+    if ga.stop_reason == "plateau":
+        state = f"stopped at its plateau (the last {ga.window} generations gained {100 * (ga.improvement or 0):.2g} %)"
+    elif ga.improvement is not None:
+        state += f"; the last {ga.window} generations gained {100 * ga.improvement:.2g} %"
     method = {"ga": "the GA", "cmaes": "CMA-ES", "de": "differential evolution", "random": "random search"}
     print(
         f"{problem.preset.robot.name}: {method.get(result.optimizer, result.optimizer)}, {ga.generations} generations, "

@@ -33,6 +33,9 @@ class CMAESConfig(Stopping):
         sigma0: Initial step size in the unit cube (0.3: about a third of each range).
         restarts: IPOP restarts after pycma's own termination, each doubling the population.
         log_scale: Search the gains on a log scale (see :mod:`pidga.optim.space`).
+        active: pycma's active covariance update (negative weights on the worst ranks):
+            ``True``, ``False``, or ``None`` (the default): on, except when the scenarios are
+            raced (:mod:`pidga.tuning.racing`), where only the μ best ranks are exact.
         max_generations, max_evaluations, stall_generations, tolerance, target_cost, max_time:
             Stopping (:class:`pidga.optim.optimizer.Stopping`), as for the GA.
     """
@@ -41,6 +44,7 @@ class CMAESConfig(Stopping):
     sigma0: float = 0.3
     restarts: int = 0
     log_scale: bool = False
+    active: bool | None = None
 
     def __post_init__(self) -> None:
         super().__post_init__()
@@ -50,6 +54,8 @@ class CMAESConfig(Stopping):
             raise ConfigError("sigma0", f"must be in (0, 1] (a fraction of each range), got {self.sigma0}")
         if not (isinstance(self.restarts, int) and self.restarts >= 0):
             raise ConfigError("restarts", f"must be an integer >= 0, got {self.restarts}")
+        if self.active not in (None, True, False):
+            raise ConfigError("active", f"must be True, False or None, got {self.active!r}")
 
     def make(self, lower: np.ndarray, upper: np.ndarray, rng: np.random.Generator) -> CMAES:
         return CMAES(lower, upper, self, rng)
@@ -102,8 +108,15 @@ class CMAES(Searcher):
             "randn": lambda *shape: normal.standard_normal(shape),
             "popsize": run["population"],
             "verbose": -9,
+            "CMA_active": self.config.active is not False,
         }
         return cma.CMAEvolutionStrategy(run["x0"], self.config.sigma0, opts)
+
+    @property
+    def selected(self) -> int:
+        """μ: how many of the next batch's best candidates the update weighs by rank (the others
+        only count with the active update)."""
+        return int(self._es.sp.weights.mu)
 
     def ask(self) -> np.ndarray:
         if self._pending is None:

@@ -35,7 +35,7 @@ from pidga.optim.operators import (
     Tournament,
     into_bounds,
 )
-from pidga.optim.optimizer import OptimizerResult, Searcher, fail, minimize
+from pidga.optim.optimizer import OptimizerResult, Searcher, check_plateau, fail, minimize
 
 __all__ = [
     "BlendCrossover",
@@ -76,6 +76,10 @@ class GAConfig:
         target_cost: Stop when the best cost is at or below this.
         max_time: Wall-time limit [s].
         max_evaluations: Stop once this many costs have been evaluated.
+        plateau_generations, plateau_tolerance: Stop once the last ``plateau_generations``
+            generations improved the best cost by less than ``plateau_tolerance`` (relative);
+            ``None`` (the default): off for the GA the paper's arm runs, :data:`pidga.optim.optimizer.PLATEAU`
+            for ``optimizer="auto"`` on any other robot; 0: off.
     """
 
     population: int = 20
@@ -91,6 +95,8 @@ class GAConfig:
     target_cost: float | None = None
     max_time: float | None = None
     max_evaluations: int | None = None
+    plateau_generations: int | None = None
+    plateau_tolerance: float = 0.005
 
     def __post_init__(self) -> None:
         whole(self, "population", low=2)
@@ -103,6 +109,7 @@ class GAConfig:
         real(self, "target_cost", allow_none=True)
         real(self, "max_time", low=0.0, open_low=True, allow_none=True, unit="s")
         whole(self, "max_evaluations", low=1, allow_none=True)
+        check_plateau(self)
 
 
 #: The GA's result is the common optimizer result (see :class:`pidga.optim.optimizer.OptimizerResult`).

@@ -16,7 +16,7 @@ from __future__ import annotations
 
 import math
 import time
-from collections.abc import Callable
+from collections.abc import Callable, Sequence
 from dataclasses import dataclass
 from typing import Any, Protocol
 
@@ -37,13 +37,14 @@ class OptimizerResult:
         converged: Whether it stopped on the stall criterion or the target cost.
         converged_generation: Generation in which the best cost last improved by more than
             the tolerance (the paper's "converged after 82 generations").
-        stop_reason: ``"stall"``, ``"target"``, ``"max_generations"``, ``"max_time"`` or
-            ``"running"``.
+        stop_reason: ``"stall"``, ``"plateau"``, ``"target"``, ``"max_generations"``,
+            ``"max_time"`` or ``"running"``.
         best: Best cost after each generation ``(G,)``.
         mean: Mean finite cost of each generation's population ``(G,)``.
         worst: Worst finite cost of each generation's population ``(G,)``.
         best_x: Best candidate after each generation ``(G, d)``.
         elapsed: Wall time [s].
+        window: Generations :attr:`improvement` looks back over (the plateau rule's).
     """
 
     x: np.ndarray
@@ -58,6 +59,12 @@ class OptimizerResult:
     worst: np.ndarray
     best_x: np.ndarray
     elapsed: float
+    window: int = 50
+
+    @property
+    def improvement(self) -> float | None:
+        """Relative improvement of the best cost over the last ``window`` generations."""
+        return improvement(self.best, self.window)
 
 
 class Optimizer(Protocol):
@@ -117,6 +124,12 @@ class Stopping:
         tolerance: Relative improvement that counts as progress.
         target_cost: Stop when the best cost is at or below this.
         max_time: Wall-time limit [s].
+        plateau_generations: Stop (``"plateau"``, converged) once the best cost improved by less
+            than ``plateau_tolerance`` (relative) over the last this many generations; 0 or
+            ``None`` disables it (``None`` in a :class:`~pidga.tuning.config.TuneConfig` lets
+            ``optimizer="auto"`` choose: :data:`PLATEAU` for any robot but the paper's).
+        plateau_tolerance: The relative improvement over ``plateau_generations`` below which
+            the search has reached its plateau.
     """
 
     max_generations: int = 1000
@@ -125,6 +138,8 @@ class Stopping:
     tolerance: float = 1e-6
     target_cost: float | None = None
     max_time: float | None = None
+    plateau_generations: int | None = None
+    plateau_tolerance: float = 0.005
 
     def __post_init__(self) -> None:
         from pidga.exceptions import real, whole
@@ -135,6 +150,38 @@ class Stopping:
         real(self, "tolerance", low=0.0)
         real(self, "target_cost", allow_none=True)
         real(self, "max_time", low=0.0, open_low=True, allow_none=True, unit="s")
+        check_plateau(self)
+
+
+#: The stopping fields every method's configuration has (the GA's included).
+STOPPING_FIELDS = ("max_generations", "max_evaluations", "stall_generations", "tolerance", "target_cost", "max_time",
+                   "plateau_generations", "plateau_tolerance")  # fmt: skip
+
+#: The plateau rule ``optimizer="auto"`` gives every robot but the paper's (whose GA runs the
+#: paper's stall rule): stop once the last 50 generations improved the best cost by less than
+#: 0.5 %. Measured on the default UR5 and Panda tunes (docs/optimizers.md).
+PLATEAU = (50, 0.005)
+
+
+def check_plateau(config: Any) -> None:
+    """The plateau fields of a stopping configuration (the GA's or another method's)."""
+    from pidga.exceptions import real, whole
+
+    whole(config, "plateau_generations", low=0, allow_none=True)
+    real(config, "plateau_tolerance", low=0.0)
+
+
+def improvement(best: Sequence[float] | np.ndarray, window: int) -> float | None:
+    """Relative improvement of the best cost over the last ``window`` generations (``best`` is
+    the best cost after each generation): the share of the cost ``window`` generations ago that
+    they removed, 0.01 is 1 %; ``None`` before ``window + 1`` generations or while either end
+    is not finite."""
+    if window < 1 or len(best) <= window:
+        return None
+    then, now = float(best[-1 - window]), float(best[-1])
+    if not (math.isfinite(then) and math.isfinite(now)):
+        return None
+    return (then - now) / max(abs(then), 1e-300)
 
 
 class Searcher:
@@ -197,6 +244,17 @@ class Searcher:
             self._reference_cost = self._best_cost
             self._last_improvement = self.generation
 
+    @property
+    def window(self) -> int:
+        """The generations the progress line and ``results.json`` report the improvement over:
+        the plateau rule's, else :data:`PLATEAU`'s."""
+        return int(getattr(self.stopping, "plateau_generations", None) or PLATEAU[0])
+
+    def improvement(self) -> float | None:
+        """Relative improvement of the best cost over the last :attr:`window` generations
+        (:func:`improvement`)."""
+        return improvement(self._history["best"], self.window)
+
     def _record_best_so_far(self, costs: np.ndarray, candidates: np.ndarray) -> None:
         """:meth:`_record` a generation that reports the best candidate of the whole run so far
         (for methods that keep no elite in their population)."""
@@ -222,6 +280,11 @@ class Searcher:
             return "target"
         if cfg.stall_generations and self.generation - self._last_improvement >= cfg.stall_generations:
             return "stall"
+        window = getattr(cfg, "plateau_generations", None) or 0
+        if window:
+            gained = improvement(self._history["best"], window)
+            if gained is not None and gained < cfg.plateau_tolerance:
+                return "plateau"
         if self.generation >= cfg.max_generations:
             return "max_generations"
         max_evaluations = getattr(cfg, "max_evaluations", None)
@@ -247,7 +310,7 @@ class Searcher:
             cost=self._best_cost,
             generations=self.generation,
             evaluations=self.evaluations,
-            converged=reason in ("stall", "target", "converged"),
+            converged=reason in ("stall", "target", "converged", "plateau"),
             converged_generation=self._last_improvement,
             stop_reason=reason,
             best=np.array(h["best"]),
@@ -255,6 +318,7 @@ class Searcher:
             worst=np.array(h["worst"]),
             best_x=np.array(h["best_x"]),
             elapsed=self._elapsed(),
+            window=self.window,
         )
 
     def _record_state(self) -> dict[str, Any]:

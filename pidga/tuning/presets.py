@@ -205,12 +205,15 @@ def default_optimizer(preset: Preset, config: Any) -> Any:
     against 1079 on the Panda (2.21x)."""
     from pidga.optim.ga import GAConfig
     from pidga.optim.methods import CMAESConfig
+    from pidga.optim.optimizer import PLATEAU, STOPPING_FIELDS
 
     ga, defaults = config.ga, GAConfig()
     robust = config.robust is not None and config.robust.active
     chosen = any(getattr(ga, name) != getattr(defaults, name) for name in GA_ONLY)
     if preset.name == "paper" or robust or config.seed_population is not None or chosen:
         return None
-    stopping = ("max_generations", "max_evaluations", "stall_generations", "tolerance", "target_cost", "max_time")
     population = None if ga.population == defaults.population else ga.population
-    return CMAESConfig(population=population, restarts=AUTO_RESTARTS, **{k: getattr(ga, k) for k in stopping})
+    stopping = {k: getattr(ga, k) for k in STOPPING_FIELDS}
+    if stopping["plateau_generations"] is None:
+        stopping["plateau_generations"] = PLATEAU[0]
+    return CMAESConfig(population=population, restarts=AUTO_RESTARTS, **stopping)

@@ -28,6 +28,15 @@ and best cost are those of the full evaluation, generation by generation (tested
 individuals are told their bounds, which are below their full costs: the GA's tournament
 among them may pair them differently than it would with full costs. The run's best gains are
 checked on every scenario, and on the held-out draw, by the run's report as before.
+
+**CMA-ES** races the same way with ``keep`` its μ (the candidates its update weighs; μ doubles at
+each IPOP restart) and ``carry=False``: CMA-ES ranks every generation on its own, so the
+threshold is this batch's μ-th best full cost. The μ selected candidates are simulated
+everywhere and ranked by their full costs, every other candidate is told a bound above them. An
+update that reads only the μ best ranks (``CMAESConfig(active=False)``, what
+``active=None`` means under racing) then takes exactly the steps of the full evaluation
+(tested); the active update (negative weights on the worst ranks) would weigh the others by
+their bounds' order, which is not their costs'.
 """
 
 from __future__ import annotations
@@ -50,6 +59,10 @@ class RacedCost:
             ``elitism``, at least 1); these are always simulated on every scenario.
         block: Scenarios added per racing round to an individual that may still be kept
             (default: a quarter of the scenarios, at least 4).
+        carry: Whether kept individuals survive into the next batch (the GA's elitism: the
+            threshold is the ``keep``-th best cost seen so far). ``False`` for a comma selection
+            (CMA-ES ranks each batch on its own: the threshold is this batch's ``keep``-th best).
+            ``keep`` may be changed between batches (CMA-ES's μ doubles at an IPOP restart).
 
     Attributes:
         rollouts: Rows simulated so far (individual x scenario).
@@ -57,9 +70,10 @@ class RacedCost:
         active: The active scenarios (indices into ``robust.scenarios``), in the order they joined.
     """
 
-    def __init__(self, robust: RobustCost, keep: int, block: int | None = None) -> None:
+    def __init__(self, robust: RobustCost, keep: int, block: int | None = None, carry: bool = True) -> None:
         self.robust = robust
         self.keep = max(1, int(keep))
+        self.carry = bool(carry)
         S = len(robust.scenarios)
         self.block = int(block) if block else max(4, math.ceil(S / 4))
         cfg = robust.config
@@ -96,6 +110,8 @@ class RacedCost:
     def __call__(self, x: np.ndarray) -> np.ndarray:
         x = np.asarray(x, dtype=float)
         m, S = len(x), len(self.robust.scenarios)
+        if not self.carry:
+            self.kept = np.empty(0)  # a comma selection: this batch is ranked on its own
         costs, violations = np.zeros((m, S)), np.zeros((m, S))
         done = np.zeros((m, S), dtype=bool)
         self.full_rollouts += m * S
@@ -180,7 +196,8 @@ class RacedCost:
             rollouts, full = int(state["rollouts"]), int(state["full_rollouts"])
         except (KeyError, TypeError, ValueError):
             raise fail("racing", "must hold the active scenarios, kept costs and racing order") from None
-        if not active or any(not 0 <= s < S for s in active) or hardness.shape != (S,) or len(kept) > self.keep:
+        too_many = self.carry and len(kept) > self.keep
+        if not active or any(not 0 <= s < S for s in active) or hardness.shape != (S,) or too_many:
             raise fail("racing", f"does not match this run's {S} scenarios")
         self.active, self.kept, self.hardness, self._best = active, np.sort(kept), hardness, best
         self.rollouts, self.full_rollouts = rollouts, full

@@ -110,6 +110,8 @@ def tune_result_dict(result: TuneResult) -> dict[str, Any]:
             "converged": ga.converged,
             "converged_generation": ga.converged_generation,
             "stop_reason": "interrupted" if result.interrupted else ga.stop_reason,
+            # How much the last generations still gave: the plateau rule's measure.
+            "recent_improvement": {"generations": ga.window, "relative": ga.improvement},
             "interrupted": result.interrupted,
             "optimizer": result.optimizer,
             "elapsed": result.elapsed,

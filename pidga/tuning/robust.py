@@ -107,6 +107,37 @@ def scenario_rows(
     return costs, violation(constraints, robot, margins(constraints, robot, compute_metrics(result)))
 
 
+def split_jobs(
+    jobs: list[tuple[int, np.ndarray]], horizon: list[float], pieces: int
+) -> tuple[list[tuple[int, np.ndarray]], list[int]]:
+    """``jobs`` (scenario, rows) with the largest (horizon x rows) halved by rows until there are
+    ``pieces`` of them or the largest is no more than a fair share: a round of one scenario on
+    every row, or of a few scenarios on a few rows, then keeps every thread busy. Each row's
+    rollout is its own, so the pieces give the same numbers. Returns the pieces (a halved job's
+    halves in its place, in row order) and the job each came from."""
+    out = [(s, rows, h, k) for k, ((s, rows), h) in enumerate(zip(jobs, horizon, strict=True))]
+    while len(out) < pieces:
+        sizes = [h * len(rows) for _, rows, h, _ in out]
+        i = int(np.argmax(sizes)) if sizes else 0
+        if not sizes or len(out[i][1]) < 2 or sizes[i] * pieces <= sum(sizes):
+            break
+        s, rows, h, k = out[i]
+        half = (len(rows) + 1) // 2
+        out[i : i + 1] = [(s, rows[:half], h, k), (s, rows[half:], h, k)]
+    return [(s, rows) for s, rows, _, _ in out], [k for *_, k in out]
+
+
+def merge_jobs(results: list[tuple[np.ndarray, np.ndarray]], origin: list[int]) -> list[tuple[np.ndarray, np.ndarray]]:
+    """The pieces' ``(costs, violations)`` joined back into one per job (:func:`split_jobs`)."""
+    count = max(origin) + 1 if origin else 0
+    costs: list[list[np.ndarray]] = [[] for _ in range(count)]
+    violations: list[list[np.ndarray]] = [[] for _ in range(count)]
+    for (c, v), k in zip(results, origin, strict=True):
+        costs[k].append(c)
+        violations[k].append(v)
+    return [(np.concatenate(c), np.concatenate(v)) for c, v in zip(costs, violations, strict=True)]
+
+
 def _remote_rows(spec: RobotSpec, *args: Any) -> tuple[np.ndarray, np.ndarray]:
     from pidga.tuning.distributed import worker_robot
 
@@ -139,8 +170,14 @@ class RobustCost:
         self.controller, self.sim, self.objective, self.executor = controller, sim, objective, executor
         # Each scenario's rollouts kept between generations (one per batch size), as the
         # nominal path keeps its own.
-        self.kept = [Rollouts(r, s.task, controller, sim) for r, s in zip(self.robots, scenarios, strict=True)]
+        self.kept = [[Rollouts(r, s.task, controller, sim)] for r, s in zip(self.robots, scenarios, strict=True)]
         self.pace = Pace()  # a generation on remote workers that is not back in time is a fault
+
+    def _kept(self, s: int, j: int) -> Rollouts:
+        """The ``j``-th kept rollout of scenario ``s`` (one per piece of it run at once)."""
+        while len(self.kept[s]) <= j:
+            self.kept[s].append(Rollouts(self.robots[s], self.scenarios[s].task, self.controller, self.sim))
+        return self.kept[s][j]
 
     def rows(self, x: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
         """Per-scenario costs and violations ``(B, S)``."""
@@ -154,22 +191,29 @@ class RobustCost:
         from pidga.tuning.distributed import is_thread_pool, run_on_threads
 
         cfg = self.config.constraints
-        # A kept rollout serves one job at a time: a scenario named twice gets a fresh one.
+        threads = self.executor is not None and is_thread_pool(self.executor)
+        origin = list(range(len(jobs)))
+        if threads:  # enough pieces that every thread has work to the end of the round
+            workers = int(getattr(self.executor, "pidga_workers", 0) or getattr(self.executor, "_max_workers", 0) or 2)
+            jobs, origin = split_jobs(jobs, [self.scenarios[s].task.duration for s, _ in jobs], 2 * workers)
+        # A kept rollout serves one job at a time: a scenario named twice gets its second one.
+        seen: dict[int, int] = {}
         kept: list[Rollouts | None] = []
-        for i, (s, _) in enumerate(jobs):
-            kept.append(None if any(t == s for t, _ in jobs[:i]) else self.kept[s])
+        for s, _ in jobs:
+            kept.append(self._kept(s, seen.get(s, 0)))
+            seen[s] = seen.get(s, 0) + 1
         work = [(self.robots[s], (self.scenarios[s].task, self.controller, self.sim, self.objective, cfg, x[rows]))
                 for s, rows in jobs]  # fmt: skip
         if self.executor is None:
             return [scenario_rows(r, *a, k) for k, (r, a) in zip(kept, work, strict=True)]
-        if is_thread_pool(self.executor):  # this process's threads: the robots themselves
+        if threads:  # this process's threads: the robots themselves
             # Longest first (horizon times rows), so that no thread is left with a long one at the end.
             size = [self.scenarios[s].task.duration * len(rows) for s, rows in jobs]
             order = sorted(range(len(jobs)), key=lambda i: -size[i])
             calls: list[Callable[[], Any]] = [
                 partial(scenario_rows, r, *a, k) for k, (r, a) in zip(kept, work, strict=True)
             ]
-            return list(run_on_threads(self.executor, calls, order=order))
+            return merge_jobs(list(run_on_threads(self.executor, calls, order=order)), origin)
         from concurrent.futures import BrokenExecutor, CancelledError
 
         dt = self.sim.dt

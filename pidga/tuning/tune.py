@@ -67,10 +67,12 @@ def make_cost(
         scenarios = draw(robot, task, config.robust.space)
         robust = RobustCost(robot, scenarios, config.robust, config.controller, sim, config.objective, executor,
                             should_stop)  # fmt: skip
-        if config.robust.racing and config.uses_ga and config.ga.elitism > 0 and len(scenarios) > 1:
+        selection = racing_selection(config, robot.n) if len(scenarios) > 1 else None
+        if selection is not None:
             from pidga.tuning.racing import RacedCost
 
-            return _screened(RacedCost(robust, config.ga.elitism), robot, task, config, robust.models)
+            keep, carry = selection
+            return _screened(RacedCost(robust, keep, carry=carry), robot, task, config, robust.models)
         return _screened(robust, robot, task, config, robust.models)
     if executor is not None:
         from pidga.tuning.distributed import DistributedCost
@@ -86,6 +88,23 @@ def make_cost(
         return config.objective(finish(advance(rollouts.prepare(Gains.from_vector(x, robot.n)))))
 
     return _screened(Sliced(batch, SERIAL_ROWS, should_stop), robot, task, config)
+
+
+def racing_selection(config: TuneConfig, n: int) -> tuple[int, bool] | None:
+    """How a robust run's optimizer selects, for racing (:mod:`pidga.tuning.racing`): ``(keep,
+    carry)``, the individuals whose exact costs it needs and whether they survive into the next
+    generation; ``None`` when it does not race (racing off, a GA without elitism, a method that
+    reads every rank: CMA-ES races with ``active=False``, what :func:`tune` makes of ``None``)."""
+    if config.robust is None or not config.robust.racing:
+        return None
+    if config.uses_ga:
+        return (config.ga.elitism, True) if config.ga.elitism > 0 else None
+    from pidga.optim.cmaes import CMAESConfig, default_population
+
+    opt = config.optimizer
+    if isinstance(opt, CMAESConfig) and opt.active is False:
+        return (opt.population or default_population(3 * n)) // 2, False
+    return None
 
 
 class Sliced:
@@ -214,8 +233,7 @@ def tune(
         config = replace(config, lower=preset.lower, upper=preset.upper)
     if config.stability is None:
         config = replace(config, stability=preset.stability)
-    if isinstance(config.optimizer, str):  # "auto": the preset's choice
-        config = replace(config, optimizer=default_optimizer(preset, config))
+    config = resolve_optimizer(preset, config)
     if config.lower.shape != (robot.n, 3):
         raise ConfigError(
             "bounds", f"need one (Kp, Ki, Kd) row for each of {robot.n} joints, got {config.lower.shape[0]}"
@@ -231,8 +249,11 @@ def tune(
         for hook in run.on_start:  # every check has passed and the folder is ours: the search begins
             hook()
         try:
+            raced = _raced(cost)
             while not opt.stop():
                 x = opt.ask()
+                if raced is not None and not raced.carry:
+                    raced.keep = getattr(opt, "selected", raced.keep)  # CMA-ES's μ (it doubles at an IPOP restart)
                 opt.tell(x, cost(x))
                 if run.after_generation(opt) or (callback is not None and callback(opt) is True):
                     break
@@ -289,6 +310,25 @@ def _conclude(preset: Preset, config: TuneConfig, task: Task, baselines: dict[st
     )
     written = run.finish(result, opt, robot, config, task)
     return replace(result, written=tuple(written)) if written else result
+
+
+def resolve_optimizer(preset: Preset, config: TuneConfig) -> TuneConfig:
+    """``config`` with ``optimizer="auto"`` made the preset's choice (:func:`default_optimizer`,
+    with the plateau rule :data:`~pidga.optim.optimizer.PLATEAU` unless the paper's arm or set),
+    and a robust CMA-ES with ``active=None`` made the update that reads only the μ best ranks,
+    so that it races (the others are told bounds, :mod:`pidga.tuning.racing`)."""
+    from pidga.optim.cmaes import CMAESConfig
+    from pidga.optim.optimizer import PLATEAU
+
+    if isinstance(config.optimizer, str):  # "auto": the preset's choice
+        config = replace(config, optimizer=default_optimizer(preset, config))
+        if config.optimizer is None and preset.name != "paper" and config.ga.plateau_generations is None:
+            config = replace(config, ga=replace(config.ga, plateau_generations=PLATEAU[0]))
+    opt = config.optimizer
+    robust = config.robust is not None and config.robust.active and config.robust.racing
+    if isinstance(opt, CMAESConfig) and opt.active is None and robust:
+        return replace(config, optimizer=replace(opt, active=False))
+    return config
 
 
 def _diagnose(

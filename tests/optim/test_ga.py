@@ -132,3 +132,27 @@ def test_bad_configs_are_named():
     ga = GeneticAlgorithm(np.zeros(2), np.ones(2), GAConfig(population=4))
     with pytest.raises(ConfigError, match="ask"):
         ga.tell(np.zeros((4, 2)), np.zeros(4))
+
+
+def test_the_plateau_rule_stops_once_the_last_generations_gain_less_than_its_tolerance():
+    from pidga.optim.optimizer import improvement
+
+    res = run(sphere, plateau_generations=15, plateau_tolerance=0.01, max_generations=1000)
+    assert res.converged and res.stop_reason == "plateau"
+    gained = improvement(res.best, 15)
+    assert gained is not None and gained < 0.01 and res.improvement == gained
+    # One generation earlier the window still held at least 1 %: it stopped at the first chance.
+    assert improvement(res.best[:-1], 15) >= 0.01
+    # Off (0 or None) it runs on.
+    assert run(sphere, plateau_generations=0, max_generations=300).stop_reason == "max_generations"
+
+
+def test_improvement_is_the_share_of_the_cost_the_window_removed():
+    from pidga.optim.optimizer import improvement
+
+    assert improvement([4.0, 3.0, 2.0, 1.0], 3) == pytest.approx(0.75)
+    assert improvement([4.0, 3.0, 2.0, 1.0], 1) == pytest.approx(0.5)
+    assert improvement([4.0, 1.0], 2) is None  # not yet that many generations
+    assert improvement([np.inf, 1.0], 1) is None
+    with pytest.raises(ConfigError, match="plateau_generations"):
+        GAConfig(plateau_generations=-1)

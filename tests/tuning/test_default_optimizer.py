@@ -48,6 +48,43 @@ def test_the_papers_study_is_the_ga():
     assert default_optimizer(pidga.paper_preset(), TuneConfig()) is None
 
 
+def test_auto_stops_at_its_plateau_except_on_the_papers_arm(ur5_preset):
+    """The default tune of any robot but the paper's stops once 50 generations gain less than
+    0.5 % (optimizer.PLATEAU), a robust GA too; the paper's GA keeps the paper's stall rule;
+    --until sets or turns off the rule."""
+    from pidga.optim.optimizer import PLATEAU
+    from pidga.tuning.tune import resolve_optimizer
+
+    assert PLATEAU == (50, 0.005)
+    chosen = resolve_optimizer(ur5_preset, TuneConfig()).optimizer
+    assert (chosen.plateau_generations, chosen.plateau_tolerance) == PLATEAU
+    robust = TuneConfig(robust=RobustConfig(ScenarioSpace(payload=(0.0, 1.0), samples=2)))
+    assert resolve_optimizer(ur5_preset, robust).ga.plateau_generations == 50
+    assert resolve_optimizer(pidga.paper_preset(), TuneConfig()).ga.plateau_generations is None
+    off = TuneConfig(ga=GAConfig(plateau_generations=0))
+    assert resolve_optimizer(ur5_preset, off).optimizer.plateau_generations == 0
+
+
+def test_until_on_the_command_line(tmp_path):
+    from pidga.cli import build_parser
+    from pidga.cli.options import resolve_problem
+    from pidga.cli.search import tune_config_from
+
+    def config(*argv):
+        args = build_parser().parse_args(["tune", *argv])
+        return tune_config_from(args, resolve_problem(args))
+
+    ur5 = config("--robot", "ur5").optimizer
+    assert (ur5.plateau_generations, ur5.plateau_tolerance) == (50, 0.005)
+    given = config("--robot", "ur5", "--until", "1%/20").optimizer
+    assert (given.plateau_generations, given.plateau_tolerance) == (20, 0.01)
+    assert config("--robot", "ur5", "--until", "off").optimizer.plateau_generations == 0
+    assert config().ga.plateau_generations is None  # the paper's arm: the paper's GA
+    assert config("--robot", "ur5", "--optimizer", "cmaes").optimizer.plateau_generations is None
+    with pytest.raises(pidga.ConfigError, match="--until"):
+        config("--robot", "ur5", "--until", "0.5")
+
+
 def test_tune_resolves_auto_from_the_preset(ur5_preset):
     preset = replace(ur5_preset, task=pidga.Task.step(ur5_preset.task.q0, ur5_preset.task.reference.target, 0.3))
     ga = GAConfig(max_generations=2)

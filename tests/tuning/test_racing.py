@@ -84,23 +84,69 @@ def test_racing_is_the_default_and_every_scenario_turns_it_off():
     assert isinstance(make_cost(preset.robot, preset.task, base), RacedCost)
     off = replace(base, robust=_robust("cvar", racing=False))
     assert isinstance(make_cost(preset.robot, preset.task, off), RobustCost)
-    # Another optimizer than the GA (its selection reads every rank): every scenario.
+    # CMA-ES races with the update that reads only its μ best ranks; the active update, which
+    # reads every rank, sees every scenario.
     from pidga.optim.methods import CMAESConfig
 
-    assert isinstance(make_cost(preset.robot, preset.task, replace(base, optimizer=CMAESConfig())), RobustCost)
+    raced = make_cost(preset.robot, preset.task, replace(base, optimizer=CMAESConfig(population=10, active=False)))
+    assert isinstance(raced, RacedCost) and raced.keep == 5 and not raced.carry
+    active = replace(base, optimizer=CMAESConfig(active=True))
+    assert isinstance(make_cost(preset.robot, preset.task, active), RobustCost)
+    # tune() makes active=None the racing update for a robust run, and leaves a nominal one alone.
+    from pidga.tuning.tune import resolve_optimizer
+
+    assert resolve_optimizer(preset, replace(base, optimizer=CMAESConfig())).optimizer.active is False
+    assert resolve_optimizer(preset, replace(base, optimizer=CMAESConfig(), robust=None)).optimizer.active is None
 
 
-def test_a_raced_run_resumes_exactly(tmp_path):
+@pytest.mark.parametrize("aggregate", ["worst", "cvar"])
+def test_raced_cmaes_takes_the_full_evaluations_steps(aggregate):
+    """CMA-ES (μ-only update) told raced costs asks the same candidates, generation by
+    generation, as the same CMA-ES told every candidate's full cost, and its μ selected
+    candidates carry their full costs, in the same order; the others rank behind them."""
+    from pidga.optim.methods import CMAESConfig
+
+    preset = _preset()
+    config = _robust(aggregate)
+    sim = pidga.SimConfig(record=False, integrals=("ise",))
+    scenarios = draw(preset.robot, preset.task, config.space)
+    full = RobustCost(preset.robot, scenarios, config, pidga.PIDConfig(), sim, Objective())
+    settings = CMAESConfig(population=10, active=False, max_generations=100)
+    lo, hi = preset.lower.ravel(), preset.upper.ravel()
+    plain, racing = (settings.make(lo, hi, np.random.default_rng(3)) for _ in range(2))
+    raced = RacedCost(full, keep=plain.selected, carry=False)
+    for _ in range(8):
+        x = plain.ask()
+        np.testing.assert_array_equal(racing.ask(), x)
+        exact, keys = full(x), raced(x)
+        mu = plain.selected
+        order = np.argsort(exact, kind="stable")
+        np.testing.assert_array_equal(keys[order[:mu]], exact[order[:mu]])
+        assert np.all(keys[order[mu:]] > exact[order[mu - 1]])
+        assert np.all(keys <= exact * (1 + 1e-12))
+        plain.tell(x, exact)
+        racing.tell(x, keys)
+    np.testing.assert_array_equal(racing.ask(), plain.ask())
+    assert raced.rollouts < raced.full_rollouts
+
+
+@pytest.mark.parametrize("method", ["ga", "cmaes"])
+def test_a_raced_run_resumes_exactly(tmp_path, method):
     """The active set and the kept costs are in the checkpoint: interrupted and resumed, the
     run ends where an uninterrupted one does."""
+    from pidga.optim.methods import CMAESConfig
+
     preset = _preset()
     config = TuneConfig(preset.lower, preset.upper, ga=GAConfig(population=8, max_generations=6, stall_generations=0),
                         robust=_robust("worst"), stability="off")  # fmt: skip
+    if method == "cmaes":
+        config = replace(config, optimizer=CMAESConfig(population=8, max_generations=6, stall_generations=0))
     straight = tune(preset, config)
     out = tmp_path / "run"
     tune(preset, config, out=out, callback=lambda opt: opt.generation >= 3)
     saved = json.loads((out / "checkpoint.json").read_text())
-    assert saved["racing"]["active"][0] == 0 and len(saved["racing"]["kept"]) == 2
+    assert saved["racing"]["active"][0] == 0
+    assert len(saved["racing"]["kept"]) == (2 if method == "ga" else 4)
     resumed = tune(preset, config, out=out, resume=True)
     np.testing.assert_array_equal(resumed.ga.best, straight.ga.best)
     np.testing.assert_array_equal(resumed.best.gains.to_vector(), straight.best.gains.to_vector())

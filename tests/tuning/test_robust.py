@@ -137,6 +137,45 @@ def test_scenarios_on_an_executor_give_the_serial_costs(arm):
     np.testing.assert_array_equal(serial, spread)
 
 
+def test_jobs_are_split_so_that_every_thread_has_work_and_the_rows_come_back_in_order():
+    from pidga.tuning.robust import merge_jobs, split_jobs
+
+    rows = np.arange(10)
+    # One scenario on every row (a racing round on the active set's first scenario): four pieces.
+    pieces, origin = split_jobs([(0, rows)], [1.0], 4)
+    assert [len(r) for _, r in pieces] == [3, 2, 3, 2] and origin == [0, 0, 0, 0]
+    np.testing.assert_array_equal(np.concatenate([r for _, r in pieces]), rows)
+    # A long job beside short ones is halved; jobs already no more than a fair share are not.
+    pieces, origin = split_jobs([(0, rows[:2]), (1, rows), (2, rows[:1])], [1.0, 2.0, 1.0], 4)
+    assert origin == [0, 1, 1, 2] and [len(r) for _, r in pieces] == [2, 5, 5, 1]
+    assert split_jobs([(0, rows[:1])], [1.0], 4)[1] == [0]  # one row cannot be split
+    results = [(r.astype(float), -r.astype(float)) for _, r in pieces]
+    merged = merge_jobs(results, origin)
+    np.testing.assert_array_equal(merged[1][0], rows.astype(float))
+    np.testing.assert_array_equal(merged[1][1], -rows.astype(float))
+
+
+def test_scenario_rows_on_threads_are_the_serial_ones(arm):
+    """Split into pieces for two threads, the per-scenario rows are bit for bit the serial ones,
+    for a whole generation and for a racing round of one scenario on a few rows."""
+    from pidga.tuning.distributed import thread_pool
+
+    scenarios = draw(arm, pidga.paper_task(), ScenarioSpace(payload=(0, 2), samples=2))
+    config = RobustConfig(constraints=Constraints(max_overshoot=10.0))
+    x = np.random.default_rng(0).uniform(0, 100, (7, 6))
+    sim = pidga.SimConfig(record=False, integrals=("ise",), threads=1)
+    serial = RobustCost(arm, scenarios, config, pidga.PIDConfig(), sim, Objective())
+    pool = thread_pool(2)
+    try:
+        spread = RobustCost(arm, scenarios, config, pidga.PIDConfig(), sim, Objective(), pool)
+        for jobs in ([(s, np.arange(7)) for s in range(3)], [(1, np.array([0, 3, 5, 6]))], [(2, np.arange(7))]):
+            for (c0, v0), (c1, v1) in zip(serial.run(x, jobs), spread.run(x, jobs), strict=True):
+                np.testing.assert_array_equal(c0, c1)
+                np.testing.assert_array_equal(v0, v1)
+    finally:
+        pool.shutdown(wait=True)
+
+
 def test_cli_robust_run_and_trajectory(tmp_path, capsys):
     argv = ["--payload", "0:2", "--samples", "2", "--max-overshoot", "12", "--holdout", "1", "--aggregate", "cvar:0.5"]
     code, out, err = run(capsys, "tune", *argv, "--generations", "3", "--json", "--workers", "0")
