@@ -17,7 +17,12 @@ Keys:
       every one simulated, one thread) against ``pin.abaInParallel`` on the same rows (each
       scenario's model and horizon, one thread): 1.0 is the floor;
   native_floor_ratio_robust_ur5_s45_b20: the same against the native library's ABA alone;
-  cores_speedup_robust_ur5_s45_b20: those rows on one thread against two.
+  cores_speedup_robust_ur5_s45_b20: those rows on one thread against two;
+  holdout_worst_ratio_robust_vs_nominal_ur5: the worst ISE over 24 held-out perturbed models
+      (x the README's tasks, seed 4242) of the robust default's gains at its 1 % point, over that
+      of ``pidga tune --robot ur5`` (the nominal default) given the same search time (median);
+  cpu_utilisation_robust_ur5: the search's CPU time (every thread of the process, from the end
+      of the first generation to the 1 % point) over its wall time times the workers.
 The reference (``benchmarks/data/robust_ur5_reference.json``) is a long run of the same
 command with another seed, made by ``python benchmarks/bench_robust.py --make-reference``.
 
@@ -71,14 +76,21 @@ def search(extra: list[str], target: float | None, max_seconds: float) -> dict[s
 
     tune_module.make_cost = keeping  # the bench reads the raced cost's rollout count
     executor, client, chunks = make_executor(args, prob, config.ga.population, config.ga.max_generations)
+    workers = int(getattr(executor, "pidga_workers", 0) or getattr(executor, "_max_workers", 0) or 1) if executor else 1
     t0 = time.perf_counter()
     hit: dict[str, Any] = {}
+    first: dict[str, float] = {}
 
     def callback(opt: Any) -> bool:
         elapsed = time.perf_counter() - t0
+        if not first:  # the search from here on: the models are loaded and the kernels compiled
+            first.update(wall=time.perf_counter(), cpu=time.process_time())
         if target is not None and not hit and opt.best_cost <= 1.01 * target:
+            wall, cpu = time.perf_counter() - first["wall"], time.process_time() - first["cpu"]
             hit.update(seconds=elapsed, generations=opt.generation, evaluations=opt.evaluations,
-                       rollouts=rollouts(made[-1], opt.evaluations))  # fmt: skip
+                       gains=np.asarray(opt.result.x).tolist(),
+                       rollouts=rollouts(made[-1], opt.evaluations),
+                       cpu_utilisation=cpu / (wall * workers) if wall > 0 else None, workers=workers)  # fmt: skip
             return True
         return elapsed > max_seconds
 
@@ -114,6 +126,43 @@ def rollouts(cost: Any, evaluations: int) -> int:
     inner = cost.cost if isinstance(cost, Screened) else cost
     simulated = cost.evaluated - cost.screened if isinstance(cost, Screened) else evaluations
     return int(simulated * len(inner.scenarios))
+
+
+#: The held-out set of the robust-vs-nominal comparison: the README command's ranges and moves,
+#: drawn with a seed neither run tunes on, more models than either run sees.
+HELDOUT_SEED, HELDOUT_MODELS = 4242, 24
+
+
+def heldout_worst(gains: dict[str, list[float]]) -> dict[str, float]:
+    """Each gain set's worst ISE over a held-out draw of perturbed UR5 models and tasks."""
+    from dataclasses import replace
+
+    from pidga.tuning.objective import Objective
+    from pidga.tuning.robust import RobustConfig, RobustCost
+    from pidga.tuning.scenarios import draw
+
+    prob, config, _ = problem([])
+    space = replace(config.robust.space, samples=HELDOUT_MODELS)
+    scenarios = draw(prob.preset.robot, prob.task, space, seed=HELDOUT_SEED)
+    sim = replace(prob.sim, record=False, integrals=("ise",))
+    ise = Objective(metric="ise", velocity_weight=0.0)
+    cost = RobustCost(prob.preset.robot, scenarios, RobustConfig(space, "worst"), config.controller, sim, ise)
+    costs, _ = cost.rows(np.array(list(gains.values()), dtype=float))
+    return {label: float(c.max()) for label, c in zip(gains, costs, strict=True)}
+
+
+def nominal_run(max_seconds: float, seed: int) -> dict[str, Any]:
+    """``pidga tune --robot ur5`` (the nominal default: CMA-ES, its own stopping rule) given
+    ``max_seconds`` of search."""
+    from pidga.cli import build_parser
+    from pidga.cli.options import resolve_problem
+    from pidga.cli.search import tune_config_from
+
+    args = build_parser().parse_args(["tune", "--robot", "ur5", "--seed", str(seed), "--max-time", f"{max_seconds:g}"])
+    prob = resolve_problem(args)
+    result = pidga.tune(prob.preset, tune_config_from(args, prob), task=prob.task)
+    return {"gains": result.best.gains.to_vector()[0].tolist(), "search_s": result.ga.elapsed,
+            "generations": result.ga.generations, "stop_reason": result.ga.stop_reason}  # fmt: skip
 
 
 def floor_keys(repeats: int) -> dict[str, float]:
@@ -182,7 +231,19 @@ def main(argv: list[str] | None = None) -> int:
     for name in ("seconds", "rollouts", "generations", "evaluations") if runs else ():
         values = [h[name] for h in hits if h is not None and h[name] is not None]
         out[f"{name}_to_1pct_robust_ur5{tag}"] = float(np.median(values)) if len(values) == len(hits) else None
+    if runs and all(h is not None for h in hits) and not args.optimizer:
+        # What robustness bought: the robust default's gains at its 1 % point against the nominal
+        # default's given the same search time, on models neither saw.
+        ratios = []
+        for seed, run in enumerate(runs):
+            nominal = nominal_run(run["hit"]["seconds"], seed)
+            worst = heldout_worst({"robust": run["hit"]["gains"], "nominal": nominal["gains"]})
+            run["holdout_worst"], run["nominal"] = worst, nominal
+            ratios.append(worst["robust"] / worst["nominal"])
+        out["holdout_worst_ratio_robust_vs_nominal_ur5"] = float(np.median(ratios))
     if runs:
+        shares = [h.get("cpu_utilisation") for h in hits if h is not None]
+        out[f"cpu_utilisation_robust_ur5{tag}"] = float(np.median(shares)) if shares and None not in shares else None
         out[f"feasible_tuning_robust_ur5{tag}"] = all(r["feasible_tuning"] for r in runs)
         out[f"feasible_holdout_robust_ur5{tag}"] = all(r["feasible_holdout"] for r in runs)
     if args.json:

@@ -63,7 +63,9 @@ class Screening:
 
 class Screen:
     """``screen(x)`` -> :class:`Screening` of gain vectors ``x`` ``(P, 3n)``: the poles (and with
-    ``margins``, each joint's margins) over the task's poses on every model of ``robots``."""
+    ``margins``, each joint's margins) over the task's poses on every model of ``robots``
+    (the margins on the first ``margin_models`` of them only, when given: a robust run's
+    nominal model)."""
 
     def __init__(
         self,
@@ -72,11 +74,14 @@ class Screen:
         controller: PIDConfig | None = None,
         sim: SimConfig | None = None,
         margins: bool = False,
+        margin_models: int | None = None,
     ) -> None:
         models = [robots] if isinstance(robots, Robot) else list(robots)
         self.controller = controller or PIDConfig()
         poses = task_poses(task)
         self.families = [family(r, q, self.controller, sim, task) for r in models for q in poses]
+        # The families the margins are judged on: those of the first margin_models models.
+        self.margin_families = self.families[: len(poses) * (margin_models or len(models))]
         self.n = models[0].n
         self.margins = bool(margins) and self.n <= MAX_MARGIN_JOINTS
 
@@ -98,7 +103,7 @@ class Screen:
         stable = np.flatnonzero(radius < 1.0)
         if self.margins and stable.size:
             pm[stable] = gm[stable] = np.inf
-            for fam in self.families:
+            for fam in self.margin_families:
                 a, b = population_margins(fam, kp[stable], ki[stable], kd[stable])
                 pm[stable] = np.minimum(pm[stable], a)
                 gm[stable] = np.minimum(gm[stable], b)

@@ -72,6 +72,7 @@ class Stability:
         crossover_hz: Per joint, the gain crossover at the pose of the smallest phase margin.
         poses: How many poses were analysed (on each model).
         models: How many models (the nominal one, and a robust run's scenario models).
+        margin_models: On how many of them (the first) the margins were judged.
         margins_computed: Whether the margins were computed (see :data:`MAX_MARGIN_JOINTS`).
         verdict: ``"ok"``, ``"marginal"`` or ``"unstable"``.
         failures: What fails, one line each (empty when ``ok``).
@@ -96,6 +97,7 @@ class Stability:
     failures: tuple[str, ...] = ()
     requirements: Requirements = field(default_factory=Requirements)
     models: int = 1
+    margin_models: int = 1
 
     @property
     def ok(self) -> bool:
@@ -128,6 +130,7 @@ class Stability:
             "worst_pose": self.worst_pose.tolist(),
             "poses": self.poses,
             "models": self.models,
+            "margin_models": self.margin_models,
             "margins_computed": self.margins_computed,
             "joints": per_joint,
             "requirements": {
@@ -160,9 +163,12 @@ def analyze(
     label: str = "gains",
     margins: bool | None = None,
     models: Sequence[Robot] | None = None,
+    margin_models: int | None = None,
 ) -> Stability:
     """The stability and margins of one gain set over the poses of ``task``, on ``robot`` and
-    on every model of ``models`` (a robust run's scenario models; the worst over all stands).
+    on every model of ``models`` (a robust run's scenario models; the worst over all stands),
+    the margins on the first ``margin_models`` of them only when given (the nominal model: a
+    robust run's default, :attr:`pidga.tuning.robust.RobustConfig.margins_on`).
 
     With ``margins=False`` only the poles are computed (a cheap stability test: margins are
     reported as ``nan`` and not judged); the default computes them up to
@@ -183,14 +189,16 @@ def analyze(
     wc = np.full(n, math.nan)
     all_poses = task_poses(task)
     damping = math.inf
-    cases = [(model, pose) for model in (models or [robot]) for pose in all_poses]
-    for model, pose in cases:
+    every = list(models or [robot])
+    cases = [(i, model, pose) for i, model in enumerate(every) for pose in all_poses]
+    judged = len(every) if margin_models is None else margin_models
+    for i, model, pose in cases:
         loop = linearize(model, gains, pose, controller, sim, task)
         p = poles(loop)
         damping = min(damping, p.least_damping)
         if worst is None or p.spectral_radius > worst[0].spectral_radius:
             worst = (p, pose)
-        if not margins:
+        if not margins or i >= judged:
             continue
         for j in range(n):
             m = joint_margins(loop, j)
@@ -229,7 +237,8 @@ def analyze(
         delay_margin_s=dm,
         crossover_hz=wc,
         poses=len(all_poses),
-        models=len(models or [robot]),
+        models=len(every),
+        margin_models=judged,
         verdict=verdict,
         margins_computed=bool(margins),
         failures=tuple(failures),

@@ -36,15 +36,18 @@ def assess(
     sim: SimConfig | None = None,
     requirements: Requirements | None = None,
     models: Sequence[Robot] | None = None,
+    margin_models: int | None = None,
 ) -> dict[str, dict[str, Any]]:
     """Per label: ``{"verdict", "linear", "growth"}`` (JSON-ready); the linear analysis on
-    ``robot`` and every model of ``models`` (a robust run's scenario models)."""
+    ``robot`` and every model of ``models`` (a robust run's scenario models), the margins on
+    the first ``margin_models`` of them when given."""
     requirements = requirements or Requirements()
     labels = [label for label, _ in labelled]
     growth = check_growth(robot, Gains.stack([g for _, g in labelled]), task, controller, sim, labels)
     out: dict[str, dict[str, Any]] = {}
     for (label, gains), grown in zip(labelled, growth, strict=True):
-        linear = analyze(robot, gains, task, controller, sim, requirements, label=label, models=models)
+        linear = analyze(robot, gains, task, controller, sim, requirements, label=label, models=models,
+                         margin_models=margin_models)  # fmt: skip
         out[label] = {
             "verdict": worse(linear.verdict, grown.verdict),
             "linear": linear.as_dict(),

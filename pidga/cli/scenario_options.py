@@ -47,6 +47,7 @@ SCENARIO_DEFAULTS: dict[str, Any] = {
     "holdout": "0",
     "compare_nominal": False,
     "every_scenario": False,
+    "margins_on": "nominal",
 }
 
 
@@ -94,6 +95,12 @@ def add_scenario_options(p: argparse.ArgumentParser, tune: bool = True) -> None:
         default=None,
         help="simulate every individual on every scenario (default: race them on an active set; the kept "
         "individuals and their costs are the same)",
+    )
+    g.add_argument(
+        "--margins-on",
+        choices=("nominal", "every"),
+        help="where --stability margins requires the phase and gain margins: nominal (default: on the nominal "
+        "model, every scenario model stable) or every scenario model",
     )
 
 
@@ -342,7 +349,8 @@ def _robust_config(args: argparse.Namespace, problem: Problem, from_file: dict[s
         max_ss_error=bound("max_ss_error"),
     )  # fmt: skip
     racing = not _flag(values["every_scenario"], "--every-scenario")
-    config = RobustConfig(space, aggregate, alpha, constraints, parse_int(values["holdout"], "--holdout"), racing)
+    config = RobustConfig(space, aggregate, alpha, constraints, parse_int(values["holdout"], "--holdout"), racing,
+                          str(values["margins_on"]))  # fmt: skip
     if config.holdout and not config.active:
         raise ConfigError("--holdout", "checks gains on fresh scenarios: give scenarios (--payload, --moves, ...)")
     return config if config.active else None

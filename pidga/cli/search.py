@@ -115,13 +115,14 @@ def add_ga_options(p: argparse.ArgumentParser, tune: bool = True) -> None:
     s.add_argument(
         "--until",
         help="stop once the last N generations improved the best cost by less than PCT: PCT%%[/N] (N default 50), "
-        "or off (default: 0.5%%/50 for --optimizer auto on any robot but the paper's arm; off otherwise)",
+        "or off (default: 0.5%%/50 for --optimizer auto on a nominal tune of any robot but the paper's arm; "
+        "off otherwise)",
     )
     s.add_argument(
         "--optimizer",
         choices=OPTIMIZER_NAMES,
-        help="auto (default: the GA for the paper's arm, robust runs and GA options; CMA-ES with IPOP restarts "
-        "for a nominal tune of any other robot), ga, cmaes, de or random",
+        help="auto (default: the GA for the paper's arm and GA options; CMA-ES with IPOP restarts for any other "
+        "robot, robust runs included, where it races the scenarios), ga, cmaes, de or random",
     )
     g = p.add_argument_group("genetic algorithm operators (defaults: the paper's)")
     g.add_argument("--crossover-prob", help="probability a pair is crossed (default 0.6)")
@@ -333,13 +334,13 @@ def tune_config_from(
         overshoot_weight=parse_number(option(args, "overshoot_weight", defaults), "--overshoot-weight"),
         velocity_weight=parse_number(option(args, "velocity_weight", defaults), "--velocity-weight"),
     )
+    robust = robust_config_from(args, problem)
     auto = str(option(args, "optimizer", defaults)) == "auto"
-    if auto and preset.name != "paper" and not getattr(args, "until", None):
+    if auto and preset.name != "paper" and robust is None and not getattr(args, "until", None):
         from pidga.optim.optimizer import PLATEAU
 
         args.until = f"{100 * PLATEAU[1]:g}%/{PLATEAU[0]}"  # auto's stopping rule, in the run's options
     ga = ga_config_from(args, defaults)
-    robust = robust_config_from(args, problem)
     return TuneConfig(
         lower=lower,
         upper=upper,

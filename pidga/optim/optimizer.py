@@ -157,9 +157,12 @@ class Stopping:
 STOPPING_FIELDS = ("max_generations", "max_evaluations", "stall_generations", "tolerance", "target_cost", "max_time",
                    "plateau_generations", "plateau_tolerance")  # fmt: skip
 
-#: The plateau rule ``optimizer="auto"`` gives every robot but the paper's (whose GA runs the
-#: paper's stall rule): stop once the last 50 generations improved the best cost by less than
-#: 0.5 %. Measured on the default UR5 and Panda tunes (docs/optimizers.md).
+#: The plateau rule ``optimizer="auto"`` gives a nominal tune of every robot but the paper's
+#: (whose GA runs the paper's stall rule): stop once the last 50 generations improved the best
+#: cost by less than 0.5 %. Measured on the default UR5 and Panda tunes (docs/optimizers.md).
+#: A robust run keeps the stall rule: its best improves in rare jumps while the search finds
+#: gains feasible on every scenario (a Panda with payloads 0-2 kg went 50 generations without
+#: one, and CMA-ES had not converged).
 PLATEAU = (50, 0.005)
 
 

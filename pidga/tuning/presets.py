@@ -197,23 +197,24 @@ GA_ONLY = ("crossover_prob", "mutation_prob", "elitism", "selection", "crossover
 def default_optimizer(preset: Preset, config: Any) -> Any:
     """The search method ``optimizer="auto"`` (the default) stands for, from a
     :class:`~pidga.tuning.config.TuneConfig`: ``None`` (the GA of ``config.ga``) for the paper's
-    study, for a robust run (the GA races the scenarios, :mod:`pidga.tuning.racing`), with a
-    seed population or with any GA-only setting changed; else CMA-ES with
-    :data:`AUTO_RESTARTS` IPOP restarts and the GA's stopping options. Measured by
+    study (robust or not), with a seed population or with any GA-only setting changed; else
+    CMA-ES with :data:`AUTO_RESTARTS` IPOP restarts and the GA's stopping options, a robust run
+    included (it races the scenarios as the GA does, :mod:`pidga.tuning.racing`). Measured by
     ``benchmarks/bench_optimizers.py`` (10 seeds, evaluations to come within 1 % of the best
     known cost, median): the paper's GA 2063 against CMA-ES's 1278 on the UR5 (1.61x), 2387
-    against 1079 on the Panda (2.21x)."""
+    against 1079 on the Panda (2.21x); by ``benchmarks/bench_robust.py`` (the robust UR5 of
+    docs/robust.md, both racing, wall time to 1 % of the reference): see docs/optimizers.md."""
     from pidga.optim.ga import GAConfig
     from pidga.optim.methods import CMAESConfig
     from pidga.optim.optimizer import PLATEAU, STOPPING_FIELDS
 
     ga, defaults = config.ga, GAConfig()
-    robust = config.robust is not None and config.robust.active
     chosen = any(getattr(ga, name) != getattr(defaults, name) for name in GA_ONLY)
-    if preset.name == "paper" or robust or config.seed_population is not None or chosen:
+    if preset.name == "paper" or config.seed_population is not None or chosen:
         return None
     population = None if ga.population == defaults.population else ga.population
     stopping = {k: getattr(ga, k) for k in STOPPING_FIELDS}
-    if stopping["plateau_generations"] is None:
+    robust = config.robust is not None and config.robust.active
+    if stopping["plateau_generations"] is None and not robust:
         stopping["plateau_generations"] = PLATEAU[0]
     return CMAESConfig(population=population, restarts=AUTO_RESTARTS, **stopping)

@@ -48,9 +48,16 @@ class RobustConfig:
         alpha: Share of the worst scenarios ``cvar`` averages, in (0, 1].
         constraints: Hard bounds, checked on every scenario.
         holdout: Model variants of the held-out check (0: none); it draws the same tasks kinds.
-        racing: With the GA, race the scenarios on an active set (:mod:`pidga.tuning.racing`):
-            the kept individuals and their costs as with every scenario simulated, for fewer
-            rollouts; ``False``: every individual on every scenario.
+        racing: Race the scenarios on an active set (:mod:`pidga.tuning.racing`; the GA, and
+            CMA-ES with its μ-only update): the kept individuals and their costs as with every
+            scenario simulated, for fewer rollouts; ``False``: every individual on every scenario.
+        margins_on: Where a stability screen with margins (``stability="margins"``) requires
+            them: ``"nominal"`` (the default) on the nominal model, every scenario model being
+            required stable; ``"every"`` on every scenario model too. The margins are the
+            allowance for what the model does not know: asked of a model the scenarios already
+            make heavier, they are asked twice. On a Panda with payloads 0-2 kg, 45 deg on the
+            2 kg model held the shoulder's gains down, and the robust gains did worse than
+            plain-URDF gains on every payload, the real 1.3 kg included (docs/robust.md).
     """
 
     space: ScenarioSpace = field(default_factory=ScenarioSpace)
@@ -59,6 +66,7 @@ class RobustConfig:
     constraints: Constraints = field(default_factory=Constraints)
     holdout: int = 0
     racing: bool = True
+    margins_on: str = "nominal"
 
     def __post_init__(self) -> None:
         if self.aggregate not in AGGREGATES:
@@ -67,10 +75,22 @@ class RobustConfig:
             raise ConfigError("aggregate", f"cvar's alpha must be in (0, 1], got {self.alpha}")
         if int(self.holdout) < 0:
             raise ConfigError("holdout", f"must be >= 0, got {self.holdout}")
+        if self.margins_on not in MARGINS_ON:
+            raise ConfigError("margins_on", f"must be one of {', '.join(MARGINS_ON)}, got {self.margins_on!r}")
+
+    @property
+    def margin_models(self) -> int | None:
+        """How many scenario models (the first: the nominal one) the margins are judged on
+        (``None``: every one)."""
+        return 1 if self.margins_on == "nominal" else None
 
     @property
     def active(self) -> bool:
         return self.space.active or self.constraints.active
+
+
+#: Where a robust run's stability screen requires the margins (:attr:`RobustConfig.margins_on`).
+MARGINS_ON = ("nominal", "every")
 
 
 def combine(costs: np.ndarray, how: str, alpha: float = 0.2) -> np.ndarray:

@@ -138,7 +138,8 @@ def _screened(
     from pidga.tuning.screening import Screened
 
     margins = config.stability == "margins"
-    screen = Screen(models or [robot], task, config.controller, config.sim, margins=margins)
+    on = config.robust.margin_models if config.robust is not None and models else None
+    screen = Screen(models or [robot], task, config.controller, config.sim, margins=margins, margin_models=on)
     requirements = config.requirements if margins else None
     return Screened(cost, screen, config.objective.divergence_penalty, requirements)
 
@@ -281,8 +282,10 @@ def _conclude(preset: Preset, config: TuneConfig, task: Task, baselines: dict[st
     labels = ["tuned", *baselines]
     evaluated = evaluate(robot, task, Gains.stack([best_gains, *baselines.values()]), config, labels)
     notes = _diagnose(preset, task, config, history, evaluated) if opt.generation else []
+    models = _models(cost)
+    on = config.robust.margin_models if config.robust is not None and models else None
     stability = assess(robot, [(e.label, e.gains) for e in evaluated], task, config.controller, config.sim,
-                       config.requirements, _models(cost))  # fmt: skip
+                       config.requirements, models, on)  # fmt: skip
     for label, entry in stability.items():
         notes += problems(label, entry)
     robust = None
@@ -314,7 +317,8 @@ def _conclude(preset: Preset, config: TuneConfig, task: Task, baselines: dict[st
 
 def resolve_optimizer(preset: Preset, config: TuneConfig) -> TuneConfig:
     """``config`` with ``optimizer="auto"`` made the preset's choice (:func:`default_optimizer`,
-    with the plateau rule :data:`~pidga.optim.optimizer.PLATEAU` unless the paper's arm or set),
+    with the plateau rule :data:`~pidga.optim.optimizer.PLATEAU` for a nominal tune of any robot
+    but the paper's, unless set),
     and a robust CMA-ES with ``active=None`` made the update that reads only the μ best ranks,
     so that it races (the others are told bounds, :mod:`pidga.tuning.racing`)."""
     from pidga.optim.cmaes import CMAESConfig
@@ -322,7 +326,8 @@ def resolve_optimizer(preset: Preset, config: TuneConfig) -> TuneConfig:
 
     if isinstance(config.optimizer, str):  # "auto": the preset's choice
         config = replace(config, optimizer=default_optimizer(preset, config))
-        if config.optimizer is None and preset.name != "paper" and config.ga.plateau_generations is None:
+        nominal = config.robust is None or not config.robust.active
+        if config.optimizer is None and preset.name != "paper" and nominal and config.ga.plateau_generations is None:
             config = replace(config, ga=replace(config.ga, plateau_generations=PLATEAU[0]))
     opt = config.optimizer
     robust = config.robust is not None and config.robust.active and config.robust.racing

@@ -36,12 +36,21 @@ def test_a_nominal_robot_tune_is_cmaes_with_restarts_and_the_gas_stopping(ur5_pr
     [
         TuneConfig(ga=GAConfig(elitism=3)),
         TuneConfig(ga=GAConfig(selection=Tournament(size=5))),
-        TuneConfig(robust=RobustConfig(ScenarioSpace(payload=(0.0, 1.0), samples=2))),
     ],
-    ids=["a GA option", "a GA operator", "a robust run"],
+    ids=["a GA option", "a GA operator"],
 )
-def test_the_ga_where_it_is_asked_for_or_races(ur5_preset, config):
+def test_the_ga_where_it_is_asked_for(ur5_preset, config):
     assert default_optimizer(ur5_preset, config) is None
+
+
+def test_a_robust_run_is_cmaes_racing_the_scenarios_but_the_papers_arm_keeps_its_ga(ur5_preset):
+    from pidga.tuning.tune import racing_selection, resolve_optimizer
+
+    robust = TuneConfig(robust=RobustConfig(ScenarioSpace(payload=(0.0, 1.0), samples=2)))
+    resolved = resolve_optimizer(ur5_preset, robust)
+    assert isinstance(resolved.optimizer, CMAESConfig) and resolved.optimizer.active is False
+    assert racing_selection(resolved, 6) == (6, False)  # μ of CMA-ES's 12 on 18 genes
+    assert resolve_optimizer(pidga.paper_preset(), robust).optimizer is None
 
 
 def test_the_papers_study_is_the_ga():
@@ -50,7 +59,7 @@ def test_the_papers_study_is_the_ga():
 
 def test_auto_stops_at_its_plateau_except_on_the_papers_arm(ur5_preset):
     """The default tune of any robot but the paper's stops once 50 generations gain less than
-    0.5 % (optimizer.PLATEAU), a robust GA too; the paper's GA keeps the paper's stall rule;
+    0.5 % (optimizer.PLATEAU); a robust run and the paper's GA keep the stall rule;
     --until sets or turns off the rule."""
     from pidga.optim.optimizer import PLATEAU
     from pidga.tuning.tune import resolve_optimizer
@@ -59,7 +68,7 @@ def test_auto_stops_at_its_plateau_except_on_the_papers_arm(ur5_preset):
     chosen = resolve_optimizer(ur5_preset, TuneConfig()).optimizer
     assert (chosen.plateau_generations, chosen.plateau_tolerance) == PLATEAU
     robust = TuneConfig(robust=RobustConfig(ScenarioSpace(payload=(0.0, 1.0), samples=2)))
-    assert resolve_optimizer(ur5_preset, robust).ga.plateau_generations == 50
+    assert resolve_optimizer(ur5_preset, robust).optimizer.plateau_generations is None  # the stall rule
     assert resolve_optimizer(pidga.paper_preset(), TuneConfig()).ga.plateau_generations is None
     off = TuneConfig(ga=GAConfig(plateau_generations=0))
     assert resolve_optimizer(ur5_preset, off).optimizer.plateau_generations == 0
@@ -81,6 +90,7 @@ def test_until_on_the_command_line(tmp_path):
     assert config("--robot", "ur5", "--until", "off").optimizer.plateau_generations == 0
     assert config().ga.plateau_generations is None  # the paper's arm: the paper's GA
     assert config("--robot", "ur5", "--optimizer", "cmaes").optimizer.plateau_generations is None
+    assert config("--robot", "ur5", "--payload", "0:1", "--samples", "2").optimizer.plateau_generations is None
     with pytest.raises(pidga.ConfigError, match="--until"):
         config("--robot", "ur5", "--until", "0.5")
 
