@@ -33,7 +33,22 @@ def robust_summary(robust: dict[str, Any]) -> str:
         )
         held_per = held.get("per_scenario") or {}
         lines += [line(label, held[label], held_per.get(label)) for label in robust["summary"]]
+    lines += bought(robust)
     return "\n".join(lines)
+
+
+def bought(robust: dict[str, Any], nominal: str = "tuned on nominal") -> list[str]:
+    """One line of what robustness bought, when the run also tuned on the nominal scenario
+    (``--compare-nominal``): the robust gains' worst cost against the nominal-tuned gains', on
+    the held-out draw (else on the tuning scenarios)."""
+    held = robust.get("holdout")
+    table, where = (held, "held-out") if held and nominal in held else (robust["summary"], "scenario")
+    if nominal not in table or "tuned" not in table:
+        return []
+    mine, theirs = float(table["tuned"]["worst"]), float(table[nominal]["worst"])
+    lower = mine <= theirs
+    change = f"{100 * (1 - mine / theirs):.0f} % lower" if lower else f"{100 * (mine / theirs - 1):.0f} % higher"
+    return [f"what robustness bought: robust gains: {where} worst {mine:.4g}; nominal gains: {theirs:.4g} ({change})"]
 
 
 def print_tune_report(result: Any, problem: Problem, written: list[Path]) -> None:

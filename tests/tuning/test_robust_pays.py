@@ -70,3 +70,26 @@ def test_margins_on_the_nominal_model_only_by_default(case):
     assert np.all(every.phase_margin[both] <= first.phase_margin[both])
     with pytest.raises(pidga.ConfigError, match="margins_on"):
         RobustConfig(margins_on="all")
+
+
+def test_the_report_says_what_robustness_bought():
+    from pidga.cli.tune_report import bought
+
+    row = {"nominal": 1.0, "mean": 2.0, "feasible": True}
+    robust = {"summary": {"tuned": {**row, "worst": 3.0}, "tuned on nominal": {**row, "worst": 4.0}},
+              "holdout": {"tuned": {**row, "worst": 3.6}, "tuned on nominal": {**row, "worst": 4.5}}}  # fmt: skip
+    assert bought(robust) == [
+        "what robustness bought: robust gains: held-out worst 3.6; nominal gains: 4.5 (20 % lower)"
+    ]
+    robust["holdout"] = None
+    assert bought(robust)[0].endswith("scenario worst 3; nominal gains: 4 (25 % lower)")
+    assert bought({"summary": {"tuned": {**row, "worst": 3.0}}}) == []  # no nominal tune: nothing said
+
+
+def test_compare_nominal_prints_the_line(capsys):
+    from pidga.cli import main
+
+    code = main(["tune", "--payload", "0:2", "--samples", "2", "--holdout", "1", "--compare-nominal",
+                 "--generations", "3", "--population", "6", "--no-replay"])  # fmt: skip
+    out = capsys.readouterr().out
+    assert code == 0 and "what robustness bought: robust gains: held-out worst" in out
