@@ -226,7 +226,7 @@ def ga_config_from(args: argparse.Namespace, defaults: dict[str, Any] = TUNE_DEF
 
 def parse_until(text: str | None) -> dict[str, Any]:
     """``--until PCT%[/N]`` or ``off`` as the plateau fields of the stopping options."""
-    from pidga.optim.optimizer import PLATEAU
+    from pidga.optim.stopping import PLATEAU
 
     if text is None:
         return {}
@@ -286,7 +286,7 @@ def optimizer_config_from(
             raise ConfigError(f"--{flag}", f"applies to --optimizer {only} only (this run uses {name})")
     if name == "ga":
         return None
-    from pidga.optim.optimizer import STOPPING_FIELDS
+    from pidga.optim.stopping import STOPPING_FIELDS
 
     stopping = {k: getattr(ga, k) for k in STOPPING_FIELDS}
     population = getattr(args, "population", None)
@@ -337,7 +337,7 @@ def tune_config_from(
     robust = robust_config_from(args, problem)
     auto = str(option(args, "optimizer", defaults)) == "auto"
     if auto and preset.name != "paper" and robust is None and not getattr(args, "until", None):
-        from pidga.optim.optimizer import PLATEAU
+        from pidga.optim.stopping import PLATEAU
 
         args.until = f"{100 * PLATEAU[1]:g}%/{PLATEAU[0]}"  # auto's stopping rule, in the run's options
     ga = ga_config_from(args, defaults)

@@ -20,8 +20,9 @@ from typing import Any
 import numpy as np
 
 from pidga.exceptions import ConfigError
-from pidga.optim.optimizer import Searcher, Stopping, fail
+from pidga.optim.optimizer import Searcher, fail
 from pidga.optim.space import UnitSpace, finite_costs
+from pidga.optim.stopping import Stopping
 
 
 @dataclass(frozen=True)
@@ -37,7 +38,7 @@ class CMAESConfig(Stopping):
             ``True``, ``False``, or ``None`` (the default): on, except when the scenarios are
             raced (:mod:`pidga.tuning.racing`), where only the μ best ranks are exact.
         max_generations, max_evaluations, stall_generations, tolerance, target_cost, max_time:
-            Stopping (:class:`pidga.optim.optimizer.Stopping`), as for the GA.
+            Stopping (:class:`pidga.optim.stopping.Stopping`), as for the GA.
     """
 
     population: int | None = None

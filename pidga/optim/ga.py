@@ -35,7 +35,8 @@ from pidga.optim.operators import (
     Tournament,
     into_bounds,
 )
-from pidga.optim.optimizer import OptimizerResult, Searcher, check_plateau, fail, minimize
+from pidga.optim.optimizer import OptimizerResult, Searcher, fail, minimize
+from pidga.optim.stopping import check_plateau
 
 __all__ = [
     "BlendCrossover",
@@ -78,7 +79,7 @@ class GAConfig:
         max_evaluations: Stop once this many costs have been evaluated.
         plateau_generations, plateau_tolerance: Stop once the last ``plateau_generations``
             generations improved the best cost by less than ``plateau_tolerance`` (relative);
-            ``None`` (the default): off for the GA the paper's arm runs, :data:`pidga.optim.optimizer.PLATEAU`
+            ``None`` (the default): off for the GA the paper's arm runs, :data:`pidga.optim.stopping.PLATEAU`
             for ``optimizer="auto"`` on any other robot; 0: off.
     """
 

@@ -9,8 +9,9 @@ from typing import Any
 import numpy as np
 
 from pidga.exceptions import ConfigError
-from pidga.optim.optimizer import Searcher, Stopping, fail
+from pidga.optim.optimizer import Searcher, fail
 from pidga.optim.space import UnitSpace, finite_costs
+from pidga.optim.stopping import Stopping
 
 SAMPLINGS = ("uniform", "lhs")
 
@@ -24,7 +25,7 @@ class RandomConfig(Stopping):
         sampling: ``"uniform"`` or ``"lhs"`` (a Latin hypercube per generation).
         log_scale: Sample the gains on a log scale (see :mod:`pidga.optim.space`).
         max_generations, max_evaluations, stall_generations, tolerance, target_cost, max_time:
-            Stopping (:class:`pidga.optim.optimizer.Stopping`), as for the GA.
+            Stopping (:class:`pidga.optim.stopping.Stopping`), as for the GA.
     """
 
     population: int = 20

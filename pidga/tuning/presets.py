@@ -206,7 +206,7 @@ def default_optimizer(preset: Preset, config: Any) -> Any:
     docs/robust.md, both racing, wall time to 1 % of the reference): see docs/optimizers.md."""
     from pidga.optim.ga import GAConfig
     from pidga.optim.methods import CMAESConfig
-    from pidga.optim.optimizer import PLATEAU, STOPPING_FIELDS
+    from pidga.optim.stopping import PLATEAU, STOPPING_FIELDS
 
     ga, defaults = config.ga, GAConfig()
     chosen = any(getattr(ga, name) != getattr(defaults, name) for name in GA_ONLY)

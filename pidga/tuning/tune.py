@@ -317,12 +317,12 @@ def _conclude(preset: Preset, config: TuneConfig, task: Task, baselines: dict[st
 
 def resolve_optimizer(preset: Preset, config: TuneConfig) -> TuneConfig:
     """``config`` with ``optimizer="auto"`` made the preset's choice (:func:`default_optimizer`,
-    with the plateau rule :data:`~pidga.optim.optimizer.PLATEAU` for a nominal tune of any robot
+    with the plateau rule :data:`~pidga.optim.stopping.PLATEAU` for a nominal tune of any robot
     but the paper's, unless set),
     and a robust CMA-ES with ``active=None`` made the update that reads only the μ best ranks,
     so that it races (the others are told bounds, :mod:`pidga.tuning.racing`)."""
     from pidga.optim.cmaes import CMAESConfig
-    from pidga.optim.optimizer import PLATEAU
+    from pidga.optim.stopping import PLATEAU
 
     if isinstance(config.optimizer, str):  # "auto": the preset's choice
         config = replace(config, optimizer=default_optimizer(preset, config))

@@ -135,7 +135,7 @@ def test_bad_configs_are_named():
 
 
 def test_the_plateau_rule_stops_once_the_last_generations_gain_less_than_its_tolerance():
-    from pidga.optim.optimizer import improvement
+    from pidga.optim.stopping import improvement
 
     res = run(sphere, plateau_generations=15, plateau_tolerance=0.01, max_generations=1000)
     assert res.converged and res.stop_reason == "plateau"
@@ -148,7 +148,7 @@ def test_the_plateau_rule_stops_once_the_last_generations_gain_less_than_its_tol
 
 
 def test_improvement_is_the_share_of_the_cost_the_window_removed():
-    from pidga.optim.optimizer import improvement
+    from pidga.optim.stopping import improvement
 
     assert improvement([4.0, 3.0, 2.0, 1.0], 3) == pytest.approx(0.75)
     assert improvement([4.0, 3.0, 2.0, 1.0], 1) == pytest.approx(0.5)

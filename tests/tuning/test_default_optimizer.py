@@ -59,9 +59,9 @@ def test_the_papers_study_is_the_ga():
 
 def test_auto_stops_at_its_plateau_except_on_the_papers_arm(ur5_preset):
     """The default tune of any robot but the paper's stops once 50 generations gain less than
-    0.5 % (optimizer.PLATEAU); a robust run and the paper's GA keep the stall rule;
+    0.5 % (stopping.PLATEAU); a robust run and the paper's GA keep the stall rule;
     --until sets or turns off the rule."""
-    from pidga.optim.optimizer import PLATEAU
+    from pidga.optim.stopping import PLATEAU
     from pidga.tuning.tune import resolve_optimizer
 
     assert PLATEAU == (50, 0.005)
