@@ -15,12 +15,14 @@ from pidga.outputs.scenario_text import scenario_count, shortfall
 def robust_summary(robust: dict[str, Any]) -> str:
     """The scenarios' and held-out figures of a robust run, a few lines."""
 
+    width = max([12, *(len(label) for label in robust["summary"])])
+
     def line(label: str, row: dict[str, Any], rows: list[dict[str, Any]] | None = None) -> str:
         why = shortfall(rows) if rows else ""
         state = (
             "feasible" if row["feasible"] else f"INFEASIBLE ({why or 'violation ' + format(row['violation'], '.3g')})"
         )
-        return (f"  {label:<12} nominal {row['nominal']:.4g}  mean {row['mean']:.4g}  worst {row['worst']:.4g}"
+        return (f"  {label:<{width}} nominal {row['nominal']:.4g}  mean {row['mean']:.4g}  worst {row['worst']:.4g}"
                 f"  -> {robust['aggregate']} {row.get('aggregate', row['worst']):.4g}  {state}")  # fmt: skip
 
     lines = [f"scenarios ({scenario_count(robust['scenarios'])}), cost aggregated as {robust['aggregate']}:"]
