@@ -79,8 +79,9 @@ class GAConfig:
         max_evaluations: Stop once this many costs have been evaluated.
         plateau_generations, plateau_tolerance: Stop once the last ``plateau_generations``
             generations improved the best cost by less than ``plateau_tolerance`` (relative);
-            ``None`` (the default): off for the GA the paper's arm runs, :data:`pidga.optim.stopping.PLATEAU`
-            for ``optimizer="auto"`` on any other robot; 0: off.
+            ``None`` (the default): off for the GA the paper's arm runs and for a robust run,
+            :data:`pidga.optim.stopping.PLATEAU` for ``optimizer="auto"`` on a nominal tune of
+            any other robot; 0: off.
     """
 
     population: int = 20

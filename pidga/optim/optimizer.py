@@ -60,7 +60,7 @@ class OptimizerResult:
     worst: np.ndarray
     best_x: np.ndarray
     elapsed: float
-    window: int = 50
+    window: int = PLATEAU[0]
 
     @property
     def improvement(self) -> float | None:

@@ -32,7 +32,8 @@ class Stopping:
         plateau_generations: Stop (``"plateau"``, converged) once the best cost improved by less
             than ``plateau_tolerance`` (relative) over the last this many generations; 0 or
             ``None`` disables it (``None`` in a :class:`~pidga.tuning.config.TuneConfig` lets
-            ``optimizer="auto"`` choose: :data:`PLATEAU` for any robot but the paper's).
+            ``optimizer="auto"`` choose: :data:`PLATEAU` for a nominal tune of any robot but the
+            paper's, off for a robust run).
         plateau_tolerance: The relative improvement over ``plateau_generations`` below which
             the search has reached its plateau.
     """

@@ -138,10 +138,16 @@ def _screened(
     from pidga.tuning.screening import Screened
 
     margins = config.stability == "margins"
-    on = config.robust.margin_models if config.robust is not None and models else None
+    on = _margin_models(config, models)
     screen = Screen(models or [robot], task, config.controller, config.sim, margins=margins, margin_models=on)
     requirements = config.requirements if margins else None
     return Screened(cost, screen, config.objective.divergence_penalty, requirements)
+
+
+def _margin_models(config: TuneConfig, models: list[Robot] | None) -> int | None:
+    """On how many of a robust run's scenario models (the first) the margins are required
+    (:attr:`pidga.tuning.robust.RobustConfig.margins_on`); ``None``: every model given."""
+    return config.robust.margin_models if config.robust is not None and models else None
 
 
 def _models(cost: CostFunction) -> list[Robot] | None:
@@ -283,9 +289,8 @@ def _conclude(preset: Preset, config: TuneConfig, task: Task, baselines: dict[st
     evaluated = evaluate(robot, task, Gains.stack([best_gains, *baselines.values()]), config, labels)
     notes = _diagnose(preset, task, config, history, evaluated) if opt.generation else []
     models = _models(cost)
-    on = config.robust.margin_models if config.robust is not None and models else None
     stability = assess(robot, [(e.label, e.gains) for e in evaluated], task, config.controller, config.sim,
-                       config.requirements, models, on)  # fmt: skip
+                       config.requirements, models, _margin_models(config, models))  # fmt: skip
     for label, entry in stability.items():
         notes += problems(label, entry)
     robust = None
