@@ -35,6 +35,7 @@ from pidga.control.controller import PIDConfig
 from pidga.control.gains import Gains
 from pidga.control.laws import ROS2
 from pidga.exceptions import ConfigError
+from pidga.model.pinmodel import scratch_data
 from pidga.model.robot import Robot
 from pidga.sim.config import SimConfig
 from pidga.sim.reference import Setpoint
@@ -179,7 +180,7 @@ def plant_derivatives(robot: Robot, pose: np.ndarray, damping: np.ndarray) -> tu
     """``(da/dq, da/dv, M^-1)`` at rest at ``pose`` holding it (``tau = G``), joint damping
     (viscous plus the friction's slope at rest) ``(n,)`` included in ``da/dv``."""
     model = robot.model
-    data = model.createData()
+    data = scratch_data(model)
     q_pin = robot.to_pin_q(np.asarray(pose, dtype=float))
     v = np.zeros(model.nv)
     tau = pin.computeGeneralizedGravity(model, data, q_pin)
@@ -194,7 +195,7 @@ def plant_derivatives(robot: Robot, pose: np.ndarray, damping: np.ndarray) -> tu
 def gravity_jacobian(robot: Robot, pose: np.ndarray) -> np.ndarray:
     """``dG/dq`` ``(n, n)`` at ``pose``: what gravity feed-forward adds to the loop."""
     model = robot.model
-    data = model.createData()
+    data = scratch_data(model)
     q_pin = robot.to_pin_q(np.asarray(pose, dtype=float))
     return np.array(pin.computeGeneralizedGravityDerivatives(model, data, q_pin))
 

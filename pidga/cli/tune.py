@@ -35,7 +35,7 @@ from pidga.cli.tune_report import print_tune_report
 from pidga.exceptions import ConfigError
 from pidga.tuning.checkpoint import RUN_ONLY, load_checkpoint
 from pidga.tuning.run import Run
-from pidga.tuning.waiting import close_executor
+from pidga.tuning.waiting import close_client, close_executor
 
 
 def add_output_options(p: argparse.ArgumentParser) -> None:
@@ -214,7 +214,7 @@ def _run(args: argparse.Namespace, parser: argparse.ArgumentParser, made: list[P
             # runs none).
             close_executor(executor, finished)
         if client is not None:
-            client.close()  # type: ignore[attr-defined]
+            close_client(client, finished)
     written = list(result.written)
     if formats and not result.interrupted and not tuning.interrupts.requested:
         written += _write_exports(formats, result, problem, Path(str(out)))

@@ -3,12 +3,38 @@
 from __future__ import annotations
 
 import math
+import threading
+from collections import OrderedDict
 from typing import Any
 
 import numpy as np
 import pinocchio as pin
 
 from pidga.exceptions import JointError, RobotError
+
+#: How many models' scratch data each thread keeps (:func:`scratch_data`).
+SCRATCH_MODELS = 4
+_SCRATCH = threading.local()
+
+
+def scratch_data(model: pin.Model) -> pin.Data:
+    """A ``pin.Data`` of ``model`` kept for this thread, for helpers that evaluate one pose
+    and copy out what they read. ``createData`` costs far more than the algorithm on a large
+    model (tiago_dual, 101 joints: ~40 ms against ~0.4 ms for a CRBA), and bounds and checks
+    evaluate hundreds of poses. The cache holds the model itself, so an ``id`` is never reused
+    while its entry lives; the least recently used of :data:`SCRATCH_MODELS` is dropped."""
+    cache = getattr(_SCRATCH, "cache", None)
+    if cache is None:
+        cache = _SCRATCH.cache = OrderedDict()
+    hit = cache.get(id(model))
+    if hit is not None and hit[0] is model:
+        cache.move_to_end(id(model))
+        return hit[1]
+    data = model.createData()
+    cache[id(model)] = (model, data)
+    while len(cache) > SCRATCH_MODELS:
+        cache.popitem(last=False)
+    return data
 
 
 def distinct_frame_names(model: pin.Model) -> pin.Model:

@@ -17,6 +17,8 @@ from typing import Any
 import numpy as np
 import pinocchio as pin
 
+from pidga.model.pinmodel import scratch_data
+
 
 @dataclass(frozen=True)
 class RobotSpec:
@@ -189,24 +191,24 @@ class Robot:
 
     def mass_matrix(self, q: Sequence[float] | np.ndarray) -> np.ndarray:
         """Joint-space inertia matrix M(q) ``(n, n)`` [kg*m^2], armature included, at one configuration."""
-        data = self.model.createData()
+        data = scratch_data(self.model)
         m = pin.crba(self.model, data, self.to_pin_q(np.asarray(q, dtype=float)))
         return np.triu(m) + np.triu(m, 1).T
 
     def inverse_mass_matrix(self, q: Sequence[float] | np.ndarray) -> np.ndarray:
         """Inverse joint-space inertia M(q)^-1 ``(n, n)`` at one configuration."""
-        data = self.model.createData()
+        data = scratch_data(self.model)
         m = pin.computeMinverse(self.model, data, self.to_pin_q(np.asarray(q, dtype=float)))
         return np.triu(m) + np.triu(m, 1).T
 
     def gravity(self, q: Sequence[float] | np.ndarray) -> np.ndarray:
         """Gravity torque G(q) ``(n,)`` [N*m or N]: what holds the robot still at ``q``."""
-        data = self.model.createData()
+        data = scratch_data(self.model)
         return np.array(pin.computeGeneralizedGravity(self.model, data, self.to_pin_q(np.asarray(q, dtype=float))))
 
     def nonlinear_effects(self, q: Sequence[float] | np.ndarray, v: Sequence[float] | np.ndarray) -> np.ndarray:
         """Coriolis, centrifugal and gravity torques C(q, v) v + G(q) ``(n,)``."""
-        data = self.model.createData()
+        data = scratch_data(self.model)
         return np.array(
             pin.nonLinearEffects(self.model, data, self.to_pin_q(np.asarray(q, dtype=float)), np.asarray(v, float))
         )

@@ -14,6 +14,7 @@ which rebuilds the identical internal state (pycma is deterministic given its sa
 from __future__ import annotations
 
 import math
+import sys
 from dataclasses import dataclass
 from typing import Any
 
@@ -68,6 +69,21 @@ def default_population(dimension: int) -> int:
 
 
 def _cma() -> Any:
+    """pycma, imported without ``scipy.stats`` when nothing has imported it yet: pycma reaches
+    for it only for a Kendall tau in its surrogate models, which it computes itself without
+    scipy, and scipy.stats alone costs a second of every run's start-up. Once imported,
+    ``scipy.stats`` imports as usual for everyone."""
+    if "cma" not in sys.modules and "scipy.stats" not in sys.modules:
+        sys.modules["scipy.stats"] = None  # type: ignore[assignment]  # ImportError inside pycma
+        try:
+            return _import_cma()
+        finally:
+            if sys.modules.get("scipy.stats", 0) is None:
+                del sys.modules["scipy.stats"]
+    return _import_cma()
+
+
+def _import_cma() -> Any:
     try:
         import cma
     except ImportError:

@@ -29,7 +29,10 @@ warning prints when a tuned gain ends on one.
 
 from __future__ import annotations
 
+import hashlib
 import math
+import threading
+from collections import OrderedDict
 from dataclasses import dataclass
 
 import numpy as np
@@ -61,6 +64,11 @@ PAIR_GRID = 9
 #: Marginal poles (a held integrator with Ki = 0) sit at |z| = 1 exactly: this much above is growth.
 RADIUS_TOLERANCE = 1e-9
 TERMS = ("kp", "ki", "kd")
+#: How many robots' bounds a process keeps (:func:`physical_bounds` is deterministic and a
+#: large arm's takes seconds; a GUI, a notebook or a sweep asks for the same box again).
+BOUNDS_CACHE = 16
+_CACHE: OrderedDict[str, PhysicalBounds] = OrderedDict()
+_CACHE_LOCK = threading.Lock()
 
 
 @dataclass(frozen=True)
@@ -209,6 +217,32 @@ def stability_limits(
     return limits(robot, [np.asarray(inertia, dtype=float)], controller, sim)
 
 
+def _fingerprint(robot: Robot, *parts: object) -> str:
+    """A digest of everything the bounds read: the model's kinematic tree, link inertias and
+    armature, the joints' limits, damping and friction, the home pose, and ``parts``."""
+    model = robot.model
+    h = hashlib.blake2b(digest_size=20)
+    for i in range(1, model.njoints):
+        h.update(model.joints[i].shortname().encode())
+        h.update(np.int64(model.parents[i]).tobytes())
+        h.update(np.asarray(model.jointPlacements[i].homogeneous, dtype=float).tobytes())
+        h.update(np.asarray(model.inertias[i].toDynamicParameters(), dtype=float).tobytes())
+    h.update(np.asarray(model.gravity.linear, dtype=float).tobytes())
+    for array in (model.armature, robot.lower, robot.upper, robot.effort_limit, robot.velocity_limit,
+                  robot.damping, robot.friction, robot.home):  # fmt: skip
+        h.update(np.asarray(array, dtype=float).tobytes())
+    for part in parts:
+        raw = np.asarray(part, dtype=float).tobytes() if isinstance(part, np.ndarray) else repr(part).encode()
+        h.update(raw + b"|")
+    return h.hexdigest()
+
+
+def _frozen(bounds: PhysicalBounds) -> PhysicalBounds:
+    for array in (bounds.lower, bounds.upper, bounds.inertia):
+        array.setflags(write=False)
+    return bounds
+
+
 def physical_bounds(
     robot: Robot,
     controller: PIDConfig | None = None,
@@ -224,6 +258,26 @@ def physical_bounds(
     controller = controller or PIDConfig()
     sim = sim or SimConfig()
     requirements = requirements or Requirements()
+    key = _fingerprint(robot, controller, sim, requirements, fallback)
+    with _CACHE_LOCK:
+        if key in _CACHE:
+            _CACHE.move_to_end(key)
+            return _CACHE[key]
+    bounds = _frozen(_physical_bounds(robot, controller, sim, fallback, requirements))
+    with _CACHE_LOCK:
+        _CACHE[key] = bounds
+        while len(_CACHE) > BOUNDS_CACHE:
+            _CACHE.popitem(last=False)
+    return bounds
+
+
+def _physical_bounds(
+    robot: Robot,
+    controller: PIDConfig,
+    sim: SimConfig,
+    fallback: np.ndarray | None,
+    requirements: Requirements,
+) -> PhysicalBounds:
     inertia = inertia_range(robot)
     period = controller.control_period or sim.dt
     design = limits(robot, [inertia[:, 0]], controller, sim, requirements)

@@ -121,6 +121,19 @@ def wait_for(
             )
 
 
+def close_client(client: Any, finished: bool) -> None:
+    """Close a Dask client within :data:`CLOSE_GRACE_S`. After a fault (a lost scheduler) a
+    close that fails or times out is dropped: the fault's own one-line error, raised already,
+    is what the user needs, not a second traceback from the client. After a finished run (the
+    outputs are complete) it is one error that says so."""
+    try:
+        client.close(timeout=CLOSE_GRACE_S)
+    except Exception as exc:  # distributed raises OSError, TimeoutError, CancelledError, CommClosedError
+        if finished:
+            what = f"{type(exc).__name__}: {exc}"
+            raise WorkerError(f"the Dask client did not close ({what}); the run's outputs are complete") from None
+
+
 def close_executor(executor: Executor, finished: bool) -> None:
     """Shut ``executor`` down without ever waiting on a worker that does not answer.
 
@@ -131,7 +144,11 @@ def close_executor(executor: Executor, finished: bool) -> None:
     waits for every future, and a cluster without workers runs none)."""
     processes = list((getattr(executor, "_processes", None) or {}).values())
     if not processes:
-        executor.shutdown(wait=finished)
+        try:
+            executor.shutdown(wait=finished)
+        except Exception as exc:  # a Dask executor whose scheduler is gone
+            if finished:
+                raise WorkerError(f"the executor did not shut down ({type(exc).__name__}: {exc})") from None
         return
     executor.shutdown(wait=False, cancel_futures=True)
     deadline = time.monotonic() + CLOSE_GRACE_S

@@ -155,3 +155,20 @@ def test_compare_command(tmp_path, capsys):
         assert (row["evals_to_1pct_best"] is None) == (row["reached_1pct"] == 0)
     code = main(["compare", "--optimizers", "ga,pso"])
     assert code == 2 and "pso" in capsys.readouterr().err
+
+
+def test_pycma_starts_without_scipy_stats_and_leaves_it_importable():
+    """pidga imports pycma without scipy.stats (a second of start-up) and scipy.stats imports
+    as usual afterwards; pycma's own Kendall tau stands in for scipy's."""
+    import subprocess
+    import sys
+
+    code = (
+        "import sys; from pidga.optim.cmaes import _cma; cma = _cma();"
+        "assert 'scipy.stats' not in sys.modules, 'scipy.stats imported';"
+        "import scipy.stats; from cma.fitness_models import _kendalltau;"
+        "print(round(float(_kendalltau([1, 2, 3, 4], [1, 3, 2, 4])[0]), 6), cma.__name__)"
+    )
+    out = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, timeout=120)
+    assert out.returncode == 0, out.stderr
+    assert out.stdout.split() == ["0.666667", "cma"]

@@ -97,3 +97,25 @@ def test_the_bounds_warning_is_a_table_of_why(ur5):
     inside = (0.5 * (preset.lower + preset.upper)).ravel()
     assert not bound_warnings(ur5.joint_names, inside, preset.lower, preset.upper)
     assert math.isclose(E_FULL, math.radians(1))
+
+
+def test_the_box_is_kept_per_robot_and_recomputed_when_the_physics_changes():
+    """physical_bounds keeps its answers: the same robot loaded twice gets the same (read-only)
+    box without a second search; an armature set in place, a payload or another controller
+    is another robot, and gets the box a fresh computation gives."""
+    from dataclasses import replace
+
+    from pidga.tuning import bounds as module
+
+    a, b = pidga.load_robot("ur5"), pidga.load_robot("ur5")
+    first = physical_bounds(a)
+    assert physical_bounds(b) is first
+    assert not first.upper.flags.writeable and not first.lower.flags.writeable
+    b.model.armature = np.full(b.n, 0.2)
+    heavy = physical_bounds(b)
+    assert heavy is not first and not np.array_equal(heavy.upper, first.upper)
+    fresh = module._physical_bounds(b, pidga.PIDConfig(), pidga.SimConfig(), None, Requirements())
+    np.testing.assert_array_equal(heavy.upper, fresh.upper)
+    slow = physical_bounds(a, pidga.PIDConfig(control_period=4e-3))
+    assert slow is not first and np.all(slow.upper[:, 2] < first.upper[:, 2])
+    assert physical_bounds(a, requirements=replace(Requirements(), min_phase_margin=60.0)) is not first

@@ -136,7 +136,7 @@ def test_killing_the_scheduler_mid_run_is_one_error_without_dask_logs(tmp_path):
         sched.kill()
         _, err = tune_proc.communicate(timeout=150)
         lines = err.strip().splitlines()
-        assert tune_proc.returncode == 2 and len(lines) == 1, lines  # no Dask log lines before it
+        assert tune_proc.returncode == 2 and len(lines) == 1, err  # no Dask log lines before it
         assert "continue with: pidga tune --resume" in lines[0]
     finally:
         for proc in (tune_proc, work, sched):
@@ -196,3 +196,25 @@ def test_the_pace_allows_slow_generations_and_a_first_one_that_starts_the_worker
     assert pace.limit(0.01) == pytest.approx(600.0)
     pace.record(0.02, 0.01)  # then at two times the estimate
     assert pace.limit(0.01) == 10.0 and pace.limit(1.0) == pytest.approx(40.0)
+
+
+def test_a_client_that_cannot_close_after_a_fault_adds_no_second_error():
+    """After a lost scheduler, Client.close may itself time out or raise (seen once on a
+    loaded machine: a traceback after the fault's one-line error): it is dropped then, and
+    is one error after a finished run."""
+    from pidga.exceptions import WorkerError
+    from pidga.tuning.waiting import close_client, close_executor
+
+    class Stuck:
+        def close(self, timeout=None):
+            raise TimeoutError("Timed out trying to connect to tcp://127.0.0.1:1")
+
+        def shutdown(self, wait=True):
+            raise OSError("scheduler gone")
+
+    close_client(Stuck(), finished=False)
+    close_executor(Stuck(), finished=False)  # type: ignore[arg-type]
+    with pytest.raises(WorkerError, match="did not close .*TimeoutError.*outputs are complete"):
+        close_client(Stuck(), finished=True)
+    with pytest.raises(WorkerError, match="did not shut down .*OSError"):
+        close_executor(Stuck(), finished=True)  # type: ignore[arg-type]
