@@ -337,14 +337,17 @@ def export_html(
 ) -> Path:
     """Write a self-contained HTML replay (Meshcat's static export) and return its path.
 
-    A short-lived server builds the scene; the page inlines the viewer's JavaScript and the
-    whole scene and animation, so it plays from a file with no server and no network.
+    The scene is recorded in this process (:mod:`pidga.outputs.meshcat_static`, no server);
+    the page inlines the viewer's JavaScript and the whole scene and animation, so it plays
+    from a file with no server and no network.
     """
-    with MeshcatServer() as server:
-        vis = connect(server)
-        scene = build_animation(robot, vis, rollouts, target, view)
-        html = vis.static_html()
+    from pidga.outputs.meshcat_static import recording_visualizer
     from pidga.outputs.viewer_layout import overlay_html
+
+    _meshcat()
+    vis = recording_visualizer()
+    scene = build_animation(robot, vis, rollouts, target, view)
+    html = vis.static_html()
 
     page = overlay_html(robot.name, scene.legend, scene.time_scale, scene.duration, scene.framing)
     return atomic_write_text(path, html.replace("</body>", page + "</body>", 1))

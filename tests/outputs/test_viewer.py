@@ -167,3 +167,42 @@ def test_the_command_port_stays_on_loopback_when_the_page_is_shared():
     with MeshcatServer(host="0.0.0.0") as server:
         assert server.zmq_url.startswith("tcp://127.0.0.1:")  # scene commands: this machine only
         assert server.web_url.startswith("http://0.0.0.0:")  # the page itself is shared
+
+
+def test_the_recorded_scene_is_the_one_a_meshcat_server_exports():
+    """export_html records the scene in-process: the page replays the same commands, in the
+    same order, as Meshcat's own server returns for the same scene (UUIDs aside)."""
+    import base64
+    import re
+
+    import umsgpack
+
+    from pidga.outputs.meshcat_server import MeshcatServer
+    from pidga.outputs.meshcat_static import recording_visualizer
+    from pidga.outputs.viewer import Rollout, build_animation, connect
+
+    preset = pidga.paper_preset()
+    res = pidga.simulate(preset.robot, preset.baseline, preset.task, None, pidga.SimConfig(dt=1e-3, record=True))
+    rollouts = [Rollout("PID1", res)]
+    with MeshcatServer() as server:
+        served = connect(server)
+        build_animation(preset.robot, served, rollouts)
+        theirs = served.static_html()
+    ours = recording_visualizer()
+    build_animation(preset.robot, ours, rollouts)
+    mine = ours.static_html()
+    uuid = re.compile(r"^[0-9a-f]{8}-[0-9a-f]{4}-[0-9a-f]{4}-[0-9a-f]{4}-[0-9a-f]{12}$")
+
+    def canon(x, names):  # UUIDs renamed in order of appearance
+        if isinstance(x, dict):
+            return {k: canon(v, names) for k, v in x.items()}
+        if isinstance(x, list):
+            return [canon(v, names) for v in x]
+        return names.setdefault(x, f"U{len(names)}") if isinstance(x, str) and uuid.match(x) else x
+
+    def scene(html):
+        blobs = re.findall(r'base64,([A-Za-z0-9+/=]+)"', html)
+        return [canon(umsgpack.unpackb(base64.b64decode(b)), {}) for b in blobs]
+
+    assert len(scene(mine)) > 10 and scene(mine) == scene(theirs)
+    assert mine.count("new MeshCat.Viewer(") == 1 and "handle_command_bytearray" in mine
