@@ -4,6 +4,7 @@ from __future__ import annotations
 
 import argparse
 import json
+from dataclasses import replace
 from typing import Any
 
 from pidga.cli.options import PROBLEM_DEFAULTS, effective_options, option, resolve_problem
@@ -16,7 +17,7 @@ from pidga.tuning.checkpoint import describe
 from pidga.tuning.presets import PAPER_GA
 from pidga.tuning.record import evaluation_dict, tune_result_dict
 from pidga.tuning.run import Run, check_out_dir, write_results
-from pidga.tuning.tune import evaluate, tune
+from pidga.tuning.tune import tune
 from pidga.tuning.waiting import close_executor
 
 
@@ -24,7 +25,9 @@ def run(args: argparse.Namespace) -> int:
     """The paper's study: GA with the paper's settings, then PID1 / paper GA / pidga tuned."""
     out = check_out_dir(str(option(args, "out", {"out": "pidga-reproduce"})))
     problem = resolve_problem(argparse.Namespace(**{k: None for k in PROBLEM_DEFAULTS}))
-    config = tune_config_from(args, problem)
+    # The paper's objective as the paper has it: ISE alone, no margin constraints (the default
+    # `pidga tune` of the same arm searches with them, as for every robot).
+    config = replace(tune_config_from(args, problem), stability="off")
     quiet = bool(option(args, "quiet", TUNE_DEFAULTS)) or bool(option(args, "json", TUNE_DEFAULTS))
     progress = Progress(enabled=not quiet, total=config.ga.max_generations)
     executor, _, chunks = make_executor(args, problem, config.ga.population, config.ga.max_generations)
@@ -34,7 +37,7 @@ def run(args: argparse.Namespace) -> int:
             problem.preset,
             config,
             task=problem.task,
-            baselines={"PID1": problem.preset.baseline},
+            baselines={"PID1": problem.preset.baseline, "paper GA": Gains.from_vector(PAPER_GA, 2)},
             executor=executor,
             chunks=chunks,
             run=Run(progress=[progress]),
@@ -44,8 +47,11 @@ def run(args: argparse.Namespace) -> int:
         progress.close()
         if executor is not None:
             close_executor(executor, finished)  # never wait on a worker that does not answer
-    paper = evaluate(problem.preset.robot, problem.task, Gains.from_vector(PAPER_GA, 2), config, ["paper GA"])[0]
+    paper = result.baselines[1]
     rows = [("PID1", result.baselines[0].metrics), ("paper GA", paper.metrics), ("pidga", result.best.metrics)]
+    stability = result.stability or {}
+    verdicts = {label: stability[key]["verdict"] for label, key in
+                (("PID1", "PID1"), ("paper GA", "paper GA"), ("pidga", "tuned")) if key in stability}  # fmt: skip
     ga = result.ga
     ise = [float(row["ise"]) for _, row in rows]  # type: ignore[arg-type]
     lines = [
@@ -64,7 +70,7 @@ def run(args: argparse.Namespace) -> int:
         "  paper GA " + ", ".join(f"{x:g}" for x in PAPER_GA),
         "  pidga    " + ", ".join(f"{x:.4g}" for x in result.best.gains.to_vector()[0]),
         "",
-        format_rows(rows, "metrics:"),
+        format_rows(rows, "metrics:", verdicts),
         "",
         f"ISE: PID1 {ise[0]:.4f}, paper GA {ise[1]:.4f}, pidga {ise[2]:.4f} "
         f"({100 * (1 - ise[2] / ise[1]):.1f} % below the paper's GA gains)",

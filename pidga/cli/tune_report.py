@@ -53,6 +53,17 @@ def bought(robust: dict[str, Any], nominal: str = "tuned on nominal") -> list[st
     return [f"what robustness bought: robust gains: {where} worst {mine:.4g}; nominal gains: {theirs:.4g} ({change})"]
 
 
+def paper_line(tuned: dict[str, Any], paper: dict[str, Any], stability: dict[str, Any]) -> str:
+    """How the tuned gains compare with the paper's GA gains: ISE and both verdicts."""
+    ours, theirs = float(tuned["ise"]), float(paper["ise"])
+    verdict = {k: str(stability.get(k, {}).get("verdict", "not assessed")).upper() for k in ("tuned", "paper GA")}
+    change = f"{100 * abs(1 - ours / theirs):.1f} % {'lower' if ours <= theirs else 'higher'}"
+    return (
+        f"against the paper's GA gains: ISE {ours:.4g} vs {theirs:.4g} ({change}); the tuned gains are "
+        f"{verdict['tuned']}, the paper's {verdict['paper GA']} (pidga reproduce runs the paper's study)"
+    )
+
+
 def print_tune_report(result: Any, problem: Problem, written: list[Path]) -> None:
     rows = [("tuned", result.best.metrics)] + [(b.label, b.metrics) for b in result.baselines]
     ga = result.ga
@@ -100,5 +111,8 @@ def print_tune_report(result: Any, problem: Problem, written: list[Path]) -> Non
         sentence, _ = verdict({"metrics": result.best.metrics, "stability": stab.get("tuned")},
                               {"metrics": base.metrics}, base.label)  # fmt: skip
         print(sentence)
+        paper = next((b for b in result.baselines if b.label == "paper GA"), None)
+        if paper is not None:
+            print(paper_line(result.best.metrics, paper.metrics, stab))
     for path in written:
         print(f"wrote {path}")

@@ -67,8 +67,8 @@ class Preset:
         upper: Upper gain bounds ``(n, 3)``.
         dt: Default physics step [s].
         stability: How a tune treats stability by default (:data:`pidga.tuning.screening.STABILITY`):
-            the paper's study ``"off"`` (its objective unchanged; the margins are reported),
-            every other robot ``"margins"``.
+            ``"margins"`` for every robot, the paper's arm too (``pidga reproduce`` runs the
+            paper's own objective, ``"off"``: ISE alone, the margins only reported).
         why: What set each joint's upper bounds ``(n, 3)`` (:class:`pidga.tuning.bounds.PhysicalBounds`),
             said when a tuned gain ends on one.
     """
@@ -107,7 +107,6 @@ def paper_preset() -> Preset:
         baseline_label="PID1",
         lower=np.full((n, 3), PAPER_BOUNDS[0]),
         upper=np.full((n, 3), PAPER_BOUNDS[1]),
-        stability="off",
         why=((PAPER_WHY,) * 3,) * n,
     )
 
