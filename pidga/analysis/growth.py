@@ -9,7 +9,11 @@ holding torque ``tau_hold`` the median of the last second) must have shrunk.
 
 - ``unstable``: the run diverged, or a joint's oscillation grew (last / first > 1);
 - ``marginal``: it is sustained, a limit cycle (last / first > :data:`MARGINAL_RATIO`);
-- ``ok`` otherwise. Amplitudes below :data:`FLOOR` of the joint's torque scale count as still.
+- ``ok`` otherwise. Amplitudes below :data:`FLOOR` of the joint's torque scale count as still,
+  and so does a joint on a quantized encoder that stays within :data:`CHATTER_COUNTS` counts
+  over the last window: a quantized loop never comes to rest, its measured position toggles
+  between neighbouring counts and the torque chatters with it, which is not a limit cycle
+  (a limit cycle moves the joint by more than the sensor's resolution).
 
 How fast a stable loop decays is the linear analysis' damping ratio, judged there; this check
 is for what a linearization cannot see (a saturated limit cycle, a nonlinear instability).
@@ -39,6 +43,9 @@ MARGINAL_RATIO = 0.9
 #: Amplitudes below this fraction of the joint's torque scale (its peak |tau| over the run,
 #: at least 1 mN m) are stillness, not oscillation.
 FLOOR = 1e-3
+#: A joint whose position spans at most this many encoder counts over the last window is
+#: chattering on its encoder, not oscillating.
+CHATTER_COUNTS = 2.0
 #: The long run is recorded; past this many samples x joints x gain sets (about 1 GB) it is
 #: not run, and the check says so (a robot that needs microsecond steps).
 MAX_RECORDED = 2.5e7
@@ -61,6 +68,8 @@ class Growth:
         joints: The joints that fail, worst first.
         checked: False where the long run was too long to record (:data:`MAX_RECORDED`) or the
             reference is periodic.
+        chatter: Per joint, whether its sustained torque is encoder chatter (its position
+            within :data:`CHATTER_COUNTS` counts over the last window); ``None``: exact sensors.
     """
 
     label: str
@@ -75,6 +84,7 @@ class Growth:
     verdict: str
     joints: tuple[str, ...]
     checked: bool = True
+    chatter: np.ndarray | None = None
 
     def as_dict(self, joint_names: tuple[str, ...]) -> dict[str, Any]:
         return {
@@ -85,6 +95,7 @@ class Growth:
             "diverged": self.diverged,
             "checked": self.checked,
             "marginal_ratio": MARGINAL_RATIO,
+            "chatter_counts": CHATTER_COUNTS if self.chatter is not None else None,
             "joints": {
                 name: {
                     "amplitude_first": float(self.first[j]),
@@ -92,6 +103,7 @@ class Growth:
                     "ratio": float(self.ratio[j]),
                     "peak_tau_first": float(self.peak_first[j]),
                     "peak_tau_last": float(self.peak_last[j]),
+                    "chatter": bool(self.chatter[j]) if self.chatter is not None else False,
                 }
                 for j, name in enumerate(joint_names)
             },
@@ -119,6 +131,15 @@ def long_task(task: Task, factor: float = HORIZON_FACTOR) -> Task:
     return replace(task, duration=max(factor * task.duration, (end or 0.0) + 3 * WINDOW))
 
 
+def encoder_count(robot: Robot, controller: PIDConfig) -> np.ndarray | None:
+    """One count of each joint's encoder ``(n,)`` [rad or m] (0 where exact), or ``None`` when
+    no joint is quantized."""
+    from pidga.control.sensors import joints
+
+    count = np.asarray(joints(controller.sensors, robot.joint_types)["resolution"], dtype=float)
+    return count if np.any(count > 0) else None
+
+
 def check_growth(
     robot: Robot,
     gains: Gains,
@@ -143,17 +164,28 @@ def check_growth(
                 for label in labels]  # fmt: skip
     res = simulate(robot, gains, longer, controller, sim)
     assert res.tau is not None
+    count = encoder_count(robot, controller)
+    assert res.q is not None
     return [
-        growth_of(res.t, res.tau[b], start, labels[b], robot.joint_names, bool(res.diverged[b]))
+        growth_of(res.t, res.tau[b], start, labels[b], robot.joint_names, bool(res.diverged[b]), res.q[b], count)
         for b in range(gains.batch)
     ]
 
 
 def growth_of(
-    t: np.ndarray, tau: np.ndarray, start: float, label: str, joint_names: tuple[str, ...], diverged: bool
+    t: np.ndarray,
+    tau: np.ndarray,
+    start: float,
+    label: str,
+    joint_names: tuple[str, ...],
+    diverged: bool,
+    q: np.ndarray | None = None,
+    count: np.ndarray | None = None,
 ) -> Growth:
     """The check on one recorded long run: times ``t (T,)``, torques ``tau (T, n)``, the move
-    ending at ``start`` [s] (any engine's run: pidga's or MuJoCo's)."""
+    ending at ``start`` [s] (any engine's run: pidga's or MuJoCo's); with positions ``q (T, n)``
+    and an encoder ``count`` ``(n,)`` (:func:`encoder_count`), a joint within
+    :data:`CHATTER_COUNTS` counts over the last window is chattering, not oscillating."""
     window = min(WINDOW, float(t[-1]) / 4.0)
     first = (t >= start) & (t <= start + window)
     last = t >= t[-1] - window
@@ -161,10 +193,15 @@ def growth_of(
     amp_first = np.max(np.abs(tau[first] - hold), axis=0)
     amp_last = np.max(np.abs(tau[last] - hold), axis=0)
     scale = np.maximum(np.max(np.abs(tau), axis=0), 1e-3)
-    still_first = amp_first < FLOOR * scale
-    still_last = amp_last < FLOOR * scale
+    floor = FLOOR * scale
+    still_first = amp_first < floor
+    chatter = None
+    if q is not None and count is not None:
+        span = np.max(q[last], axis=0) - np.min(q[last], axis=0)
+        chatter = (count > 0) & (span <= CHATTER_COUNTS * count * (1 + 1e-9))
+    still_last = (amp_last < floor) | (chatter if chatter is not None else False)
     with np.errstate(divide="ignore", invalid="ignore"):
-        ratio = np.where(still_last, 0.0, amp_last / np.where(still_first, FLOOR * scale, amp_first))
+        ratio = np.where(still_last, 0.0, amp_last / np.where(still_first, floor, amp_first))
     grew = ratio > 1.0
     slow = ratio > MARGINAL_RATIO
     verdict = "unstable" if diverged or grew.any() else ("marginal" if slow.any() else "ok")
@@ -181,4 +218,5 @@ def growth_of(
         diverged=diverged,
         verdict=verdict,
         joints=tuple(joint_names[j] for j in order if (grew | slow)[j]),
+        chatter=chatter,
     )

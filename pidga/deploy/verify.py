@@ -20,7 +20,7 @@ from typing import Any
 
 import numpy as np
 
-from pidga.analysis.growth import growth_of, long_task, move_end
+from pidga.analysis.growth import encoder_count, growth_of, long_task, move_end
 from pidga.analysis.stability import Requirements, analyze
 from pidga.control.controller import Gains, PIDConfig
 from pidga.deploy import mujoco_stages as stages
@@ -194,7 +194,7 @@ def verify(
         longer, _, _ = run_mujoco(robot, gains, long_task(task), controller, sim, exported)
         assert longer.tau is not None
         grown = growth_of(longer.t, longer.tau[0], move_end(task) or 0.0, "gains", robot.joint_names,
-                          bool(longer.diverged[0]))  # fmt: skip
+                          bool(longer.diverged[0]), _q(longer), encoder_count(robot, controller))  # fmt: skip
         growth = grown.as_dict(robot.joint_names)
         outside = _outside(robot, longer, engine)
     else:
@@ -239,7 +239,9 @@ def _verify_drake(
     if long_horizon and move_end(task) is not None:
         longer = run_exported(robot, exported, long_task(task), sim.dt)
         assert longer.tau is not None
-        grown = growth_of(longer.t, longer.tau[0], move_end(task) or 0.0, "gains", robot.joint_names, False)
+        count = encoder_count(robot, controller)
+        grown = growth_of(longer.t, longer.tau[0], move_end(task) or 0.0, "gains", robot.joint_names, False,
+                          _q(longer), count)  # fmt: skip
         growth = grown.as_dict(robot.joint_names)
         outside = _outside(robot, longer, "drake")
     if long_horizon:
@@ -248,6 +250,11 @@ def _verify_drake(
         "drake", controller.law, robot.joint_names, a, b, rel, tolerance, {}, tuple(notes), ours, theirs,
         growth, stability, tuple(outside),
     )  # fmt: skip
+
+
+def _q(run: SimResult) -> np.ndarray | None:
+    """The first gain set's recorded positions ``(T, n)``, for the chatter rule of the growth check."""
+    return None if run.q is None else np.asarray(run.q[0])
 
 
 def _outside(robot: Robot, run: SimResult, engine: str) -> list[str]:

@@ -24,9 +24,13 @@ from collections.abc import Callable
 
 import numpy as np
 
-from pidga.analysis.screen import Screen
+from pidga.analysis.screen import Screen, Screening
 from pidga.analysis.stability import Requirements
 from pidga.tuning.constraints import FEASIBILITY_OFFSET
+from pidga.tuning.waiting import Abandoned
+
+#: Individuals screened at a time in a huge generation, so a Ctrl-C is honoured within a slice.
+SCREEN_ROWS = 4096
 
 CostFunction = Callable[[np.ndarray], np.ndarray]
 STABILITY = ("margins", "poles", "off")
@@ -47,9 +51,11 @@ class Screened:
         screen: Screen,
         penalty: float,
         requirements: Requirements | None = None,
+        should_stop: Callable[[], bool] | None = None,
     ) -> None:
         self.cost, self.screen, self.penalty = cost, screen, float(penalty)
         self.requirements = requirements
+        self.should_stop = should_stop
         self.screened = 0
         self.unstable = 0
         self.evaluated = 0
@@ -61,7 +67,7 @@ class Screened:
 
     def __call__(self, x: np.ndarray) -> np.ndarray:
         x = np.asarray(x, dtype=float)
-        s = self.screen(x)
+        s = self._screen(x)
         unstable = ~s.stable
         out = np.empty(len(x))
         rho = np.nan_to_num(s.radius[unstable] - 1.0, nan=1e3, posinf=1e3)
@@ -81,3 +87,16 @@ class Screened:
         self.unstable += int(unstable.sum())
         self.evaluated += len(x)
         return out
+
+    def _screen(self, x: np.ndarray) -> Screening:
+        """The screen of ``x``, :data:`SCREEN_ROWS` individuals at a time (each row's own: the
+        same result), looking at ``should_stop`` between slices."""
+        if len(x) <= SCREEN_ROWS:
+            return self.screen(x)
+        parts = []
+        for start in range(0, len(x), SCREEN_ROWS):
+            if self.should_stop is not None and self.should_stop():
+                raise Abandoned("stopped within a generation")
+            parts.append(self.screen(x[start : start + SCREEN_ROWS]))
+        fields = ("radius", "damping", "phase_margin", "gain_margin")
+        return Screening(*(np.concatenate([getattr(p, f) for p in parts]) for f in fields))

@@ -72,22 +72,23 @@ def make_cost(
             from pidga.tuning.racing import RacedCost
 
             keep, carry = selection
-            return _screened(RacedCost(robust, keep, carry=carry), robot, task, config, robust.models)
-        return _screened(robust, robot, task, config, robust.models)
+            return _screened(RacedCost(robust, keep, carry=carry), robot, task, config, robust.models, should_stop)
+        return _screened(robust, robot, task, config, robust.models, should_stop)
     if executor is not None:
         from pidga.tuning.distributed import DistributedCost
 
         spread = DistributedCost(
             robot, task, config.controller, sim, config.objective, executor, chunks, should_stop=should_stop
         )
-        return _screened(Sliced(spread, SERIAL_ROWS * spread.workers, should_stop), robot, task, config)
+        sliced = Sliced(spread, SERIAL_ROWS * spread.workers, should_stop)
+        return _screened(sliced, robot, task, config, None, should_stop)
 
     rollouts = Rollouts(robot, task, config.controller, sim)
 
     def batch(x: np.ndarray) -> np.ndarray:
         return config.objective(finish(advance(rollouts.prepare(Gains.from_vector(x, robot.n)))))
 
-    return _screened(Sliced(batch, SERIAL_ROWS, should_stop), robot, task, config)
+    return _screened(Sliced(batch, SERIAL_ROWS, should_stop), robot, task, config, None, should_stop)
 
 
 def racing_selection(config: TuneConfig, n: int) -> tuple[int, bool] | None:
@@ -127,7 +128,12 @@ class Sliced:
 
 
 def _screened(
-    cost: CostFunction, robot: Robot, task: Task, config: TuneConfig, models: list[Robot] | None = None
+    cost: CostFunction,
+    robot: Robot,
+    task: Task,
+    config: TuneConfig,
+    models: list[Robot] | None = None,
+    should_stop: Callable[[], bool] | None = None,
 ) -> CostFunction:
     """``cost`` behind the stability screen of ``config.stability`` (``None`` or ``"off"``:
     none; :func:`tune` resolves ``None`` from the preset first), on ``models`` (default: the
@@ -141,7 +147,7 @@ def _screened(
     on = _margin_models(config, models)
     screen = Screen(models or [robot], task, config.controller, config.sim, margins=margins, margin_models=on)
     requirements = config.requirements if margins else None
-    return Screened(cost, screen, config.objective.divergence_penalty, requirements)
+    return Screened(cost, screen, config.objective.divergence_penalty, requirements, should_stop)
 
 
 def _margin_models(config: TuneConfig, models: list[Robot] | None) -> int | None:

@@ -136,3 +136,27 @@ def test_a_pd_is_not_unstable_for_its_idle_integral(panda):
     assert Screen(panda, preset.task)(x).stable[0]
     law = pidga.PIDConfig(law="mjcf-position")
     assert Screen(panda, preset.task, law)(preset.baseline.to_vector()).stable[0]
+
+
+def test_encoder_chatter_is_not_a_limit_cycle_but_a_real_one_still_is(panda, boundary, capsys):
+    """A quantized loop chatters by a count or two about its target forever: a joint whose
+    position stays within CHATTER_COUNTS counts over the last window counts as still (PID1 on
+    a 4096-count encoder, velocity by difference, one period of delay, was called MARGINAL,
+    exit 4); the boundary gains' limit cycle moves the joints by far more and still fails."""
+    from pidga.analysis.growth import CHATTER_COUNTS
+    from pidga.control.sensors import SensorConfig
+
+    code, out, err = cli(capsys, "simulate", "--encoder-counts", "4096", "--velocity", "difference", "--delay", "1",
+                         "--json")  # fmt: skip
+    growth = json.loads(out)["stability"]["growth"]
+    assert code == 0 and growth["verdict"] == "ok", err
+    assert growth["chatter_counts"] == CHATTER_COUNTS and all(j["chatter"] for j in growth["joints"].values())
+    exact = json.loads(cli(capsys, "simulate", "--json")[1])["stability"]["growth"]
+    assert exact["chatter_counts"] is None and not any(j["chatter"] for j in exact["joints"].values())
+    controller = pidga.PIDConfig(sensors=SensorConfig(encoder_counts=4096, velocity="difference", delay=1))
+    preset = pidga.robot_preset(panda)
+    grown = check_growth(panda, pidga.Gains.stack([preset.baseline, boundary]), preset.task, controller,
+                         labels=["base", "edge"])  # fmt: skip
+    assert grown[1].verdict != "ok" and grown[1].joints
+    failing = [panda.joint_names.index(j) for j in grown[1].joints]
+    assert grown[1].chatter is not None and not grown[1].chatter[failing].any()

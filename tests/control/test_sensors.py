@@ -161,12 +161,14 @@ def test_bad_actuator_options():
 
 def test_gains_tuned_on_the_hardware_loop_do_better_on_it():
     # Paper arm, a 4096-count encoder, velocity by differencing and a 5 ms delay: the ISE-tuned
-    # gains of the ideal loop lose performance there; the same search on that loop does better.
+    # gains of the ideal loop lose performance there; the same search on that loop does better
+    # (the paper's objective, ISE alone: without the margin screen, whose feasible set the
+    # delay shrinks).
     preset = pidga.paper_preset()
     hw = pidga.PIDConfig(sensors=pidga.SensorConfig(encoder_counts=4096, velocity="difference", delay=5))
     budget = GAConfig(max_generations=30)
-    ideal = tune(preset, TuneConfig(preset.lower, preset.upper, ga=budget, seed=0))
-    on_hw = tune(preset, TuneConfig(preset.lower, preset.upper, ga=budget, controller=hw, seed=0))
+    ideal = tune(preset, TuneConfig(preset.lower, preset.upper, ga=budget, seed=0, stability="off"))
+    on_hw = tune(preset, TuneConfig(preset.lower, preset.upper, ga=budget, controller=hw, seed=0, stability="off"))
     gains = pidga.Gains.stack([ideal.best.gains, on_hw.best.gains])
     cfg = pidga.SimConfig(record=False)
     hw_ise = pidga.simulate(preset.robot, gains, preset.task, hw, cfg).ise

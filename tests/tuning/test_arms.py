@@ -89,9 +89,10 @@ def test_real_inertia_violations_are_refused_in_one_line(name, capsys):
 
 
 def test_a_diverging_run_says_so_and_suggests_a_step(capsys):
-    """At dt = 50 ms every individual of the box [80, 100] diverges: the warning gives the
-    stable step from the stiffest closed-loop mode (which works), and the run exits 3."""
-    argv = ("tune", "--bounds", "80:100", "--generations", "2", "--json", "--workers", "0")
+    """At dt = 50 ms every individual of the box [80, 100] diverges (simulated: the screen
+    off): the warning gives the stable step from the stiffest closed-loop mode (which works),
+    and the run exits 3."""
+    argv = ("tune", "--bounds", "80:100", "--generations", "2", "--json", "--workers", "0", "--stability", "off")
     code, out, err = run(capsys, *argv, "--dt", "0.05")
     data = json.loads(out)
     assert code == 3 and "no gain set stayed stable" in err
@@ -102,7 +103,9 @@ def test_a_diverging_run_says_so_and_suggests_a_step(capsys):
 
 
 def test_gains_on_a_bound_and_unsettled_joints_are_warned(capsys):
-    code, out, _ = run(capsys, "tune", "--bounds", "0:5", "--generations", "3", "--json", "--workers", "0")
+    code, out, _ = run(
+        capsys, "tune", "--bounds", "0:5", "--generations", "3", "--json", "--workers", "0", "--stability", "off"
+    )
     data = json.loads(out)
     assert code == 0
     assert any("on their search bounds" in w and "upper 5" in w and "the bound given" in w for w in data["warnings"])

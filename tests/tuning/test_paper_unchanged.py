@@ -2,7 +2,9 @@
 ``auto`` optimizer): its GA run is the same, bit for bit, as before that work.
 
 The values were recorded from commit 9605852 (before issue 26's changes) with
-``pidga.tune(pidga.paper_preset(), TuneConfig(ga=GAConfig(max_generations=8), seed=0))``."""
+``pidga.tune(pidga.paper_preset(), TuneConfig(ga=GAConfig(max_generations=8), seed=0))``, the
+paper's objective (the preset then ran without the margin screen, as ``stability="off"`` and
+``pidga reproduce`` do now)."""
 
 from __future__ import annotations
 
@@ -31,7 +33,7 @@ BEST_PER_GENERATION = [
 
 
 def test_the_papers_ga_run_is_unchanged_bit_for_bit():
-    result = pidga.tune(pidga.paper_preset(), TuneConfig(ga=GAConfig(max_generations=8), seed=0))
+    result = pidga.tune(pidga.paper_preset(), TuneConfig(ga=GAConfig(max_generations=8), seed=0, stability="off"))
     assert result.optimizer == "ga" and result.ga.evaluations == 146
     assert [v.hex() for v in result.best.gains.to_vector()[0]] == BEST_GAINS
     assert [float(b).hex() for b in result.ga.best] == BEST_PER_GENERATION

@@ -121,7 +121,8 @@ def test_robust_tuning_meets_the_constraint_and_reports_the_holdout(arm):
 def test_nothing_feasible_is_said_and_the_least_violating_gains_come_back(arm):
     preset = pidga.paper_preset()
     robust = RobustConfig(constraints=Constraints(max_settling=0.01))  # no arm settles in 10 ms
-    result = tune(preset, TuneConfig(preset.lower, preset.upper, ga=pidga.GAConfig(max_generations=3), robust=robust))
+    ga = pidga.GAConfig(max_generations=3)
+    result = tune(preset, TuneConfig(preset.lower, preset.upper, ga=ga, robust=robust, stability="off"))
     assert any("no gains met every constraint" in w for w in result.warnings)
     assert result.robust["summary"]["tuned"]["violation"] <= result.robust["summary"]["PID1"]["violation"]
 

@@ -120,8 +120,8 @@ def test_poles_mode_skips_only_unstable_individuals(panda):
     assert np.all(cost[~s.stable] >= 2e6) and cost[~s.stable].max() < 3e6
 
 
-def test_margins_are_on_by_default_except_for_the_paper():
-    assert pidga.paper_preset().stability == "off"
+def test_margins_are_on_by_default_the_papers_arm_too():
+    assert pidga.paper_preset().stability == "margins"
     with pytest.raises(ConfigError, match="stability"):
         TuneConfig(np.zeros((2, 3)), np.ones((2, 3)), stability="always")
 
@@ -183,6 +183,24 @@ def test_the_stability_mode_from_the_command_line_and_toml(tmp_path, capsys):
     config.write_text('stability = "sometimes"\n')
     code, _, err = run(*common, "--config", config)
     assert code == 2 and "stability" in err and "margins, poles, off" in err
-    # The paper's arm keeps the paper's objective.
+    # The paper's arm is screened like every arm; `pidga reproduce` keeps the paper's objective.
     code, out, _ = run("tune", "--generations", "1", "--population", "4", "--json")
-    assert code == 0 and json.loads(out)["screening"] is None
+    assert code in (0, 4) and json.loads(out)["screening"]["mode"] == "margins"
+
+
+def test_a_huge_generation_is_screened_in_slices_with_the_same_result(monkeypatch):
+    """The screen of a huge generation runs SCREEN_ROWS individuals at a time (a Ctrl-C is
+    honoured between slices: tests/tuning/test_long_generation.py) with the same costs."""
+    from pidga.tuning import screening
+    from pidga.tuning.waiting import Abandoned
+
+    preset = pidga.paper_preset()
+    screen = Screen(preset.robot, preset.task, margins=True)
+    x = np.random.default_rng(3).uniform(0, 100, (23, 6))
+    plain = Screened(lambda v: v.sum(axis=1), screen, 1e6, Requirements())(x)
+    monkeypatch.setattr(screening, "SCREEN_ROWS", 5)
+    sliced = Screened(lambda v: v.sum(axis=1), screen, 1e6, Requirements())(x)
+    np.testing.assert_array_equal(plain, sliced)
+    calls = iter([False, True])
+    with pytest.raises(Abandoned):
+        Screened(lambda v: v.sum(axis=1), screen, 1e6, Requirements(), should_stop=lambda: next(calls))(x)
