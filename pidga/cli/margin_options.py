@@ -24,8 +24,9 @@ def add_stability_option(p: argparse.ArgumentParser) -> None:
         "--stability",
         choices=("margins", "poles", "off"),
         help="margins: the margins above are constraints of the search, individuals short of them "
-        "or unstable are not simulated (default for every robot but the paper's arm); poles: only "
-        "unstable individuals are skipped; off: every individual is simulated (the paper's study)",
+        "or unstable are not simulated (the default, the paper's arm too); poles: only "
+        "unstable individuals are skipped; off: every individual is simulated (the paper's study, as in "
+        "pidga reproduce)",
     )
 
 

@@ -4,7 +4,8 @@ Each generation's gain vectors are screened at once (:class:`pidga.analysis.scre
 the loop's poles, and each joint's phase and gain margins, at the poses the final analysis
 judges, on every scenario model). :data:`STABILITY` names how:
 
-- ``"margins"`` (the default for every robot but the paper's): the margins of
+- ``"margins"`` (the default for every robot, the paper's arm too; ``pidga reproduce`` runs
+  the paper's own objective, ``"off"``): the margins of
   :class:`~pidga.analysis.stability.Requirements` are constraints of Deb's feasibility-first
   selection (:mod:`pidga.tuning.constraints`). An individual short of them is infeasible and
   is not simulated: its place among the infeasible is set by its margin shortfall alone
