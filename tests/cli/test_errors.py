@@ -180,6 +180,8 @@ def _tune_cmd(out: Path) -> list[str]:
         "200",
         "--population",
         "8",
+        "--duration",
+        "1",  # the paper's task over 1 s: 200 generations still far outlast the 0.2 s before the signal
         "--quiet",
     ]
 
