@@ -37,22 +37,36 @@ class _Parser(argparse.ArgumentParser):
 
         if not message.startswith("unrecognized arguments:"):
             return ""
-        parsers = [self] + [
-            sub for action in self._actions if isinstance(action, argparse._SubParsersAction)
-            for sub in action.choices.values()
-        ]  # fmt: skip  # the top-level parser reports a subcommand's unknown options
-        known = sorted({o for p in parsers for action in p._actions for o in action.option_strings if o[:2] == "--"})
-        hints = []
+        subs = {
+            name: sub for action in self._actions if isinstance(action, argparse._SubParsersAction)
+            for name, sub in action.choices.items()
+        }  # fmt: skip  # the top-level parser reports a subcommand's unknown options
+        command = next((w for w in getattr(self, "words", []) if w in subs), None)
+        parsers = [subs[command]] if command else [self, *subs.values()]
+
+        def options(ps: list[argparse.ArgumentParser]) -> list[str]:
+            return sorted({o for p in ps for action in p._actions for o in action.option_strings if o[:2] == "--"})
+
+        known = options(parsers)
+        hints, elsewhere = [], []
         for word in message.split(":", 1)[1].split():
             if word.startswith("--"):
-                close = difflib.get_close_matches(word.split("=", 1)[0], known, n=1, cutoff=0.6)
-                if close:
-                    hints.append(f"{word.split('=', 1)[0]} -> {close[0]}")
-        return f"; did you mean {', '.join(hints)}?" if hints else ""
+                given = word.split("=", 1)[0]
+                others = [name for name, sub in subs.items() if name != command and given in options([sub])]
+                close = difflib.get_close_matches(given, known, n=1, cutoff=0.6)
+                if command and others and given not in known:
+                    elsewhere.append(f"{given} is an option of pidga {', '.join(others)}, not of {command}")
+                elif close and close[0] != given:
+                    hints.append(f"{given} -> {close[0]}")
+        text = f"; did you mean {', '.join(hints)}?" if hints else ""
+        return text + "".join(f"; {e}" for e in elsewhere)
 
     def _command(self) -> str:
         words = self.prog.split()[1:]
-        return " ".join(words) + " " if words else ""
+        if not words:  # the top-level parser: the command the user typed, when there is one
+            subs = [a for a in self._actions if isinstance(a, argparse._SubParsersAction)]
+            words = [next((w for w in getattr(self, "words", []) if subs and w in subs[0].choices), "")]
+        return " ".join(words) + " " if any(words) else ""
 
 
 #: Fields of the library's configurations whose command-line option is not their name with
@@ -186,6 +200,7 @@ def main(argv: Sequence[str] | None = None) -> int:
     words = glue_negative_values(list(sys.argv[1:] if argv is None else argv))
     argv = words
     parser = build_parser(full_help="--help-all" in words)
+    parser.words = words  # type: ignore[attr-defined]  # which command a mistyped option belongs to
     try:
         args = parser.parse_args(argv)
     except SystemExit as exc:  # --help, --version, or a usage mistake (already one line on stderr)

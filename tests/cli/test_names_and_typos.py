@@ -26,3 +26,13 @@ def test_the_package_says_it_is_typed():
     import pidga
 
     assert (Path(pidga.__file__).parent / "py.typed").is_file()
+
+
+def test_an_option_of_another_command_says_whose_it_is(capsys):
+    """`--force` belongs to export, identify and excite: `pidga tune --force` says so, and never
+    "did you mean --force -> --force"."""
+    code = main(["tune", "--force"])
+    err = capsys.readouterr().err
+    assert code == 2 and err.count("\n") == 1
+    assert "--force is an option of pidga export" in err and "not of tune" in err and "-> --force" not in err
+    assert "(see 'pidga tune --help')" in err
