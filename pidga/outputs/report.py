@@ -41,13 +41,14 @@ PAPER_NOTES = (
 _STYLE = """
 body{font:14px/1.45 system-ui,-apple-system,Segoe UI,Helvetica,Arial,sans-serif;margin:24px auto;max-width:1100px;
 color:#1b1f24;padding:0 16px}h1{font-size:22px;margin:0 0 4px}h2{font-size:17px;margin:26px 0 8px;
-border-bottom:1px solid #ddd;padding-bottom:3px}table{border-collapse:collapse;margin:6px 0 10px;font-size:13px}
+border-bottom:1px solid #ddd;padding-bottom:3px}table{border-collapse:collapse;margin:6px 0 10px;font-size:13px;
+display:block;max-width:100%;overflow-x:auto}
 th,td{border:1px solid #ccc;padding:3px 7px;text-align:right}th{background:#f2f4f7}td.l,th.l{text-align:left}
 .verdict{background:#eef6ee;border-left:4px solid #3a8f3a;padding:8px 12px;margin:12px 0}
 .bad-verdict{background:#fdecee;border-left-color:#b00020}
 .warn{background:#fff6e5;border-left:4px solid #d08a00;padding:6px 12px;margin:4px 0}
 .bad{color:#b00020;font-weight:bold}figure{margin:14px 0}figure img{max-width:100%;border:1px solid #ddd}
-figcaption{color:#555;font-size:12px}code{background:#f2f4f7;padding:1px 4px;border-radius:3px}
+figcaption{color:#555;font-size:12px}code{background:#f2f4f7;padding:1px 4px;border-radius:3px;overflow-wrap:anywhere}
 .meta td{text-align:left}iframe{width:100%;height:520px;border:1px solid #ccc}
 """
 

@@ -138,3 +138,33 @@ def test_reproduce_report_has_the_papers_comparison(tmp_path, capsys):
     assert code == 0, err
     text = (out / "report.html").read_text()
     assert "The paper" in text and "paper GA" in text and "Coriolis term is misprinted" in text
+
+
+def test_the_reports_tables_fit_a_900_px_and_a_1920_px_window(paper_run, tmp_path):
+    """The page never scrolls sideways: at 900x1000 the metrics table of a 7-joint arm (wider
+    than the window) scrolls inside its own box, and every table's box lies in the window."""
+    require_browser()
+    panda = tmp_path / "panda"
+    assert main(["tune", "--robot", "panda", "--generations", "1", "--out", str(panda), "--quiet", "--no-replay"]) in (
+        0,
+        4,
+    )
+    js = (
+        "() => ({width: document.documentElement.clientWidth, page: document.documentElement.scrollWidth,"
+        " tables: Array.from(document.querySelectorAll('table')).map(t => [t.getBoundingClientRect().left,"
+        " t.getBoundingClientRect().right, t.scrollWidth > t.clientWidth])})"
+    )
+    inner = []
+    for folder in (paper_run, panda):
+        for width, height in ((900, 1000), (1920, 1080)):
+            with page(width, height) as pg:
+                pg.goto((folder / "report.html").as_uri())
+                pg.wait_for_timeout(500)
+                seen = pg.evaluate(js)
+            assert seen["page"] <= seen["width"], (folder.name, width, seen)
+            assert len(seen["tables"]) >= 4
+            for left, right, scrolls in seen["tables"]:
+                assert left >= 0 and right <= seen["width"] + 0.5, (folder.name, width, seen)
+                inner.append((folder.name, width, scrolls))
+    assert ("panda", 900, True) in inner  # the wide one scrolls in its box at 900 px
+    assert not any(scrolls for name, width, scrolls in inner if width == 1920)
