@@ -257,8 +257,13 @@ def build_animation(
     scene = Scene(robot, vis, view.geometry, view.clean)
     looking = layout.view_direction(layout.planar_axis(robot))
     right, _ = layout.screen_axes(looking)
-    # The size that matters is what one copy sweeps, across the image and overall.
-    alone = layout.frame_points(robot, [_positions(r) for r in rollouts], [np.zeros(3)] * len(rollouts))
+    # The size that matters is what one copy sweeps, across the image and overall: its frames
+    # and its drawn geometry (a link's mesh or cylinder reaches past its frames; with frames
+    # alone the copies of the paper's arm touched).
+    paths, origin = [_positions(r) for r in rollouts], [np.zeros(3)] * len(rollouts)
+    alone = np.vstack(
+        [layout.frame_points(robot, paths, origin), layout.geometry_points(robot, scene._geom, paths, origin)]
+    )
     across = float(np.ptp(alone @ right))
     size = max(float(np.ptp(alone, axis=0).max()), 0.1)
     gap = max(1.3 * across, 0.6 * size) if view.spacing is None else view.spacing

@@ -40,3 +40,32 @@ def test_the_old_16_9_framing_clipped_a_narrow_window():
     points = np.vstack([arm + o for o in layout.side_by_side(2, 2.0, view)])
     center, eye = layout.camera(points, view, margin=0.1, above=0.2, aspect=16 / 9)
     assert not _inside(points, center, eye, 900, 1000)
+
+
+@pytest.mark.parametrize("robot_name", ["paper", "ur5-3"])
+def test_copies_side_by_side_never_share_space(robot_name):
+    """Tuned beside the baseline: what each copy's drawn geometry sweeps over the replay, taken
+    across the image, does not reach the next copy's (the paper's arm and a 3-joint arm touched
+    when the gap came from the frames alone)."""
+    import pidga
+    from pidga.outputs.meshcat_static import recording_visualizer
+    from pidga.outputs.viewer import Rollout, build_animation
+
+    if robot_name == "paper":
+        preset = pidga.paper_preset()
+    else:
+        arm = pidga.load_robot("ur5", joints=["shoulder_pan_joint", "shoulder_lift_joint", "elbow_joint"])
+        preset = pidga.robot_preset(arm)
+    robot = preset.robot
+    sim = pidga.SimConfig(dt=preset.dt, record=True)
+    result = pidga.simulate(robot, preset.baseline, preset.task, None, sim)
+    runs = [Rollout("PID1", result), Rollout("tuned", result)]
+    scene = build_animation(robot, recording_visualizer(), runs)
+    right, _ = layout.screen_axes(layout.view_direction(layout.planar_axis(robot)))
+    spans = []
+    for r in runs:
+        pts = layout.geometry_points(robot, scene._geom, [r.result.q[0]], [scene.offsets[r.label]])
+        x = pts @ right
+        spans.append((x.min(), x.max()))
+    spans.sort()
+    assert spans[0][1] < spans[1][0], spans
