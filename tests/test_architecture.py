@@ -238,3 +238,33 @@ def test_every_package_is_in_the_wheel():
     found = {".".join(p.parent.relative_to(root).parts) for p in (root / "pidga").rglob("__init__.py")}
     found = {f for f in found if "__pycache__" not in f}
     assert found <= listed, f"not in pyproject.toml's packages: {sorted(found - listed)}"
+
+
+def test_the_library_logs_and_only_the_command_prints():
+    """Outside pidga.cli (and the Meshcat server child, whose stdout is its protocol), notes go
+    through ``logging.getLogger("pidga...")``: a library user decides what is shown."""
+    printing = []
+    for path in ROOT.rglob("*.py"):
+        rel = path.relative_to(ROOT).as_posix()
+        if rel.startswith("cli/") or rel == "outputs/meshcat_server.py":
+            continue
+        for node in ast.walk(ast.parse(path.read_text(encoding="utf-8"))):
+            if isinstance(node, ast.Call) and isinstance(node.func, ast.Name) and node.func.id == "print":
+                printing.append(f"{rel}:{node.lineno}")
+    assert not printing, printing
+
+
+def test_the_command_shows_the_librarys_notes(capsys):
+    import logging
+
+    from pidga.cli import _show_notes
+
+    _show_notes()
+    _show_notes()  # once, however often main() runs in one process
+    logging.getLogger("pidga.tuning.run").warning("no replay.html (%s)", "meshes not found")
+    logging.getLogger("pidga.sim.native").info("building the native batch dynamics once")
+    err = capsys.readouterr().err
+    assert err.splitlines() == [
+        "pidga: note: no replay.html (meshes not found)",
+        "pidga: note: building the native batch dynamics once",
+    ]

@@ -13,6 +13,7 @@ Layer 7, the top: may import every other part of pidga; nothing imports it.
 from __future__ import annotations
 
 import argparse
+import logging
 import re
 import sys
 from collections.abc import Sequence
@@ -183,9 +184,30 @@ def glue_negative_values(words: list[str]) -> list[str]:
     return out
 
 
+class _Notes(logging.Handler):
+    """The library's log records (``logging.getLogger("pidga")``) as ``pidga: note: ...`` lines
+    on whatever ``sys.stderr`` is when they are emitted."""
+
+    def emit(self, record: logging.LogRecord) -> None:
+        try:
+            print(f"pidga: note: {record.getMessage()}", file=sys.stderr)
+        except Exception:  # a closed or broken stderr never turns a note into an error
+            self.handleError(record)
+
+
+def _show_notes() -> None:
+    """The command shows the library's notes (INFO and up): once per process."""
+    logger = logging.getLogger("pidga")
+    if not any(isinstance(h, _Notes) for h in logger.handlers):
+        logger.addHandler(_Notes())
+    logger.setLevel(min(logger.getEffectiveLevel(), logging.INFO))
+
+
 def main(argv: Sequence[str] | None = None) -> int:
     """Run the CLI; returns the exit code (0 ok, 2 user error)."""
     import warnings
+
+    _show_notes()
 
     from pidga import startup
     from pidga.exceptions import PidgaWarning

@@ -20,10 +20,10 @@ from __future__ import annotations
 
 import ctypes
 import hashlib
+import logging
 import os
 import shutil
 import subprocess
-import sys
 import tempfile
 from pathlib import Path
 from typing import Any
@@ -32,6 +32,8 @@ import numpy as np
 import pinocchio as pin
 
 from pidga.control.jit_cache import cache_dir
+
+_log = logging.getLogger(__name__)
 
 SOURCE = Path(__file__).with_name("csrc") / "batch_dynamics.cpp"
 #: Pinocchio's joint models the native model can hold, by ``shortname()``, and their codes.
@@ -303,7 +305,7 @@ def _build() -> Path:
             return target
         # Truncated, foreign or half-copied (a SIGBUS when loaded): away with it, and build again.
         why = "is damaged (its checksum does not match)" if digest.is_file() else "has no checksum (an older pidga)"
-        print(f"pidga: the cached native library {target} {why}; rebuilding it", file=sys.stderr)
+        _log.warning("the cached native library %s %s; rebuilding it", target, why)
         for stale in (target, digest):
             stale.unlink(missing_ok=True)
     if failed.is_file():
@@ -313,7 +315,7 @@ def _build() -> Path:
         folder.mkdir(parents=True, exist_ok=True)
     except OSError as exc:
         raise BuildError(f"cannot write the cache folder {folder}: {exc.strerror}") from None
-    print("pidga: building the native batch dynamics once (about 10 s; PIDGA_NATIVE=0 skips it)", file=sys.stderr)
+    _log.info("building the native batch dynamics once (about 10 s; PIDGA_NATIVE=0 skips it)")
     with tempfile.TemporaryDirectory(dir=folder) as tmp:
         out = Path(tmp) / target.name
         try:

@@ -14,9 +14,9 @@ search that a long job needs, the same from Python and from ``pidga tune``:
 
 from __future__ import annotations
 
+import logging
 import math
 import signal
-import sys
 import threading
 import time
 from collections.abc import Callable, Sequence
@@ -29,6 +29,8 @@ from pidga.outputs.results import atomic_write_json, jsonable, package_versions,
 from pidga.tuning.checkpoint import FILENAME, check_identity, check_urdf, describe, load_checkpoint, save_checkpoint
 from pidga.tuning.folder import check_out_dir, lock_folder
 from pidga.tuning.record import tune_result_dict
+
+_log = logging.getLogger(__name__)
 
 #: Seconds between two checkpoint files during a run (a checkpoint of a long run is a large JSON
 #: file; writing one after every generation of a few milliseconds would cost more than the
@@ -340,7 +342,7 @@ def _figures(out: Path, res: Any, labelled: Sequence[tuple[str, Gains]], history
     try:
         import matplotlib  # noqa: F401
     except ImportError:
-        print("pidga: note: matplotlib not installed, no figures (pip install matplotlib)", file=sys.stderr)
+        _log.warning("matplotlib not installed, no figures (pip install matplotlib)")
         return []
     from pidga.outputs.plots import Run as PlotRun
     from pidga.outputs.plots import save_report_figures
@@ -377,5 +379,5 @@ def _replay(out: Path, robot: Robot, res: Any, labelled: Sequence[tuple[str, Gai
         rollouts = [Rollout(label, res, i) for i, (label, _) in enumerate(labelled)]
         return [export_html(out / "replay.html", robot, rollouts, getattr(task.reference, "target", None))]
     except (PidgaError, ImportError) as exc:
-        print(f"pidga: note: no replay.html ({exc})", file=sys.stderr)
+        _log.warning("no replay.html (%s)", exc)
         return []
