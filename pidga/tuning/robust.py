@@ -321,6 +321,20 @@ def holdout(
     }
 
 
+def _worst_miss(rows: list[dict[str, Any]]) -> str:
+    """The constraint the gains miss by most, in words: which, where, by how much (a joint that
+    never settles or never rises has no value: it is said as "never")."""
+    misses = [(check["margin"], row["scenario"], name, check) for row in rows
+              for name, check in row["constraints"].items() if not check["met"]]  # fmt: skip
+    if not misses:
+        return "every constraint met, a scenario diverged"
+    _, scenario, name, check = min(misses, key=lambda m: m[0])
+    value = "never" if check["value"] is None else f"{check['value']:.4g}"
+    limit = "" if check["limit"] is None else f" against {check['limit']:.4g}"
+    count = f"{len(misses)} constraint-scenario pair{'s' * (len(misses) != 1)} missed"
+    return f"worst: {name} of {check['joint']} on scenario {scenario}: {value}{limit}; {count}"
+
+
 def run_report(
     robot: Robot, task: Task, config: RobustConfig, controller: PIDConfig, sim: SimConfig, objective: Any,
     labelled: list[tuple[str, Gains]], notes: list[str],
@@ -333,7 +347,7 @@ def run_report(
     if config.constraints.active and not best["feasible"]:
         notes.append(
             "no gains met every constraint on every scenario: the least-violating gains are reported "
-            f"(total relative violation {best['violation']:.3g}); loosen the constraints or widen the bounds"
+            f"({_worst_miss(table['per_scenario'][labelled[0][0]])}); loosen the constraints or widen the bounds"
         )
     table["constraints"] = {
         name: [float(x) if np.isfinite(x) else None for x in bound]

@@ -123,8 +123,10 @@ def test_nothing_feasible_is_said_and_the_least_violating_gains_come_back(arm):
     robust = RobustConfig(constraints=Constraints(max_settling=0.01))  # no arm settles in 10 ms
     ga = pidga.GAConfig(max_generations=3)
     result = tune(preset, TuneConfig(preset.lower, preset.upper, ga=ga, robust=robust, stability="off"))
-    assert any("no gains met every constraint" in w for w in result.warnings)
+    note = next(w for w in result.warnings if "no gains met every constraint" in w)
     assert result.robust["summary"]["tuned"]["violation"] <= result.robust["summary"]["PID1"]["violation"]
+    # It says which constraint is missed, where and by how much (a joint that never settles: "never").
+    assert "worst: max_settling of joint" in note and "against 0.01" in note and "missed" in note
 
 
 def test_scenarios_on_an_executor_give_the_serial_costs(arm):
