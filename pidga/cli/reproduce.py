@@ -14,7 +14,7 @@ from pidga.cli.tune import TUNE_DEFAULTS, make_executor, tune_config_from
 from pidga.control.controller import Gains
 from pidga.outputs.results import atomic_write_text, jsonable, package_versions, task_dict, urdf_hash
 from pidga.tuning.checkpoint import describe
-from pidga.tuning.presets import PAPER_GA
+from pidga.tuning.presets import PAPER_GA, PAPER_GA_LABEL
 from pidga.tuning.record import evaluation_dict, tune_result_dict
 from pidga.tuning.run import Run, check_out_dir, write_results
 from pidga.tuning.tune import tune
@@ -37,7 +37,7 @@ def run(args: argparse.Namespace) -> int:
             problem.preset,
             config,
             task=problem.task,
-            baselines={"PID1": problem.preset.baseline, "paper GA": Gains.from_vector(PAPER_GA, 2)},
+            baselines={"PID1": problem.preset.baseline, PAPER_GA_LABEL: Gains.from_vector(PAPER_GA, 2)},
             executor=executor,
             chunks=chunks,
             run=Run(progress=[progress]),
@@ -51,7 +51,7 @@ def run(args: argparse.Namespace) -> int:
     rows = [("PID1", result.baselines[0].metrics), ("paper GA", paper.metrics), ("pidga", result.best.metrics)]
     stability = result.stability or {}
     verdicts = {label: stability[key]["verdict"] for label, key in
-                (("PID1", "PID1"), ("paper GA", "paper GA"), ("pidga", "tuned")) if key in stability}  # fmt: skip
+                (("PID1", "PID1"), ("paper GA", PAPER_GA_LABEL), ("pidga", "tuned")) if key in stability}  # fmt: skip
     ga = result.ga
     ise = [float(row["ise"]) for _, row in rows]  # type: ignore[arg-type]
     lines = [

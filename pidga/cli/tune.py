@@ -186,7 +186,7 @@ def _run(args: argparse.Namespace, parser: argparse.ArgumentParser, made: list[P
     baselines = {label: baseline}
     if problem.preset.name == "paper" and baseline_text is None and baseline_file is None:
         from pidga.control.gains import Gains
-        from pidga.tuning.presets import PAPER_GA
+        from pidga.tuning.presets import PAPER_GA, PAPER_GA_LABEL
 
         baselines[PAPER_GA_LABEL] = Gains.from_vector(PAPER_GA, problem.preset.robot.n)  # said beside PID1
     finished = False
@@ -265,8 +265,6 @@ def _run(args: argparse.Namespace, parser: argparse.ArgumentParser, made: list[P
 
 #: The label of the gains ``--compare-nominal`` tunes on the nominal scenario only.
 NOMINAL_LABEL = "tuned on nominal"
-#: The label of the paper's GA gains, a second baseline of the paper arm's default tune.
-PAPER_GA_LABEL = "paper GA"
 
 
 def _tune_nominal(problem: Problem, config: Any, executor: Any, chunks: Any, progress: Progress) -> Any:

@@ -10,6 +10,7 @@ from pidga.analysis.verdict import summary_lines
 from pidga.cli.options import Problem
 from pidga.cli.tables import format_rows
 from pidga.outputs.scenario_text import scenario_count, shortfall
+from pidga.tuning.presets import PAPER_GA_LABEL
 
 
 def robust_summary(robust: dict[str, Any]) -> str:
@@ -56,11 +57,11 @@ def bought(robust: dict[str, Any], nominal: str = "tuned on nominal") -> list[st
 def paper_line(tuned: dict[str, Any], paper: dict[str, Any], stability: dict[str, Any]) -> str:
     """How the tuned gains compare with the paper's GA gains: ISE and both verdicts."""
     ours, theirs = float(tuned["ise"]), float(paper["ise"])
-    verdict = {k: str(stability.get(k, {}).get("verdict", "not assessed")).upper() for k in ("tuned", "paper GA")}
+    verdict = {k: str(stability.get(k, {}).get("verdict", "not assessed")).upper() for k in ("tuned", PAPER_GA_LABEL)}
     change = f"{100 * abs(1 - ours / theirs):.1f} % {'lower' if ours <= theirs else 'higher'}"
     return (
         f"against the paper's GA gains: ISE {ours:.4g} vs {theirs:.4g} ({change}); the tuned gains are "
-        f"{verdict['tuned']}, the paper's {verdict['paper GA']} (pidga reproduce runs the paper's study)"
+        f"{verdict['tuned']}, the paper's {verdict[PAPER_GA_LABEL]} (pidga reproduce runs the paper's study)"
     )
 
 
@@ -111,7 +112,7 @@ def print_tune_report(result: Any, problem: Problem, written: list[Path]) -> Non
         sentence, _ = verdict({"metrics": result.best.metrics, "stability": stab.get("tuned")},
                               {"metrics": base.metrics}, base.label)  # fmt: skip
         print(sentence)
-        paper = next((b for b in result.baselines if b.label == "paper GA"), None)
+        paper = next((b for b in result.baselines if b.label == PAPER_GA_LABEL), None)
         if paper is not None:
             print(paper_line(result.best.metrics, paper.metrics, stab))
     for path in written:

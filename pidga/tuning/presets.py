@@ -41,6 +41,8 @@ PAPER_DT = 1e-3
 PAPER_PID1 = (30.0, 20.0, 12.0, 32.0, 30.0, 22.0)
 #: The GA gains printed in the text of the paper's section 4.3 (its Table 1 is garbled).
 PAPER_GA = (97.47, 98.05, 13.46, 98.52, 70.24, 12.15)
+#: What the paper's GA gains are called beside PID1 (``pidga tune`` and ``pidga reproduce``).
+PAPER_GA_LABEL = "paper GA"
 #: Every gain the paper reports lies in [0, 100].
 PAPER_BOUNDS = (0.0, 100.0)
 PAPER_WHY = "the paper's box [0, 100]"

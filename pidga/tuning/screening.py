@@ -28,7 +28,7 @@ import numpy as np
 from pidga.analysis.screen import Screen, Screening
 from pidga.analysis.stability import Requirements
 from pidga.tuning.constraints import FEASIBILITY_OFFSET
-from pidga.tuning.waiting import Abandoned
+from pidga.tuning.waiting import in_slices
 
 #: Individuals screened at a time in a huge generation, so a Ctrl-C is honoured within a slice.
 SCREEN_ROWS = 4096
@@ -94,10 +94,6 @@ class Screened:
         same result), looking at ``should_stop`` between slices."""
         if len(x) <= SCREEN_ROWS:
             return self.screen(x)
-        parts = []
-        for start in range(0, len(x), SCREEN_ROWS):
-            if self.should_stop is not None and self.should_stop():
-                raise Abandoned("stopped within a generation")
-            parts.append(self.screen(x[start : start + SCREEN_ROWS]))
+        parts = [self.screen(x[rows]) for rows in in_slices(len(x), SCREEN_ROWS, self.should_stop)]
         fields = ("radius", "damping", "phase_margin", "gain_margin")
         return Screening(*(np.concatenate([getattr(p, f) for p in parts]) for f in fields))

@@ -34,7 +34,7 @@ from pidga.tuning.objective import Objective
 from pidga.tuning.presets import Preset, default_optimizer
 from pidga.tuning.record import Evaluation, TuneResult
 from pidga.tuning.run import Run
-from pidga.tuning.waiting import Abandoned
+from pidga.tuning.waiting import Abandoned, in_slices
 
 __all__ = ["Evaluation", "Objective", "TuneConfig", "TuneResult", "evaluate", "make_cost", "new_ga", "tune"]
 
@@ -119,12 +119,7 @@ class Sliced:
     def __call__(self, x: np.ndarray) -> np.ndarray:
         if len(x) <= self.rows:
             return self.cost(x)
-        out = []
-        for start in range(0, len(x), self.rows):
-            if self.should_stop is not None and self.should_stop():
-                raise Abandoned("stopped within a generation")
-            out.append(self.cost(x[start : start + self.rows]))
-        return np.concatenate(out)
+        return np.concatenate([self.cost(x[rows]) for rows in in_slices(len(x), self.rows, self.should_stop)])
 
 
 def _screened(

@@ -13,7 +13,7 @@ go without waiting on one that does not answer.
 from __future__ import annotations
 
 import time
-from collections.abc import Callable
+from collections.abc import Callable, Iterator
 from concurrent.futures import Executor
 from typing import Any
 
@@ -35,6 +35,16 @@ CLOSE_GRACE_S = 5.0
 
 class Abandoned(WorkerError):
     """A generation was abandoned before its costs came back (a stop request)."""
+
+
+def in_slices(count: int, rows: int, should_stop: Callable[[], bool] | None) -> Iterator[slice]:
+    """The rows ``0..count`` of a huge generation, ``rows`` at a time, with the stop request
+    looked at before each slice (:class:`Abandoned` when it is set): what lets a Ctrl-C land
+    within a generation whose compiled loops and eigenvalue problems do not look at signals."""
+    for start in range(0, count, rows):
+        if should_stop is not None and should_stop():
+            raise Abandoned("stopped within a generation")
+        yield slice(start, start + rows)
 
 
 class Pace:
