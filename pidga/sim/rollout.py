@@ -192,3 +192,7 @@ class Rollout:
         self.samples = np.zeros((B, self.steps + 1, n) if self.config.record else (1, 1, 1), dtype=SAMPLE)
         #: Commands waiting out the sensor delay: a ring buffer of ``delay`` control instants.
         self.history = np.zeros((B, n, max(1, pid.sensors.delay)))
+        #: The native loops' per-step scratch, kept between the pieces of a raced run.
+        self.scratch: dict[str, np.ndarray] = {}
+        #: Rows stopped before the horizon by :mod:`pidga.sim.early_stop` (their costs are bounds).
+        self.stopped = np.zeros(B, dtype=bool)

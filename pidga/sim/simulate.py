@@ -24,8 +24,9 @@ import numpy as np
 from pidga.control.controller import Gains, PIDConfig
 from pidga.exceptions import ConfigError, PidgaWarning
 from pidga.model.robot import Robot, load_robot
-from pidga.sim import accumulators
+from pidga.sim import accumulators, early_stop
 from pidga.sim.config import INTEGRALS, INTEGRATORS, SimConfig
+from pidga.sim.early_stop import Race
 from pidga.sim.integrators import RUNNERS
 from pidga.sim.native_rollout import RUNNERS as NATIVE_RUNNERS
 from pidga.sim.result import SimResult
@@ -111,9 +112,16 @@ class Rollouts:
         return r
 
 
-def advance(r: Rollout) -> Rollout:
-    """Run ``r`` over its horizon with its integrator (the native loop where it has one)."""
-    (NATIVE_RUNNERS if r.dynamics.native is not None else RUNNERS)[r.config.integrator](r)
+def advance(r: Rollout, race: Race | None = None) -> Rollout:
+    """Run ``r`` over its horizon with its integrator (the native loop where it has one).
+
+    With ``race``, rows whose cost so far passes their limit stop early (:mod:`pidga.sim.early_stop`;
+    on the native loops without recorded trajectories, else every row runs to the end)."""
+    native = r.dynamics.native is not None
+    if race is not None and native and not r.config.record:
+        early_stop.run(r, race, NATIVE_RUNNERS[r.config.integrator])
+    else:
+        (NATIVE_RUNNERS if native else RUNNERS)[r.config.integrator](r)
     return r
 
 

@@ -22,6 +22,9 @@ from pidga.exceptions import ConfigError
 #: Where infeasible individuals start in the selection order (see the module docstring).
 FEASIBILITY_OFFSET = 1e12
 NAMES = ("max_overshoot", "max_torque", "max_velocity", "max_settling", "max_ss_error")
+#: The constraints whose values only grow as a run goes on (peaks): their violation on part of
+#: a run is a lower bound of the whole run's.
+GROWING = ("max_overshoot", "max_torque", "max_velocity")
 UNITS = {"max_overshoot": "%", "max_torque": "N*m", "max_velocity": "rad/s", "max_settling": "s", "max_ss_error": "rad"}
 
 
@@ -62,6 +65,11 @@ class Constraints:
     @property
     def active(self) -> bool:
         return any(getattr(self, n) is not None for n in NAMES)
+
+    @property
+    def growing(self) -> Constraints:
+        """These constraints without those a longer run can meet better (:data:`GROWING`)."""
+        return Constraints(**{name: getattr(self, name) for name in GROWING})
 
     @property
     def needs_trajectories(self) -> bool:

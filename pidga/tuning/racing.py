@@ -29,6 +29,15 @@ individuals are told their bounds, which are below their full costs: the GA's to
 among them may pair them differently than it would with full costs. The run's best gains are
 checked on every scenario, and on the held-out draw, by the run's report as before.
 
+- **Racing inside a rollout** (:mod:`pidga.sim.early_stop`). A row run on a scenario is given the
+  limit past which that scenario's cost alone lifts its bound above the threshold (``worst``:
+  the threshold; ``cvar`` and ``mean``: ``k`` times it less the ``k - 1`` largest costs the row
+  has elsewhere), and stops once its cost so far passes it: its cost there is a lower bound,
+  as good as the whole rollout for ranking it out. Where the threshold is not yet known (the
+  first round of a comma selection), the last batch's is the guess; a row stopped by a guess
+  that turns out too low has a bound at or below the real threshold and is simulated again on
+  that scenario (to the end: a row is stopped at most once per scenario and batch).
+
 **CMA-ES** races the same way with ``keep`` its μ (the candidates its update weighs; μ doubles at
 each IPOP restart) and ``carry=False``: CMA-ES ranks every generation on its own, so the
 threshold is this batch's μ-th best full cost. The μ selected candidates are simulated
@@ -47,7 +56,12 @@ from typing import Any
 import numpy as np
 
 from pidga.tuning.constraints import FEASIBILITY_OFFSET, feasibility_key
+from pidga.tuning.objective import Objective
 from pidga.tuning.robust import RobustCost, combine
+
+#: A row stops once its cost passes its limit by this share: its bound then clears the threshold
+#: whatever the rounding of the sums that compare them.
+STOP_MARGIN = 1e-9
 
 
 class RacedCost:
@@ -59,21 +73,26 @@ class RacedCost:
             ``elitism``, at least 1); these are always simulated on every scenario.
         block: Scenarios added per racing round to an individual that may still be kept
             (default: a quarter of the scenarios, at least 4).
+        early: Stop a row's rollout once its cost so far rules it out (racing inside a rollout).
         carry: Whether kept individuals survive into the next batch (the GA's elitism: the
             threshold is the ``keep``-th best cost seen so far). ``False`` for a comma selection
             (CMA-ES ranks each batch on its own: the threshold is this batch's ``keep``-th best).
             ``keep`` may be changed between batches (CMA-ES's μ doubles at an IPOP restart).
 
     Attributes:
-        rollouts: Rows simulated so far (individual x scenario).
+        rollouts: Rows simulated so far (individual x scenario), those stopped early included.
+        stopped: Of those, the rows stopped before the horizon.
         full_rollouts: What the full evaluation of the same batches would have simulated.
         active: The active scenarios (indices into ``robust.scenarios``), in the order they joined.
     """
 
-    def __init__(self, robust: RobustCost, keep: int, block: int | None = None, carry: bool = True) -> None:
+    def __init__(
+        self, robust: RobustCost, keep: int, block: int | None = None, carry: bool = True, early: bool = True
+    ) -> None:
         self.robust = robust
         self.keep = max(1, int(keep))
-        self.carry = bool(carry)
+        # Only a cost pidga knows grows with time bounds a row from its motion so far.
+        self.carry, self.early = bool(carry), bool(early) and isinstance(robust.objective, Objective)
         S = len(robust.scenarios)
         self.block = int(block) if block else max(4, math.ceil(S / 4))
         cfg = robust.config
@@ -82,7 +101,9 @@ class RacedCost:
         self.kept = np.empty(0)  # the best `keep` full keys seen so far, sorted
         self.hardness = np.zeros(S)  # the best individual's per-scenario costs: the racing order
         self._best = math.inf
+        self._guess = math.inf  # the last batch's threshold: a comma selection's first guess
         self.rollouts = 0
+        self.stopped = 0
         self.full_rollouts = 0
 
     @property
@@ -90,8 +111,9 @@ class RacedCost:
         return self.robust.models
 
     def bound(self, costs: np.ndarray, violations: np.ndarray, done: np.ndarray) -> np.ndarray:
-        """Lower bounds ``(B,)`` of the feasibility keys from the scenarios ``done`` so far."""
-        c = np.where(done, costs, 0.0)
+        """Lower bounds ``(B,)`` of the feasibility keys from the scenarios ``done`` so far
+        (``costs`` holds the bounds of rows stopped early, 0 where a row was not simulated)."""
+        c = costs
         how = self.robust.config.aggregate
         if how == "mean":
             agg = c.sum(axis=1) / c.shape[1]
@@ -99,7 +121,7 @@ class RacedCost:
             agg = c.max(axis=1)
         else:
             agg = np.sort(c, axis=1)[:, -self.k :].sum(axis=1) / self.k
-        v = np.where(done, violations, 0.0).sum(axis=1)
+        v = violations.sum(axis=1)  # the bounds of rows stopped early included, 0 where not simulated
         return np.where(v > 0, FEASIBILITY_OFFSET * (1.0 + v), np.minimum(agg, FEASIBILITY_OFFSET))
 
     def full(self, costs: np.ndarray, violations: np.ndarray) -> np.ndarray:
@@ -114,6 +136,7 @@ class RacedCost:
             self.kept = np.empty(0)  # a comma selection: this batch is ranked on its own
         costs, violations = np.zeros((m, S)), np.zeros((m, S))
         done = np.zeros((m, S), dtype=bool)
+        self._once = np.zeros((m, S), dtype=bool)  # stopped early once in this batch
         self.full_rollouts += m * S
         self._simulate(x, costs, violations, done, [(s, np.arange(m)) for s in self.active])
         while True:
@@ -127,14 +150,47 @@ class RacedCost:
         self._learn(keys, exact, costs, violations)
         return keys
 
+    def _threshold(self, costs: np.ndarray, violations: np.ndarray, done: np.ndarray) -> tuple[float, bool]:
+        """The ``keep``-th best key known (this batch's exact rows and the kept ones), and
+        whether it is known (else the last batch's, a guess; ``inf`` when there is none)."""
+        exact = done.all(axis=1)
+        known = np.sort(np.concatenate([self.kept, self.full(costs[exact], violations[exact])]))
+        if len(known) >= self.keep:
+            return float(known[self.keep - 1]), True
+        return self._guess, False
+
+    def _limits(self, costs: np.ndarray, violations: np.ndarray, done: np.ndarray) -> np.ndarray | None:
+        """Per row and scenario ``(B, S, 2)``, the cost and the violation past which that scenario
+        alone lifts the row's key above the threshold (``inf``: run to the end); ``None`` when
+        nothing may stop."""
+        threshold, _ = self._threshold(costs, violations, done)
+        if not self.early or not math.isfinite(threshold):
+            return None
+        m, S = costs.shape
+        limit = np.full((m, S, 2), np.inf)
+        elsewhere = violations.sum(axis=1)  # violations known (lower bounds) on every scenario
+        if threshold < FEASIBILITY_OFFSET:  # feasible: any violation, or too high a cost
+            k = min(self.k, S)
+            for s in range(S):  # the k - 1 largest costs each row has on the other scenarios
+                others = np.sort(np.delete(costs, s, axis=1), axis=1)
+                top = others[:, S - k :].sum(axis=1) if k > 1 else 0.0
+                limit[:, s, 0] = k * threshold * (1.0 + STOP_MARGIN) - top
+            limit[:, :, 1] = 0.0
+            limit[elsewhere > 0] = -np.inf
+        else:  # infeasible: more violation than the threshold's, whatever the cost
+            allowed = (threshold / FEASIBILITY_OFFSET) * (1.0 + STOP_MARGIN) - 1.0
+            limit[:, :, 1] = allowed - (elsewhere[:, None] - violations)
+        limit[self._once] = np.inf
+        return limit
+
     def _undecided(self, costs: np.ndarray, violations: np.ndarray, done: np.ndarray) -> np.ndarray:
         """Rows not simulated everywhere that may still be among the ``keep`` best."""
         exact = done.all(axis=1)
         low = self.bound(costs, violations, done)
-        known = np.sort(np.concatenate([self.kept, self.full(costs[exact], violations[exact])]))
+        threshold, known = self._threshold(costs, violations, done)
         open_ = np.flatnonzero(~exact)
-        if len(known) >= self.keep:
-            open_ = open_[low[open_] <= known[self.keep - 1] * (1 + 1e-12)]
+        if known:
+            open_ = open_[low[open_] <= threshold * (1 + 1e-12)]
         # The most promising first, no more than could be kept: their full costs may lower the
         # threshold below the others' bounds.
         return open_[np.argsort(low[open_], kind="stable")[: self.keep]]
@@ -152,13 +208,18 @@ class RacedCost:
         jobs: list[tuple[int, np.ndarray]],
     ) -> None:  # fmt: skip
         jobs = [(s, rows) for s, rows in jobs if len(rows)]
-        for (s, rows), (c, v) in zip(jobs, self.robust.run(x, jobs), strict=True):
-            costs[rows, s], violations[rows, s], done[rows, s] = c, v, True
+        limit = self._limits(costs, violations, done)
+        for (s, rows), (c, v, exact) in zip(jobs, self.robust.run(x, jobs, limit), strict=True):
+            costs[rows, s], violations[rows, s], done[rows, s] = c, v, exact
+            self._once[rows[~exact], s] = True
             self.rollouts += len(rows)
+            self.stopped += int((~exact).sum())
 
     def _learn(self, keys: np.ndarray, exact: np.ndarray, costs: np.ndarray, violations: np.ndarray) -> None:
         """The kept keys, the active set and the racing order after a batch."""
         self.kept = np.sort(np.concatenate([self.kept, keys[exact]]))[: self.keep]
+        if not self.carry and len(self.kept) >= self.keep:
+            self._guess = float(self.kept[self.keep - 1])
         if not exact.any():
             return
         for i in np.flatnonzero(exact):
@@ -180,7 +241,9 @@ class RacedCost:
             "kept": [float(k) for k in self.kept],
             "hardness": [float(h) for h in self.hardness],
             "best": self._best if math.isfinite(self._best) else None,
+            "guess": self._guess if math.isfinite(self._guess) else None,
             "rollouts": self.rollouts,
+            "stopped": self.stopped,
             "full_rollouts": self.full_rollouts,
         }
 
@@ -194,10 +257,13 @@ class RacedCost:
             hardness = np.array(state["hardness"], dtype=float)
             best = math.inf if state["best"] is None else float(state["best"])
             rollouts, full = int(state["rollouts"]), int(state["full_rollouts"])
+            # Checkpoints from before racing inside rollouts have no guess: the next batch makes one.
+            guess = math.inf if state.get("guess") is None else float(state["guess"])
+            stopped = int(state.get("stopped", 0))
         except (KeyError, TypeError, ValueError):
             raise fail("racing", "must hold the active scenarios, kept costs and racing order") from None
         too_many = self.carry and len(kept) > self.keep
         if not active or any(not 0 <= s < S for s in active) or hardness.shape != (S,) or too_many:
             raise fail("racing", f"does not match this run's {S} scenarios")
         self.active, self.kept, self.hardness, self._best = active, np.sort(kept), hardness, best
-        self.rollouts, self.full_rollouts = rollouts, full
+        self.rollouts, self.full_rollouts, self._guess, self.stopped = rollouts, full, guess, stopped

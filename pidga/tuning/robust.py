@@ -26,6 +26,7 @@ from pidga.exceptions import ConfigError, WorkerError
 from pidga.model.robot import Robot, RobotSpec
 from pidga.sim.config import SimConfig
 from pidga.sim.dynamics import rollout_seconds
+from pidga.sim.early_stop import Race
 from pidga.sim.metrics import compute_metrics
 from pidga.sim.simulate import Rollouts, advance, finish, simulate
 from pidga.sim.task import Task
@@ -34,6 +35,8 @@ from pidga.tuning.scenarios import RANGES, Scenario, ScenarioSpace, draw, varian
 from pidga.tuning.waiting import Pace
 
 AGGREGATES = ("mean", "worst", "cvar")
+#: One job's ``(costs, violations, exact)``, per row (:func:`scenario_rows`).
+Rows = tuple[np.ndarray, np.ndarray, np.ndarray]
 #: Seed offset of the held-out draw.
 HOLDOUT_SEED = 1_000_003
 
@@ -51,6 +54,9 @@ class RobustConfig:
         racing: Race the scenarios on an active set (:mod:`pidga.tuning.racing`; the GA, and
             CMA-ES with its μ-only update): the kept individuals and their costs as with every
             scenario simulated, for fewer rollouts; ``False``: every individual on every scenario.
+        early_stop: Under racing, stop a row's rollout once its cost or violation so far rules it
+            out (:mod:`pidga.sim.early_stop`): the same kept individuals and costs, for less
+            simulated time.
         margins_on: Where a stability screen with margins (``stability="margins"``) requires
             them: ``"nominal"`` (the default) on the nominal model, every scenario model being
             required stable; ``"every"`` on every scenario model too. The margins are the
@@ -67,6 +73,7 @@ class RobustConfig:
     holdout: int = 0
     racing: bool = True
     margins_on: str = "nominal"
+    early_stop: bool = True
 
     def __post_init__(self) -> None:
         if self.aggregate not in AGGREGATES:
@@ -112,19 +119,41 @@ def scenario_rows(
     constraints: Constraints,
     x: np.ndarray,
     rollouts: Rollouts | None = None,
-) -> tuple[np.ndarray, np.ndarray]:
-    """``(costs (B,), violations (B,))`` of gain vectors ``x`` on one scenario's robot and task
-    (on a kept rollout of ``rollouts`` when given: the same numbers, without building it again)."""
+    limit: np.ndarray | None = None,
+) -> Rows:
+    """``(costs (B,), violations (B,), exact (B,))`` of gain vectors ``x`` on one scenario's robot
+    and task (on a kept rollout of ``rollouts`` when given: the same numbers, without building it
+    again). With ``limit (B, 2)`` (a cost and a violation per row) a row whose cost or violation
+    so far passes its limit stops early (:mod:`pidga.sim.early_stop`): its cost and violation are
+    then lower bounds (the violation of the constraints that only grow, :data:`~pidga.tuning.constraints.GROWING`), and
+    ``exact`` is False for it."""
     record = sim.record or constraints.needs_trajectories
     gains = Gains.from_vector(x, robot.n)
     if rollouts is not None and not record:
-        result = finish(advance(rollouts.prepare(gains, slot=len(x))))
+        bounds = partial(_bounds, robot, objective, constraints)
+        race = None if limit is None else Race(np.asarray(limit, dtype=float), bounds)
+        r = advance(rollouts.prepare(gains, slot=len(x)), race)
+        result, exact = finish(r), ~r.stopped
     else:
         result = simulate(robot, gains, task, controller, replace(sim, record=record))
+        exact = np.ones(len(x), dtype=bool)
     costs = objective(result)
+    v = _violation(constraints, robot, result)
+    if not exact.all():
+        v[~exact] = _violation(constraints.growing, robot, result)[~exact]
+    return costs, v, exact
+
+
+def _violation(constraints: Constraints, robot: Robot, result: Any) -> np.ndarray:
     if not constraints.active:
-        return costs, np.zeros(len(costs))
-    return costs, violation(constraints, robot, margins(constraints, robot, compute_metrics(result)))
+        return np.zeros(len(result.diverged))
+    return violation(constraints, robot, margins(constraints, robot, compute_metrics(result)))
+
+
+def _bounds(robot: Robot, objective: Any, constraints: Constraints, r: Any) -> np.ndarray:
+    """``(B', 2)``: lower bounds of the cost and of the violation of a rollout's rows as it stands."""
+    result = finish(r)
+    return np.stack([objective(result), _violation(constraints.growing, robot, result)], axis=1)
 
 
 def split_jobs(
@@ -147,18 +176,17 @@ def split_jobs(
     return [(s, rows) for s, rows, _, _ in out], [k for *_, k in out]
 
 
-def merge_jobs(results: list[tuple[np.ndarray, np.ndarray]], origin: list[int]) -> list[tuple[np.ndarray, np.ndarray]]:
-    """The pieces' ``(costs, violations)`` joined back into one per job (:func:`split_jobs`)."""
+def merge_jobs(results: list[Rows], origin: list[int]) -> list[Rows]:
+    """The pieces' ``(costs, violations, exact)`` joined back into one per job (:func:`split_jobs`)."""
     count = max(origin) + 1 if origin else 0
-    costs: list[list[np.ndarray]] = [[] for _ in range(count)]
-    violations: list[list[np.ndarray]] = [[] for _ in range(count)]
-    for (c, v), k in zip(results, origin, strict=True):
-        costs[k].append(c)
-        violations[k].append(v)
-    return [(np.concatenate(c), np.concatenate(v)) for c, v in zip(costs, violations, strict=True)]
+    parts: list[list[Rows]] = [[] for _ in range(count)]
+    for piece, k in zip(results, origin, strict=True):
+        parts[k].append(piece)
+    return [(np.concatenate([p[0] for p in pieces]), np.concatenate([p[1] for p in pieces]),
+             np.concatenate([p[2] for p in pieces])) for pieces in parts]  # fmt: skip
 
 
-def _remote_rows(spec: RobotSpec, *args: Any) -> tuple[np.ndarray, np.ndarray]:
+def _remote_rows(spec: RobotSpec, *args: Any) -> Rows:
     from pidga.tuning.distributed import worker_robot
 
     return scenario_rows(worker_robot(spec), *args)
@@ -203,11 +231,13 @@ class RobustCost:
         """Per-scenario costs and violations ``(B, S)``."""
         everyone = np.arange(len(x))
         out = self.run(x, [(s, everyone) for s in range(len(self.scenarios))])
-        return np.stack([c for c, _ in out], axis=1), np.stack([v for _, v in out], axis=1)
+        return np.stack([c for c, _, _ in out], axis=1), np.stack([v for _, v, _ in out], axis=1)
 
-    def run(self, x: np.ndarray, jobs: list[tuple[int, np.ndarray]]) -> list[tuple[np.ndarray, np.ndarray]]:
-        """``(costs, violations)`` of each job ``(scenario index, row indices of x)``: each job one
-        batched simulation of those rows on that scenario, the jobs in parallel on the executor."""
+    def run(self, x: np.ndarray, jobs: list[tuple[int, np.ndarray]], limit: np.ndarray | None = None) -> list[Rows]:
+        """``(costs, violations, exact)`` of each job ``(scenario index, row indices of x)``: each
+        job one batched simulation of those rows on that scenario, the jobs in parallel on the
+        executor. ``limit (len(x), S, 2)``: each row's cost and violation limits per scenario,
+        past which it stops early (:func:`scenario_rows`; ``None``: every row runs to the horizon)."""
         from pidga.tuning.distributed import is_thread_pool, run_on_threads
 
         cfg = self.config.constraints
@@ -224,14 +254,15 @@ class RobustCost:
             seen[s] = seen.get(s, 0) + 1
         work = [(self.robots[s], (self.scenarios[s].task, self.controller, self.sim, self.objective, cfg, x[rows]))
                 for s, rows in jobs]  # fmt: skip
+        limits = [None if limit is None else limit[rows, s] for s, rows in jobs]
         if self.executor is None:
-            return [scenario_rows(r, *a, k) for k, (r, a) in zip(kept, work, strict=True)]
+            return [scenario_rows(r, *a, k, b) for k, (r, a), b in zip(kept, work, limits, strict=True)]
         if threads:  # this process's threads: the robots themselves
             # Longest first (horizon times rows), so that no thread is left with a long one at the end.
             size = [self.scenarios[s].task.duration * len(rows) for s, rows in jobs]
             order = sorted(range(len(jobs)), key=lambda i: -size[i])
             calls: list[Callable[[], Any]] = [
-                partial(scenario_rows, r, *a, k) for k, (r, a) in zip(kept, work, strict=True)
+                partial(scenario_rows, r, *a, k, b) for k, (r, a), b in zip(kept, work, limits, strict=True)
             ]
             return merge_jobs(list(run_on_threads(self.executor, calls, order=order)), origin)
         from concurrent.futures import BrokenExecutor, CancelledError
@@ -240,7 +271,8 @@ class RobustCost:
         estimate = sum(rollout_seconds(len(r), self.scenarios[s].task.duration / dt, self.robots[s].model.nv)
                        for s, r in jobs)  # fmt: skip
         try:
-            futures = [self.executor.submit(_remote_rows, r.spec(), *a) for r, a in work]
+            futures = [self.executor.submit(_remote_rows, r.spec(), *a, None, b)
+                       for (r, a), b in zip(work, limits, strict=True)]  # fmt: skip
             # Never forever: a stop request, a cluster that lost every worker, or a worker that
             # does not answer ends the wait.
             self.pace.wait(futures, estimate, self.should_stop, getattr(self.executor, "pidga_live_workers", None))

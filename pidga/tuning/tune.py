@@ -72,7 +72,8 @@ def make_cost(
             from pidga.tuning.racing import RacedCost
 
             keep, carry = selection
-            return _screened(RacedCost(robust, keep, carry=carry), robot, task, config, robust.models, should_stop)
+            raced = RacedCost(robust, keep, carry=carry, early=config.robust.early_stop)
+            return _screened(raced, robot, task, config, robust.models, should_stop)
         return _screened(robust, robot, task, config, robust.models, should_stop)
     if executor is not None:
         from pidga.tuning.distributed import DistributedCost

@@ -57,6 +57,7 @@ def test_the_kept_individuals_and_their_costs_are_the_full_evaluations(aggregate
         # Whatever was not simulated everywhere ranks behind the kept individuals.
         assert np.all(keys[~simulated] > raced.kept[-1])
     assert raced.rollouts < raced.full_rollouts
+    assert raced.stopped > 0  # rows ruled out inside their rollouts, the elites exact all the same
 
 
 def test_a_raced_search_keeps_elites_whose_costs_are_the_full_ones():
@@ -128,6 +129,32 @@ def test_raced_cmaes_takes_the_full_evaluations_steps(aggregate):
         racing.tell(x, keys)
     np.testing.assert_array_equal(racing.ask(), plain.ask())
     assert raced.rollouts < raced.full_rollouts
+    assert raced.stopped > 0
+
+
+@pytest.mark.parametrize(("aggregate", "carry"), [("cvar", True), ("mean", True), ("worst", False), ("cvar", False)])
+def test_stopping_rows_inside_their_rollouts_keeps_the_selection_and_its_costs(aggregate, carry):
+    """Racing inside rollouts on and off, on the same batches: the same rows simulated
+    everywhere with bit-identical keys, every other row told a bound of its full cost that
+    ranks it behind them; and some rows stopped early."""
+    preset = _preset()
+    config = _robust(aggregate)
+    sim = pidga.SimConfig(record=False, integrals=("ise",))
+    scenarios = draw(preset.robot, preset.task, config.space)
+    full = RobustCost(preset.robot, scenarios, config, pidga.PIDConfig(), sim, Objective())
+    rng = np.random.default_rng(11)
+    lo, hi = preset.lower.ravel(), preset.upper.ravel()
+    whole, early = (RacedCost(full, keep=3, carry=carry, early=flag) for flag in (False, True))
+    for _ in range(5):
+        x = lo + (hi - lo) * rng.random((12, len(lo)))
+        exact, a, b = full(x), whole(x), early(x)
+        np.testing.assert_array_equal(early.kept, whole.kept)
+        chosen = exact <= whole.kept[-1]  # this batch's rows among the kept ones
+        np.testing.assert_array_equal(a[chosen], exact[chosen])
+        np.testing.assert_array_equal(b[chosen], exact[chosen])
+        assert np.all(b <= exact * (1 + 1e-12))
+        assert np.all(b[~chosen] > whole.kept[-1])
+    assert early.stopped > 0 and whole.stopped == 0
 
 
 @pytest.mark.parametrize("method", ["ga", "cmaes"])

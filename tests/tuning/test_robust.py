@@ -152,10 +152,11 @@ def test_jobs_are_split_so_that_every_thread_has_work_and_the_rows_come_back_in_
     pieces, origin = split_jobs([(0, rows[:2]), (1, rows), (2, rows[:1])], [1.0, 2.0, 1.0], 4)
     assert origin == [0, 1, 1, 2] and [len(r) for _, r in pieces] == [2, 5, 5, 1]
     assert split_jobs([(0, rows[:1])], [1.0], 4)[1] == [0]  # one row cannot be split
-    results = [(r.astype(float), -r.astype(float)) for _, r in pieces]
+    results = [(r.astype(float), -r.astype(float), r % 2 == 0) for _, r in pieces]
     merged = merge_jobs(results, origin)
     np.testing.assert_array_equal(merged[1][0], rows.astype(float))
     np.testing.assert_array_equal(merged[1][1], -rows.astype(float))
+    np.testing.assert_array_equal(merged[1][2], rows % 2 == 0)
 
 
 def test_scenario_rows_on_threads_are_the_serial_ones(arm):
@@ -172,7 +173,7 @@ def test_scenario_rows_on_threads_are_the_serial_ones(arm):
     try:
         spread = RobustCost(arm, scenarios, config, pidga.PIDConfig(), sim, Objective(), pool)
         for jobs in ([(s, np.arange(7)) for s in range(3)], [(1, np.array([0, 3, 5, 6]))], [(2, np.arange(7))]):
-            for (c0, v0), (c1, v1) in zip(serial.run(x, jobs), spread.run(x, jobs), strict=True):
+            for (c0, v0, _), (c1, v1, _) in zip(serial.run(x, jobs), spread.run(x, jobs), strict=True):
                 np.testing.assert_array_equal(c0, c1)
                 np.testing.assert_array_equal(v0, v1)
     finally:
