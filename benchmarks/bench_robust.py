@@ -27,7 +27,7 @@ The reference (``benchmarks/data/robust_ur5_reference.json``) is a long run of t
 command with another seed, made by ``python benchmarks/bench_robust.py --make-reference``.
 
 Usage: python benchmarks/bench_robust.py [--json] [--runs N] [--max-seconds S] [--skip-floor]
-       [--optimizer NAME]
+       [--optimizer NAME] [--whole-rollouts]
 """
 
 from __future__ import annotations
@@ -61,12 +61,17 @@ def problem(extra: list[str]) -> tuple[Any, Any, Any]:
     return prob, tune_config_from(args, prob), args
 
 
-def search(extra: list[str], target: float | None, max_seconds: float) -> dict[str, Any]:
-    """One run; stops once the best is within 1 % of ``target`` (or at the time limit)."""
+def search(extra: list[str], target: float | None, max_seconds: float, early: bool = True) -> dict[str, Any]:
+    """One run; stops once the best is within 1 % of ``target`` (or at the time limit);
+    ``early=False``: every raced row runs its whole rollout (no racing inside rollouts)."""
+    from dataclasses import replace
+
     import pidga.tuning.tune as tune_module
     from pidga.cli.tune import make_executor
 
     prob, config, args = problem(extra)
+    if not early and config.robust is not None:
+        config = replace(config, robust=replace(config.robust, early_stop=False))
     made: list[Any] = []
     original = tune_module.make_cost
 
@@ -89,7 +94,7 @@ def search(extra: list[str], target: float | None, max_seconds: float) -> dict[s
             wall, cpu = time.perf_counter() - first["wall"], time.process_time() - first["cpu"]
             hit.update(seconds=elapsed, generations=opt.generation, evaluations=opt.evaluations,
                        gains=np.asarray(opt.result.x).tolist(),
-                       rollouts=rollouts(made[-1], opt.evaluations),
+                       rollouts=rollouts(made[-1], opt.evaluations), stopped=stopped(made[-1]),
                        cpu_utilisation=cpu / (wall * workers) if wall > 0 else None, workers=workers)  # fmt: skip
             return True
         return elapsed > max_seconds
@@ -112,6 +117,14 @@ def search(extra: list[str], target: float | None, max_seconds: float) -> dict[s
         "feasible_tuning": bool(robust.get("summary", {}).get("tuned", {}).get("feasible")),
         "feasible_holdout": bool((robust.get("holdout") or {}).get("tuned", {}).get("feasible")),
     }
+
+
+def stopped(cost: Any) -> int | None:
+    """Of the raced rollouts, those stopped before the horizon (racing inside rollouts)."""
+    from pidga.tuning.tune import _raced
+
+    raced = _raced(cost)
+    return None if raced is None else int(raced.stopped)
 
 
 def rollouts(cost: Any, evaluations: int) -> int:
@@ -207,9 +220,11 @@ def main(argv: list[str] | None = None) -> int:
     ap.add_argument("--skip-floor", action="store_true")
     ap.add_argument("--make-reference", action="store_true", help="run the long reference run and store it")
     ap.add_argument("--optimizer", help="the runs to 1 %% with this --optimizer (keys get its name)")
+    ap.add_argument("--whole-rollouts", action="store_true",
+                    help="no racing inside rollouts (keys get _whole_rollouts)")  # fmt: skip
     args = ap.parse_args(argv)
     extra = ["--optimizer", args.optimizer] if args.optimizer else []
-    tag = f"_{args.optimizer}" if args.optimizer else ""
+    tag = (f"_{args.optimizer}" if args.optimizer else "") + ("_whole_rollouts" if args.whole_rollouts else "")
     if args.make_reference:
         run = search(REFERENCE_ARGS, None, float("inf"))
         data = {"best_cost": run["best_cost"], "gains": run["gains"], "generations": run["generations"],
@@ -225,13 +240,14 @@ def main(argv: list[str] | None = None) -> int:
     out: dict[str, Any] = {"reference_cost_robust_ur5": reference}
     if not args.skip_floor:
         out.update(floor_keys(args.repeats))
-    runs = [search(["--seed", str(seed), *extra], reference, args.max_seconds) for seed in range(args.runs)]
+    early = not args.whole_rollouts
+    runs = [search(["--seed", str(seed), *extra], reference, args.max_seconds, early) for seed in range(args.runs)]
     out[f"runs_robust_ur5{tag}"] = runs
     hits = [r["hit"] for r in runs]
     for name in ("seconds", "rollouts", "generations", "evaluations") if runs else ():
         values = [h[name] for h in hits if h is not None and h[name] is not None]
         out[f"{name}_to_1pct_robust_ur5{tag}"] = float(np.median(values)) if len(values) == len(hits) else None
-    if runs and all(h is not None for h in hits) and not args.optimizer:
+    if runs and all(h is not None for h in hits) and not tag:
         # What robustness bought: the robust default's gains at its 1 % point against the nominal
         # default's given the same search time, on models neither saw.
         ratios = []

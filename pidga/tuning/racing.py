@@ -33,10 +33,11 @@ checked on every scenario, and on the held-out draw, by the run's report as befo
   limit past which that scenario's cost alone lifts its bound above the threshold (``worst``:
   the threshold; ``cvar`` and ``mean``: ``k`` times it less the ``k - 1`` largest costs the row
   has elsewhere), and stops once its cost so far passes it: its cost there is a lower bound,
-  as good as the whole rollout for ranking it out. Where the threshold is not yet known (the
-  first round of a comma selection), the last batch's is the guess; a row stopped by a guess
-  that turns out too low has a bound at or below the real threshold and is simulated again on
-  that scenario (to the end: a row is stopped at most once per scenario and batch).
+  as good as the whole rollout for ranking it out. Only a known threshold stops rows (the kept
+  costs, or ``keep`` rows of this batch simulated everywhere): it only falls as a batch goes on,
+  so a stopped row is never simulated again. (A guess from the last batch, tried for CMA-ES's
+  first round, cost more rollouts than it saved: the rows it stopped too early had to be run
+  again; docs/robust.md.)
 
 **CMA-ES** races the same way with ``keep`` its μ (the candidates its update weighs; μ doubles at
 each IPOP restart) and ``carry=False``: CMA-ES ranks every generation on its own, so the
@@ -101,7 +102,6 @@ class RacedCost:
         self.kept = np.empty(0)  # the best `keep` full keys seen so far, sorted
         self.hardness = np.zeros(S)  # the best individual's per-scenario costs: the racing order
         self._best = math.inf
-        self._guess = math.inf  # the last batch's threshold: a comma selection's first guess
         self.rollouts = 0
         self.stopped = 0
         self.full_rollouts = 0
@@ -136,7 +136,6 @@ class RacedCost:
             self.kept = np.empty(0)  # a comma selection: this batch is ranked on its own
         costs, violations = np.zeros((m, S)), np.zeros((m, S))
         done = np.zeros((m, S), dtype=bool)
-        self._once = np.zeros((m, S), dtype=bool)  # stopped early once in this batch
         self.full_rollouts += m * S
         self._simulate(x, costs, violations, done, [(s, np.arange(m)) for s in self.active])
         while True:
@@ -150,20 +149,18 @@ class RacedCost:
         self._learn(keys, exact, costs, violations)
         return keys
 
-    def _threshold(self, costs: np.ndarray, violations: np.ndarray, done: np.ndarray) -> tuple[float, bool]:
-        """The ``keep``-th best key known (this batch's exact rows and the kept ones), and
-        whether it is known (else the last batch's, a guess; ``inf`` when there is none)."""
+    def _threshold(self, costs: np.ndarray, violations: np.ndarray, done: np.ndarray) -> float:
+        """The ``keep``-th best key known (this batch's exact rows and the kept ones); ``inf``
+        while fewer are known."""
         exact = done.all(axis=1)
         known = np.sort(np.concatenate([self.kept, self.full(costs[exact], violations[exact])]))
-        if len(known) >= self.keep:
-            return float(known[self.keep - 1]), True
-        return self._guess, False
+        return float(known[self.keep - 1]) if len(known) >= self.keep else math.inf
 
     def _limits(self, costs: np.ndarray, violations: np.ndarray, done: np.ndarray) -> np.ndarray | None:
         """Per row and scenario ``(B, S, 2)``, the cost and the violation past which that scenario
         alone lifts the row's key above the threshold (``inf``: run to the end); ``None`` when
         nothing may stop."""
-        threshold, _ = self._threshold(costs, violations, done)
+        threshold = self._threshold(costs, violations, done)
         if not self.early or not math.isfinite(threshold):
             return None
         m, S = costs.shape
@@ -180,16 +177,15 @@ class RacedCost:
         else:  # infeasible: more violation than the threshold's, whatever the cost
             allowed = (threshold / FEASIBILITY_OFFSET) * (1.0 + STOP_MARGIN) - 1.0
             limit[:, :, 1] = allowed - (elsewhere[:, None] - violations)
-        limit[self._once] = np.inf
         return limit
 
     def _undecided(self, costs: np.ndarray, violations: np.ndarray, done: np.ndarray) -> np.ndarray:
         """Rows not simulated everywhere that may still be among the ``keep`` best."""
         exact = done.all(axis=1)
         low = self.bound(costs, violations, done)
-        threshold, known = self._threshold(costs, violations, done)
+        threshold = self._threshold(costs, violations, done)
         open_ = np.flatnonzero(~exact)
-        if known:
+        if math.isfinite(threshold):
             open_ = open_[low[open_] <= threshold * (1 + 1e-12)]
         # The most promising first, no more than could be kept: their full costs may lower the
         # threshold below the others' bounds.
@@ -211,15 +207,12 @@ class RacedCost:
         limit = self._limits(costs, violations, done)
         for (s, rows), (c, v, exact) in zip(jobs, self.robust.run(x, jobs, limit), strict=True):
             costs[rows, s], violations[rows, s], done[rows, s] = c, v, exact
-            self._once[rows[~exact], s] = True
             self.rollouts += len(rows)
             self.stopped += int((~exact).sum())
 
     def _learn(self, keys: np.ndarray, exact: np.ndarray, costs: np.ndarray, violations: np.ndarray) -> None:
         """The kept keys, the active set and the racing order after a batch."""
         self.kept = np.sort(np.concatenate([self.kept, keys[exact]]))[: self.keep]
-        if not self.carry and len(self.kept) >= self.keep:
-            self._guess = float(self.kept[self.keep - 1])
         if not exact.any():
             return
         for i in np.flatnonzero(exact):
@@ -241,7 +234,6 @@ class RacedCost:
             "kept": [float(k) for k in self.kept],
             "hardness": [float(h) for h in self.hardness],
             "best": self._best if math.isfinite(self._best) else None,
-            "guess": self._guess if math.isfinite(self._guess) else None,
             "rollouts": self.rollouts,
             "stopped": self.stopped,
             "full_rollouts": self.full_rollouts,
@@ -257,13 +249,11 @@ class RacedCost:
             hardness = np.array(state["hardness"], dtype=float)
             best = math.inf if state["best"] is None else float(state["best"])
             rollouts, full = int(state["rollouts"]), int(state["full_rollouts"])
-            # Checkpoints from before racing inside rollouts have no guess: the next batch makes one.
-            guess = math.inf if state.get("guess") is None else float(state["guess"])
-            stopped = int(state.get("stopped", 0))
+            stopped = int(state.get("stopped", 0))  # 0 in checkpoints from before racing inside rollouts
         except (KeyError, TypeError, ValueError):
             raise fail("racing", "must hold the active scenarios, kept costs and racing order") from None
         too_many = self.carry and len(kept) > self.keep
         if not active or any(not 0 <= s < S for s in active) or hardness.shape != (S,) or too_many:
             raise fail("racing", f"does not match this run's {S} scenarios")
         self.active, self.kept, self.hardness, self._best = active, np.sort(kept), hardness, best
-        self.rollouts, self.full_rollouts, self._guess, self.stopped = rollouts, full, guess, stopped
+        self.rollouts, self.full_rollouts, self.stopped = rollouts, full, stopped
