@@ -111,6 +111,22 @@ def test_stop_request_while_a_generation_hangs_stops_the_run(tmp_path):
     np.testing.assert_array_equal(resumed.best.gains.to_vector(), straight.best.gains.to_vector())
 
 
+def _wait_for_a_worker(port: int, timeout: float = 90.0) -> None:
+    """Until the scheduler on 127.0.0.1:port answers and has a worker (it may still be starting)."""
+    from distributed import Client
+
+    deadline = time.monotonic() + timeout
+    while True:
+        try:
+            with Client(f"tcp://127.0.0.1:{port}", timeout=5) as client:
+                client.wait_for_workers(1, timeout=max(1.0, deadline - time.monotonic()))
+                return
+        except (OSError, TimeoutError):
+            if time.monotonic() > deadline:
+                raise
+            time.sleep(0.2)
+
+
 def test_killing_the_scheduler_mid_run_is_one_error_without_dask_logs(tmp_path):
     """A scheduler (and its worker) on 127.0.0.1, started here; killed while pidga tunes on it."""
     port = _free_port()
@@ -120,11 +136,10 @@ def test_killing_the_scheduler_mid_run_is_one_error_without_dask_logs(tmp_path):
     work = None
     tune_proc = None
     try:
-        time.sleep(3)
         work = subprocess.Popen([sys.executable, "-m", "distributed.cli.dask_worker", f"tcp://127.0.0.1:{port}",
                                  "--nworkers", "1", "--nthreads", "1", "--no-dashboard"],
                                 stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL)  # fmt: skip
-        time.sleep(4)
+        _wait_for_a_worker(port)  # the worker registered with the scheduler: no fixed sleeps
         tune_proc = subprocess.Popen([sys.executable, "-m", "pidga.cli", "tune", "--scheduler",
                                       f"tcp://127.0.0.1:{port}", "--generations", "2000", "--quiet",
                                       "--out", str(tmp_path / "run")],
@@ -132,8 +147,7 @@ def test_killing_the_scheduler_mid_run_is_one_error_without_dask_logs(tmp_path):
         deadline = time.monotonic() + 60
         while not (tmp_path / "run" / "checkpoint.json").exists() and time.monotonic() < deadline:
             time.sleep(0.2)
-        time.sleep(1.0)
-        sched.kill()
+        sched.kill()  # a generation is done and the next one is running
         _, err = tune_proc.communicate(timeout=150)
         lines = err.strip().splitlines()
         assert tune_proc.returncode == 2 and len(lines) == 1, err  # no Dask log lines before it

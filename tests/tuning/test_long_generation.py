@@ -33,10 +33,19 @@ def test_ctrl_c_in_a_long_generation_is_honoured_quickly(tmp_path, workers, sig)
          "--duration", "1", "--workers", workers, "--out", str(tmp_path / "o")],
         stdout=subprocess.DEVNULL, stderr=subprocess.PIPE, text=True,
     )  # fmt: skip
-    time.sleep(8)  # well into the first generation (200000 rollouts of 1 s: minutes)
+    # Into the first generation (200000 rollouts of 1 s: minutes): the simulator is prepared
+    # right before it, whatever the machine's load made of the start-up.
+    assert proc.stderr is not None
+    seen = []
+    while not any("preparing the simulator" in line for line in seen):
+        line = proc.stderr.readline()
+        assert line, f"the run ended before its search: {''.join(seen)}"
+        seen.append(line)
+    time.sleep(2.0)
     sent = time.monotonic()
     proc.send_signal(sig)
-    _, err = proc.communicate(timeout=120)
+    _, rest = proc.communicate(timeout=120)
+    err = "".join(seen) + rest
     waited = time.monotonic() - sent
     assert proc.returncode == 128 + sig, err
     assert waited < 30, f"the interrupt took {waited:.0f} s"
