@@ -56,6 +56,17 @@ def assess(
     return out
 
 
+def radius_text(radius: float, digits: int = 4) -> str:
+    """The largest closed-loop pole magnitude ``|z|max`` with at least ``digits`` decimals, and
+    as many more as it takes to show which side of 1 it is on: a stable loop's 0.99996 is not
+    printed as 1.0000 beside its OK."""
+    for d in range(digits, 13):
+        text = f"{radius:.{d}f}"
+        if (float(text) < 1.0) == (radius < 1.0) and (float(text) > 1.0) == (radius > 1.0):
+            return text
+    return repr(float(radius))
+
+
 def summary_lines(stability: dict[str, dict[str, Any]]) -> list[str]:
     """The verdicts as lines for a terminal or a warning: one per gain set, with what fails."""
     lines = []
@@ -65,7 +76,7 @@ def summary_lines(stability: dict[str, dict[str, Any]]) -> list[str]:
         pm = [j["phase_margin_deg"] for j in linear["joints"].values() if j["phase_margin_deg"] is not None]
         gm = [j["gain_margin_db"] for j in linear["joints"].values() if j["gain_margin_db"] is not None]
         text = (
-            f"{label}: {verdict.upper()} (|z|max {linear['spectral_radius']:.4f}, least damping "
+            f"{label}: {verdict.upper()} (|z|max {radius_text(linear['spectral_radius'])}, least damping "
             f"{linear['least_damping']:.3f}"
             + (f", min PM {min(pm):.1f} deg" if pm else "")
             + (f", min GM {min(gm):.1f} dB" if gm else "")

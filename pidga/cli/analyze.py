@@ -27,9 +27,11 @@ def _fmt(x: float | None, digits: int = 3) -> str:
 
 def table(entry: dict[str, Any]) -> str:
     """One gain set's verdict: poles, then the margins per joint and the growth."""
+    from pidga.analysis.verdict import radius_text
+
     lin, growth = entry["linear"], entry["growth"]
     rows = [
-        f"{lin['label']}: {entry['verdict'].upper()}  (|z|max {lin['spectral_radius']:.5f}, least damping "
+        f"{lin['label']}: {entry['verdict'].upper()}  (|z|max {radius_text(lin['spectral_radius'], 5)}, least damping "
         f"{lin['least_damping']:.3f} at {lin['least_damped_hz']:.4g} Hz, mode of {', '.join(lin['mode_joints'])}; "
         f"{lin['poses']} poses)"
     ]

@@ -36,6 +36,7 @@ def format_rows(rows: Sequence[tuple[str, dict[str, Any]]], title: str, verdicts
     label_w = max([5] + [len(label) for label, _ in rows])
     width = max(8, *(len(j) for j in first_joints))
     lines = [title]
+    never = False
     header = (f"{'gains':<{label_w}} " if len(rows) > 1 or rows[0][0] else "") + f"{'joint':<{width}} "
     lines.append(header + " ".join(f"{h:>11}" for h in heads))
     for label, row in rows:
@@ -48,11 +49,13 @@ def format_rows(rows: Sequence[tuple[str, dict[str, Any]]], title: str, verdicts
             lines.append(prefix + f"DIVERGED (stopped; ISE until then {_fmt(until)}, not a cost to compare)")
         else:
             loose = [name for name, entry in row["joints"].items() if entry.get("settled") is False]
+            never = never or bool(loose)
             stable = (verdicts or {}).get(label, "ok")
             states = ([] if stable == "ok" else [stable.upper()]) + (
                 ["NOT SETTLED: " + ", ".join(loose)] if loose else []
             )
             state = "; ".join(states) or "ok"
             lines.append(prefix + f"total ISE {_fmt(row['ise'])}   IAE {_fmt(row['iae'])}   {state}")
-    lines.append("settle: within 2 % of each joint's move from then on; never: outside it at the end (NOT SETTLED)")
+    if never:  # said where it explains a "never" (docs/features.md defines the column)
+        lines.append("settle: within 2 % of each joint's move from then on; never: outside it at the end (NOT SETTLED)")
     return "\n".join(lines)

@@ -65,6 +65,8 @@ def _fmt(x: float | None) -> str:
 
 def report(v: Any, label: str, robot: str) -> str:
     """The side-by-side table of a :class:`pidga.deploy.verify.Verification`."""
+    from pidga.analysis.verdict import radius_text
+
     rows = [f"{robot}: {label}, law {v.law}; pidga against {v.engine}"]
     rows.append(f"{'joint':<22} {'metric':<14} {'pidga':>12} {v.engine:>12} {'rel diff':>10}")
     units = {"ise": "rad^2*s", "overshoot": "%", "settling_time": "s", "peak_torque": "N*m"}
@@ -82,7 +84,7 @@ def report(v: Any, label: str, robot: str) -> str:
         rows.append(f"over {v.growth['horizon']:g} s in {v.engine}: torque oscillation {v.growth['verdict']}")
     if v.stability is not None:
         s = v.stability
-        rows.append(f"pidga's linear analysis: {s['verdict']} (|z|max {s['spectral_radius']:.5f})")
+        rows.append(f"pidga's linear analysis: {s['verdict']} (|z|max {radius_text(s['spectral_radius'], 5)})")
     if v.ok:
         rows.append(f"PASS: ISE differs by {100 * v.rel_diff:.3f} % (tolerance {100 * v.tolerance:g} %)")
     else:

@@ -61,8 +61,9 @@ def test_never_and_not_settled_are_one_criterion(rng):
         text = format_rows([("x", row)], "t")
         loose = [j for j, e in row["joints"].items() if e["settling_time"] is None]
         assert ("NOT SETTLED: " + ", ".join(loose) in text) == bool(loose)
+        # The legend explains a "never", and is not repeated under tables without one.
+        assert ("settle: within 2 % of each joint's move" in text) == bool(loose)
     assert seen == {True, False}, "the draw should hold settled and unsettled joints"
-    assert "settle: within 2 % of each joint's move" in text
 
 
 def test_a_robust_run_says_what_it_missed_and_the_report_explains(tmp_path, capsys):
@@ -83,3 +84,13 @@ def test_a_robust_run_says_what_it_missed_and_the_report_explains(tmp_path, caps
         assert words in page, words
     data = json.loads((out / "results.json").read_text())
     assert data["robust"]["summary"]["tuned"]["feasible"] is False
+
+
+def test_a_pole_magnitude_is_never_printed_as_1_beside_ok():
+    """|z|max gets the decimals it takes to show which side of 1 it is on."""
+    from pidga.analysis.verdict import radius_text
+
+    assert radius_text(0.99996) == "0.99996" and radius_text(1.00002) == "1.00002"
+    assert radius_text(0.5) == "0.5000" and radius_text(1.0) == "1.0000" and radius_text(0.9995, 5) == "0.99950"
+    for r in np.random.default_rng(0).uniform(0.999999, 1.000001, 200):
+        assert (float(radius_text(r)) < 1) == (r < 1) and (float(radius_text(r)) > 1) == (r > 1)
