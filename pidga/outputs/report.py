@@ -47,6 +47,7 @@ th,td{border:1px solid #ccc;padding:3px 7px;text-align:right}th{background:#f2f4
 .verdict{background:#eef6ee;border-left:4px solid #3a8f3a;padding:8px 12px;margin:12px 0}
 .bad-verdict{background:#fdecee;border-left-color:#b00020}
 .warn{background:#fff6e5;border-left:4px solid #d08a00;padding:6px 12px;margin:4px 0}
+.warn pre{background:none;margin:4px 0 0;padding:0;overflow-x:auto}
 .bad{color:#b00020;font-weight:bold}figure{margin:14px 0}figure img{max-width:100%;border:1px solid #ddd}
 figcaption{color:#555;font-size:12px}code{background:#f2f4f7;padding:1px 4px;border-radius:3px;overflow-wrap:anywhere}
 .meta td{text-align:left}iframe{width:100%;height:520px;border:1px solid #ccc}
@@ -310,6 +311,14 @@ def _robust(robust: dict[str, Any]) -> str:
     return "".join(parts)
 
 
+def _warning(text: str) -> str:
+    """One warning: its sentence, and the aligned rows under it (a table in the terminal) kept
+    as rows rather than run into the sentence."""
+    first, _, rows = text.partition("\n")
+    table = f"<pre>{html.escape(rows)}</pre>" if rows.strip() else ""
+    return f"<div class='warn'>{html.escape(first)}{table}</div>"
+
+
 def render(out: Path, data: dict[str, Any]) -> str:
     """The report page for the run in folder ``out`` with results ``data``."""
     entries = [data["best"], *data.get("baselines", [])]
@@ -324,9 +333,7 @@ def render(out: Path, data: dict[str, Any]) -> str:
         sentence, good = verdict({**data["best"], "stability": stability.get("tuned")}, base, base["label"])
         sections.append(f"<div class='verdict{'' if good else ' bad-verdict'}'>" + html.escape(sentence) + "</div>")
     warnings = data.get("warnings") or []
-    sections.append(
-        "<h2>Warnings</h2>" + ("".join(f"<div class='warn'>{html.escape(w)}</div>" for w in warnings) or "<p>None.</p>")
-    )
+    sections.append("<h2>Warnings</h2>" + ("".join(_warning(w) for w in warnings) or "<p>None.</p>"))
     sections += ["<h2>Gains</h2>", _gains_table(entries, joints)]
     sections += ["<h2>Metrics per joint</h2>", _metrics_table(entries)]
     if data.get("paper_ga"):

@@ -168,3 +168,14 @@ def test_the_reports_tables_fit_a_900_px_and_a_1920_px_window(paper_run, tmp_pat
                 inner.append((folder.name, width, scrolls))
     assert ("panda", 900, True) in inner  # the wide one scrolls in its box at 900 px
     assert not any(scrolls for name, width, scrolls in inner if width == 1920)
+
+
+def test_a_warning_with_rows_keeps_them_as_rows():
+    """The bounds warning is a sentence and a small table in the terminal: the report keeps the
+    rows (aligned, one per line) instead of running them into the sentence."""
+    from pidga.outputs.report import _warning
+
+    text = "2 tuned gains on their search bounds (joint, term, bound, why):\n  j1  kp  upper 100  a <box>\n  j2  kd  lower 0  b"
+    out = _warning(text)
+    assert out.startswith("<div class='warn'>2 tuned gains") and "<pre>  j1  kp  upper 100  a &lt;box&gt;\n  j2" in out
+    assert _warning("one line & no rows") == "<div class='warn'>one line &amp; no rows</div>"
