@@ -175,7 +175,8 @@ def test_a_warning_with_rows_keeps_them_as_rows():
     rows (aligned, one per line) instead of running them into the sentence."""
     from pidga.outputs.report import _warning
 
-    text = "2 tuned gains on their search bounds (joint, term, bound, why):\n" + "  j1  kp  upper 100  a <box>\n  j2  kd  lower 0  b"
+    rows = "  j1  kp  upper 100  a <box>\n  j2  kd  lower 0  b"
+    text = "2 tuned gains on their search bounds (joint, term, bound, why):\n" + rows
     out = _warning(text)
     assert out.startswith("<div class='warn'>2 tuned gains") and "<pre>  j1  kp  upper 100  a &lt;box&gt;\n  j2" in out
     assert _warning("one line & no rows") == "<div class='warn'>one line &amp; no rows</div>"
