@@ -31,11 +31,14 @@ __all__ = [
     "OPTIMIZERS",
     "RandomConfig",
     "RandomSearch",
+    "TITLES",
     "make_optimizer",
 ]
 
 #: Names of the methods and their configuration classes.
 OPTIMIZERS: dict[str, type] = {"ga": GAConfig, "cmaes": CMAESConfig, "de": DEConfig, "random": RandomConfig}
+#: How the methods are named in titles and sentences.
+TITLES = {"ga": "GA", "cmaes": "CMA-ES", "de": "Differential evolution", "random": "Random search"}
 
 
 def make_optimizer(config: Any, lower: np.ndarray, upper: np.ndarray, rng: np.random.Generator) -> Optimizer:

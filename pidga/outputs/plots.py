@@ -155,13 +155,25 @@ def plot_scenario_band(
 def plot_convergence(
     ga: GAResult, title: str = "GA convergence", ylabel: str = "cost: ISE summed over joints [rad^2 s]"
 ) -> Figure:
-    """Best, mean and worst cost per generation (log scale), with the convergence generation."""
+    """Best, mean and worst cost per generation (log scale), with the convergence generation.
+    The axis spans the best costs up to 1000x the final one: what lies above (a first
+    generation's penalised best, a population's mean and worst that hold unstable, infeasible
+    or diverged individuals: 1e6 to 1e12 and more) leaves it at the top, and the legend says
+    so, rather than squash the best into a line at the bottom."""
     plt = _pyplot()
     fig, ax = plt.subplots(figsize=(8, 4))
     gens = np.arange(1, ga.best.size + 1)
-    ax.semilogy(gens, ga.best, lw=1.8, label="best")
+    best = np.asarray(ga.best, dtype=float)
+    finite = best[np.isfinite(best) & (best > 0)]
+    top = 2.0 * min(float(finite.max()), 1000.0 * float(finite.min())) if finite.size else None
+    above = top is not None and bool(np.nanmax(np.asarray(ga.worst, dtype=float)) > top)
+    ax.semilogy(gens, best, lw=1.8, label="best")
     ax.semilogy(gens, ga.mean, lw=1.0, label="mean")
     ax.semilogy(gens, ga.worst, lw=0.8, alpha=0.6, label="worst")
+    if above:
+        ax.plot([], [], " ", label="above the axis: penalised individuals")
+    if top is not None:
+        ax.set_ylim(0.5 * float(finite.min()), top)
     what = "converged" if ga.converged else f"stopped: {ga.stop_reason}; last improvement"
     ax.axvline(ga.converged_generation, color="k", ls=":", lw=1, label=f"{what} (gen {ga.converged_generation})")
     ax.set_xlabel("generation")
@@ -205,9 +217,11 @@ def save_figure(fig: Figure, path: str | Path) -> Path:
     return atomic_write(path, lambda h: h.write(buf.getvalue()))
 
 
-def save_report_figures(out_dir: str | Path, runs: Sequence[Run], ga: GAResult | None = None) -> list[Path]:
+def save_report_figures(
+    out_dir: str | Path, runs: Sequence[Run], ga: GAResult | None = None, method: str = "ga"
+) -> list[Path]:
     """Write ``joint_angles.png``, ``velocities.png``, ``errors.png``, ``torques.png`` and
-    ``convergence.png``."""
+    ``convergence.png`` (titled by the search ``method``'s name)."""
     out = Path(out_dir)
     paths = [
         save_figure(plot_joints(runs, "q", "Joint angles and reference"), out / "joint_angles.png"),
@@ -216,5 +230,8 @@ def save_report_figures(out_dir: str | Path, runs: Sequence[Run], ga: GAResult |
         save_figure(plot_joints(runs, "tau", "Control torques and effort limits"), out / "torques.png"),
     ]
     if ga is not None:
-        paths.append(save_figure(plot_convergence(ga), out / "convergence.png"))
+        from pidga.optim.methods import TITLES
+
+        title = f"{TITLES.get(method, method)} convergence"
+        paths.append(save_figure(plot_convergence(ga, title), out / "convergence.png"))
     return paths

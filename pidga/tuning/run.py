@@ -329,7 +329,7 @@ def write_results(
         gains = Gains.stack([g for _, g in labelled])
         res = simulate(robot, gains, task, controller, replace(sim, record=True))
     if figures:
-        written += _figures(out, res, labelled, history)
+        written += _figures(out, res, labelled, history, str(payload.get("optimizer") or "ga"))
         if robust is not None and getattr(robust, "active", False):
             written += _scenario_figure(out, robot, task, controller, sim, labelled[0][1], robust)
     if replay:
@@ -338,7 +338,9 @@ def write_results(
     return written
 
 
-def _figures(out: Path, res: Any, labelled: Sequence[tuple[str, Gains]], history: OptimizerResult | None) -> list[Path]:
+def _figures(
+    out: Path, res: Any, labelled: Sequence[tuple[str, Gains]], history: OptimizerResult | None, method: str
+) -> list[Path]:
     try:
         import matplotlib  # noqa: F401
     except ImportError:
@@ -347,7 +349,8 @@ def _figures(out: Path, res: Any, labelled: Sequence[tuple[str, Gains]], history
     from pidga.outputs.plots import Run as PlotRun
     from pidga.outputs.plots import save_report_figures
 
-    return save_report_figures(out, [PlotRun(label, res, i) for i, (label, _) in enumerate(labelled)], history)
+    runs = [PlotRun(label, res, i) for i, (label, _) in enumerate(labelled)]
+    return save_report_figures(out, runs, history, method)
 
 
 def _scenario_figure(
