@@ -221,7 +221,9 @@ def _run(args: argparse.Namespace, parser: argparse.ArgumentParser, made: list[P
         if client is not None:
             close_client(client, finished)
     written = list(result.written)
-    if formats and not result.interrupted and not tuning.interrupts.requested:
+    if formats and not result.interrupted:
+        # A signal after the search (while the files were written) still gets every output it
+        # is told of: the exports are a second's work from the results just written.
         written += _write_exports(formats, result, problem, Path(str(out)))
     if option(args, "json", TUNE_DEFAULTS):
         print(json.dumps(tuning.payload(result, config, problem.task), indent=2))

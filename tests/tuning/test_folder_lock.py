@@ -52,7 +52,7 @@ def test_sigterm_while_the_outputs_are_written_leaves_them_whole(tmp_path):
 
     out = tmp_path / "run"
     proc = subprocess.Popen(
-        [sys.executable, "-m", "pidga.cli", "tune", "--generations", "3", "--out", str(out)],
+        [sys.executable, "-m", "pidga.cli", "tune", "--generations", "3", "--out", str(out), "--export", "ros2-jtc"],
         stdout=subprocess.DEVNULL,
         stderr=subprocess.PIPE,
         text=True,
@@ -65,3 +65,5 @@ def test_sigterm_while_the_outputs_are_written_leaves_them_whole(tmp_path):
     assert proc.returncode == 143, err  # killed outright it was -15, the report missing
     assert (out / "report.html").is_file() and (out / "results.json").is_file()
     assert "every output in" in err or "interrupted after generation" in err
+    if "every output in" in err:  # what it says is complete is there, the export included
+        assert (out / "joint_trajectory_controller.yaml").is_file(), sorted(p.name for p in out.iterdir())
