@@ -192,38 +192,41 @@ def _terminal_signals() -> None:
     signal.signal(signal.SIGINT, signal.SIG_DFL)
 
 
-@pytest.mark.parametrize("sig", [signal.SIGINT, signal.SIGTERM])
-def test_interrupt_then_resume_equals_uninterrupted_run(tmp_path, sig):
-    interrupted = tmp_path / "interrupted"
-    proc = subprocess.Popen(
-        _tune_cmd(interrupted), stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True, preexec_fn=_terminal_signals
-    )
-    checkpoint = interrupted / "checkpoint.json"
-    deadline = time.monotonic() + 120
-    while time.monotonic() < deadline and not checkpoint.exists():  # written after the first generation
-        time.sleep(0.02)
-    time.sleep(0.2)
-    proc.send_signal(sig)
-    _, err = proc.communicate(timeout=120)
-    assert proc.returncode == 128 + sig, err
-    assert "Traceback" not in err and "--resume" in err
-    partial = json.loads((interrupted / "results.json").read_text())
-    assert partial["interrupted"] is True and partial["generations"] < 200
-
-    resumed = subprocess.run(
-        [sys.executable, "-m", "pidga.cli", "tune", "--resume", str(interrupted), "--quiet"],
-        capture_output=True,
-        text=True,
-        timeout=300,
-    )
-    assert resumed.returncode == 0, resumed.stderr
+def test_interrupt_then_resume_equals_uninterrupted_run(tmp_path):
+    """Ctrl-C and SIGTERM after the first generation, each resumed: both end where one
+    uninterrupted run does (run once for both)."""
     straight = subprocess.run(_tune_cmd(tmp_path / "straight"), capture_output=True, text=True, timeout=300)
     assert straight.returncode == 0, straight.stderr
-    a = json.loads((interrupted / "results.json").read_text())
     b = json.loads((tmp_path / "straight" / "results.json").read_text())
-    assert a["best"]["vector"] == b["best"]["vector"]
-    assert a["history"]["best"] == b["history"]["best"]
-    assert a["evaluations"] == b["evaluations"] and a["interrupted"] is False
+    for sig in (signal.SIGINT, signal.SIGTERM):
+        interrupted = tmp_path / f"interrupted-{sig.name}"
+        proc = subprocess.Popen(
+            _tune_cmd(interrupted), stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True,
+            preexec_fn=_terminal_signals,
+        )  # fmt: skip
+        checkpoint = interrupted / "checkpoint.json"
+        deadline = time.monotonic() + 120
+        while time.monotonic() < deadline and not checkpoint.exists():  # written after the first generation
+            time.sleep(0.02)
+        time.sleep(0.2)
+        proc.send_signal(sig)
+        _, err = proc.communicate(timeout=120)
+        assert proc.returncode == 128 + sig, err
+        assert "Traceback" not in err and "--resume" in err
+        partial = json.loads((interrupted / "results.json").read_text())
+        assert partial["interrupted"] is True and partial["generations"] < 200
+
+        resumed = subprocess.run(
+            [sys.executable, "-m", "pidga.cli", "tune", "--resume", str(interrupted), "--quiet"],
+            capture_output=True,
+            text=True,
+            timeout=300,
+        )
+        assert resumed.returncode == 0, resumed.stderr
+        a = json.loads((interrupted / "results.json").read_text())
+        assert a["best"]["vector"] == b["best"]["vector"], sig.name
+        assert a["history"]["best"] == b["history"]["best"], sig.name
+        assert a["evaluations"] == b["evaluations"] and a["interrupted"] is False, sig.name
 
 
 def test_resume_refuses_changed_config_or_urdf(tmp_path, capsys):
