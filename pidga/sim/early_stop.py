@@ -34,14 +34,15 @@ class Race:
     Attributes:
         limit: ``(B,)`` or ``(B, K)``; a row stops once any of its bounds exceeds its limit
             (``inf``: never).
-        bound: Lower bounds ``(B',)`` or ``(B', K)`` of what the rows still running end with,
-            from the rollout as it stands (the caller's own cost applied to the partial run).
+        bound: ``bound(r, rows)``: lower bounds ``(B',)`` or ``(B', K)`` of what the rows still
+            running (``rows``: their indices in the whole batch) end with, from the rollout as
+            it stands (the caller's own cost applied to the partial run).
         pieces: How many times over the horizon the bounds are looked at, at most.
     """
 
     limit: np.ndarray
-    bound: Callable[[Rollout], np.ndarray]
-    pieces: int = 16
+    bound: Callable[[Rollout, np.ndarray], np.ndarray]
+    pieces: int = 8
 
 
 def run(r: Rollout, race: Race, runner: Callable[[Rollout, int, int], None]) -> None:
@@ -52,6 +53,10 @@ def run(r: Rollout, race: Race, runner: Callable[[Rollout, int, int], None]) -> 
     if limit.ndim not in (1, 2) or limit.shape[0] != B:
         raise ValueError(f"a race over {B} rows needs {B} limits, got shape {limit.shape}")
     limit = limit.reshape(B, -1)
+    if np.all(limit == np.inf):
+        runner(r, 0, steps)  # nothing can stop: one piece, no looks
+        r.stopped = np.zeros(B, dtype=bool)
+        return
     edges = np.unique(np.linspace(0, steps, max(1, int(race.pieces)) + 1).round().astype(np.int64))
     rows = np.arange(B)
     saved: dict[str, np.ndarray] = {}
@@ -60,7 +65,7 @@ def run(r: Rollout, race: Race, runner: Callable[[Rollout, int, int], None]) -> 
         runner(r, int(k0), int(k1))
         if k1 >= steps:
             break
-        low = np.asarray(race.bound(r), dtype=float).reshape(len(rows), -1)
+        low = np.asarray(race.bound(r, rows), dtype=float).reshape(len(rows), -1)
         stop: np.ndarray = np.asarray((low > limit[rows]).any(axis=1))
         if not stop.any():
             continue

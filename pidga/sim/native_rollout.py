@@ -55,10 +55,9 @@ def run_euler(r: Rollout, k0: int = 0, k1: int | None = None) -> None:
     if k0 == 0:
         r.scratch = {"clock": np.full(1, -1, dtype=np.int64)}
     arrays = (r.scratch["clock"], r.q_pin, r.v, r.a, r.tau, r.gravity, r.state, r.history, r.individuals, r.joints)
-    euler_loop(
-        aba, gravity, _handle(r), k0 == 0, k1 - k0, r.pid.gravity_feedforward,
-        arrays + (r.settings, r.reference, r.samples),
-    )  # fmt: skip
+    args = (aba, gravity, _handle(r), k0 == 0, k1 - k0, r.pid.gravity_feedforward,
+            arrays + (r.settings, r.reference, r.samples))  # fmt: skip
+    compiled(euler_loop, *args)(*args)
 
 
 @njit(cache=True, nogil=True, error_model="numpy")

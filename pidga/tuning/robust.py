@@ -130,8 +130,10 @@ def scenario_rows(
     record = sim.record or constraints.needs_trajectories
     gains = Gains.from_vector(x, robot.n)
     if rollouts is not None and not record:
-        bounds = partial(_bounds, robot, objective, constraints)
-        race = None if limit is None else Race(np.asarray(limit, dtype=float), bounds)
+        race = None
+        if limit is not None:
+            limit = np.asarray(limit, dtype=float)
+            race = Race(limit, partial(_bounds, robot, objective, constraints, limit))
         r = advance(rollouts.prepare(gains, slot=len(x)), race)
         result, exact = finish(r), ~r.stopped
     else:
@@ -150,10 +152,20 @@ def _violation(constraints: Constraints, robot: Robot, result: Any) -> np.ndarra
     return violation(constraints, robot, margins(constraints, robot, compute_metrics(result)))
 
 
-def _bounds(robot: Robot, objective: Any, constraints: Constraints, r: Any) -> np.ndarray:
-    """``(B', 2)``: lower bounds of the cost and of the violation of a rollout's rows as it stands."""
+def _bounds(
+    robot: Robot, objective: Any, constraints: Constraints, limit: np.ndarray, r: Any, rows: np.ndarray
+) -> np.ndarray:
+    """``(B', 2)``: lower bounds of the cost and of the violation of a rollout's rows as it
+    stands (the violation only where it may decide: a finite limit, and a cost within its own)."""
     result = finish(r)
-    return np.stack([objective(result), _violation(constraints.growing, robot, result)], axis=1)
+    cost = objective(result)
+    out = np.zeros((len(cost), 2))
+    out[:, 0] = cost
+    growing = constraints.growing
+    open_ = (limit[rows, 1] < np.inf) & (cost <= limit[rows, 0])
+    if growing.active and open_.any():
+        out[:, 1] = _violation(growing, robot, result)
+    return out
 
 
 def split_jobs(

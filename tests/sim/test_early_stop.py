@@ -37,7 +37,7 @@ def test_rows_run_to_the_end_are_bit_identical_and_stopped_ones_are_bounded(inte
     limit = np.full(24, np.quantile(full, 0.4))
     limit[:3] = np.inf  # never stopped, whatever they cost
     r = prepare(robot, gains, task, pid, sim)
-    advance(r, Race(limit, lambda r: objective(finish(r)), pieces=10))
+    advance(r, Race(limit, lambda r, rows: objective(finish(r)), pieces=10))
     raced = finish(r)
     stopped = r.stopped
     assert 0 < stopped.sum() < 21 and not stopped[:3].any()
@@ -65,13 +65,13 @@ def test_a_race_nobody_loses_is_the_plain_run_and_everyone_losing_stops_at_the_f
     objective = Objective()
     full = objective(finish(advance(prepare(robot, gains, task, None, sim))))
     r = prepare(robot, gains, task, None, sim)
-    nobody = Race(np.full(8, np.inf), lambda r: objective(finish(r)))
+    nobody = Race(np.full(8, np.inf), lambda r, rows: objective(finish(r)))
     np.testing.assert_array_equal(objective(finish(advance(r, nobody))), full)
     assert not r.stopped.any()
     looks = []
 
-    def bound(r):
-        looks.append(r.B)
+    def bound(r, rows):
+        looks.append(len(rows))
         return objective(finish(r))
 
     r = prepare(robot, gains, task, None, sim)
