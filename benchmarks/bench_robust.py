@@ -27,7 +27,7 @@ The reference (``benchmarks/data/robust_ur5_reference.json``) is a long run of t
 command with another seed, made by ``python benchmarks/bench_robust.py --make-reference``.
 
 Usage: python benchmarks/bench_robust.py [--json] [--runs N] [--max-seconds S] [--skip-floor]
-       [--optimizer NAME] [--whole-rollouts]
+       [--optimizer NAME] [--early-stop]
 """
 
 from __future__ import annotations
@@ -61,17 +61,17 @@ def problem(extra: list[str]) -> tuple[Any, Any, Any]:
     return prob, tune_config_from(args, prob), args
 
 
-def search(extra: list[str], target: float | None, max_seconds: float, early: bool = True) -> dict[str, Any]:
+def search(extra: list[str], target: float | None, max_seconds: float, early: bool = False) -> dict[str, Any]:
     """One run; stops once the best is within 1 % of ``target`` (or at the time limit);
-    ``early=False``: every raced row runs its whole rollout (no racing inside rollouts)."""
+    ``early``: racing inside rollouts (``RobustConfig.early_stop``)."""
     from dataclasses import replace
 
     import pidga.tuning.tune as tune_module
     from pidga.cli.tune import make_executor
 
     prob, config, args = problem(extra)
-    if not early and config.robust is not None:
-        config = replace(config, robust=replace(config.robust, early_stop=False))
+    if early and config.robust is not None:
+        config = replace(config, robust=replace(config.robust, early_stop=True))
     made: list[Any] = []
     original = tune_module.make_cost
 
@@ -220,11 +220,11 @@ def main(argv: list[str] | None = None) -> int:
     ap.add_argument("--skip-floor", action="store_true")
     ap.add_argument("--make-reference", action="store_true", help="run the long reference run and store it")
     ap.add_argument("--optimizer", help="the runs to 1 %% with this --optimizer (keys get its name)")
-    ap.add_argument("--whole-rollouts", action="store_true",
-                    help="no racing inside rollouts (keys get _whole_rollouts)")  # fmt: skip
+    ap.add_argument("--early-stop", action="store_true",
+                    help="racing inside rollouts, RobustConfig.early_stop (keys get _early_stop)")  # fmt: skip
     args = ap.parse_args(argv)
     extra = ["--optimizer", args.optimizer] if args.optimizer else []
-    tag = (f"_{args.optimizer}" if args.optimizer else "") + ("_whole_rollouts" if args.whole_rollouts else "")
+    tag = (f"_{args.optimizer}" if args.optimizer else "") + ("_early_stop" if args.early_stop else "")
     if args.make_reference:
         run = search(REFERENCE_ARGS, None, float("inf"))
         data = {"best_cost": run["best_cost"], "gains": run["gains"], "generations": run["generations"],
@@ -240,7 +240,7 @@ def main(argv: list[str] | None = None) -> int:
     out: dict[str, Any] = {"reference_cost_robust_ur5": reference}
     if not args.skip_floor:
         out.update(floor_keys(args.repeats))
-    early = not args.whole_rollouts
+    early = bool(args.early_stop)
     runs = [search(["--seed", str(seed), *extra], reference, args.max_seconds, early) for seed in range(args.runs)]
     out[f"runs_robust_ur5{tag}"] = runs
     hits = [r["hit"] for r in runs]

@@ -88,7 +88,7 @@ class RacedCost:
     """
 
     def __init__(
-        self, robust: RobustCost, keep: int, block: int | None = None, carry: bool = True, early: bool = True
+        self, robust: RobustCost, keep: int, block: int | None = None, carry: bool = True, early: bool = False
     ) -> None:
         self.robust = robust
         self.keep = max(1, int(keep))

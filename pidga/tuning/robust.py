@@ -55,8 +55,10 @@ class RobustConfig:
             CMA-ES with its μ-only update): the kept individuals and their costs as with every
             scenario simulated, for fewer rollouts; ``False``: every individual on every scenario.
         early_stop: Under racing, stop a row's rollout once its cost or violation so far rules it
-            out (:mod:`pidga.sim.early_stop`): the same kept individuals and costs, for less
-            simulated time.
+            out (:mod:`pidga.sim.early_stop`): the same kept individuals and costs. Off by
+            default: on the robust UR5 benchmark (cvar over 45 scenarios) it stopped 34 of
+            28797 rollouts (GA) and none (CMA-ES), and its looks made the runs 12 % and 5 %
+            slower (docs/robust.md).
         margins_on: Where a stability screen with margins (``stability="margins"``) requires
             them: ``"nominal"`` (the default) on the nominal model, every scenario model being
             required stable; ``"every"`` on every scenario model too. The margins are the
@@ -73,7 +75,7 @@ class RobustConfig:
     holdout: int = 0
     racing: bool = True
     margins_on: str = "nominal"
-    early_stop: bool = True
+    early_stop: bool = False
 
     def __post_init__(self) -> None:
         if self.aggregate not in AGGREGATES:

@@ -44,7 +44,7 @@ def test_the_kept_individuals_and_their_costs_are_the_full_evaluations(aggregate
     full = RobustCost(preset.robot, scenarios, config, pidga.PIDConfig(), sim, Objective())
     ga = GeneticAlgorithm(preset.lower.ravel(), preset.upper.ravel(), GAConfig(population=12, elitism=2),
                           np.random.default_rng(5))  # fmt: skip
-    raced = RacedCost(full, keep=2)
+    raced = RacedCost(full, keep=2, early=True)  # racing inside rollouts too: the same elites
     for _ in range(8):
         x = ga.ask()
         exact = full(x)
@@ -115,7 +115,7 @@ def test_raced_cmaes_takes_the_full_evaluations_steps(aggregate):
     settings = CMAESConfig(population=10, active=False, max_generations=100)
     lo, hi = preset.lower.ravel(), preset.upper.ravel()
     plain, racing = (settings.make(lo, hi, np.random.default_rng(3)) for _ in range(2))
-    raced = RacedCost(full, keep=plain.selected, carry=False)
+    raced = RacedCost(full, keep=plain.selected, carry=False, early=True)
     for _ in range(8):
         x = plain.ask()
         np.testing.assert_array_equal(racing.ask(), x)
