@@ -29,7 +29,8 @@ individuals are told their bounds, which are below their full costs: the GA's to
 among them may pair them differently than it would with full costs. The run's best gains are
 checked on every scenario, and on the held-out draw, by the run's report as before.
 
-- **Racing inside a rollout** (:mod:`pidga.sim.early_stop`). A row run on a scenario is given the
+- **Racing inside a rollout** (:mod:`pidga.sim.early_stop`; ``early=True``, off by default: it
+  measured slower on the robust UR5 benchmark, docs/robust.md). A row run on a scenario is given the
   limit past which that scenario's cost alone lifts its bound above the threshold (``worst``:
   the threshold; ``cvar`` and ``mean``: ``k`` times it less the ``k - 1`` largest costs the row
   has elsewhere), and stops once its cost so far passes it: its cost there is a lower bound,
