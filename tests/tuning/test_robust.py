@@ -141,7 +141,7 @@ def test_scenarios_on_an_executor_give_the_serial_costs(arm):
 
 
 def test_jobs_are_split_so_that_every_thread_has_work_and_the_rows_come_back_in_order():
-    from pidga.tuning.robust import merge_jobs, split_jobs
+    from pidga.tuning.jobs import merge_jobs, split_jobs
 
     rows = np.arange(10)
     # One scenario on every row (a racing round on the active set's first scenario): four pieces.
