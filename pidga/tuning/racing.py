@@ -111,18 +111,18 @@ class RacedCost:
     def models(self) -> list[Any]:
         return self.robust.models
 
-    def bound(self, costs: np.ndarray, violations: np.ndarray, done: np.ndarray) -> np.ndarray:
-        """Lower bounds ``(B,)`` of the feasibility keys from the scenarios ``done`` so far
-        (``costs`` holds the bounds of rows stopped early, 0 where a row was not simulated)."""
-        c = costs
+    def bound(self, costs: np.ndarray, violations: np.ndarray) -> np.ndarray:
+        """Lower bounds ``(B,)`` of the feasibility keys from what is known so far: ``costs`` and
+        ``violations`` hold each scenario's values where simulated, bounds where stopped early,
+        and 0 where not simulated."""
         how = self.robust.config.aggregate
         if how == "mean":
-            agg = c.sum(axis=1) / c.shape[1]
+            agg = costs.sum(axis=1) / costs.shape[1]
         elif how == "worst":
-            agg = c.max(axis=1)
+            agg = costs.max(axis=1)
         else:
-            agg = np.sort(c, axis=1)[:, -self.k :].sum(axis=1) / self.k
-        v = violations.sum(axis=1)  # the bounds of rows stopped early included, 0 where not simulated
+            agg = np.sort(costs, axis=1)[:, -self.k :].sum(axis=1) / self.k
+        v = violations.sum(axis=1)
         return np.where(v > 0, FEASIBILITY_OFFSET * (1.0 + v), np.minimum(agg, FEASIBILITY_OFFSET))
 
     def full(self, costs: np.ndarray, violations: np.ndarray) -> np.ndarray:
@@ -145,7 +145,7 @@ class RacedCost:
                 break
             self._simulate(x, costs, violations, done, self._next_block(need, done))
         exact = np.asarray(done.all(axis=1))
-        keys = self.bound(costs, violations, done)
+        keys = self.bound(costs, violations)
         keys[exact] = self.full(costs[exact], violations[exact])
         self._learn(keys, exact, costs, violations)
         return keys
@@ -161,8 +161,10 @@ class RacedCost:
         """Per row and scenario ``(B, S, 2)``, the cost and the violation past which that scenario
         alone lifts the row's key above the threshold (``inf``: run to the end); ``None`` when
         nothing may stop."""
+        if not self.early:
+            return None
         threshold = self._threshold(costs, violations, done)
-        if not self.early or not math.isfinite(threshold):
+        if not math.isfinite(threshold):
             return None
         m, S = costs.shape
         limit = np.full((m, S, 2), np.inf)
@@ -183,7 +185,7 @@ class RacedCost:
     def _undecided(self, costs: np.ndarray, violations: np.ndarray, done: np.ndarray) -> np.ndarray:
         """Rows not simulated everywhere that may still be among the ``keep`` best."""
         exact = done.all(axis=1)
-        low = self.bound(costs, violations, done)
+        low = self.bound(costs, violations)
         threshold = self._threshold(costs, violations, done)
         open_ = np.flatnonzero(~exact)
         if math.isfinite(threshold):
