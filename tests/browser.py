@@ -54,6 +54,20 @@ def page(width: int = 1280, height: int = 720):
             context.close()
 
 
+#: Animation frames to wait for a change to reach the screen: Meshcat draws a dirty scene on the
+#: next one, and the compositor shows it on the one after.
+FRAMES = 3
+
+
+def frames(pg, count: int = FRAMES) -> None:
+    """Wait until the page has drawn ``count`` animation frames (event-driven: no fixed sleep)."""
+    pg.evaluate(
+        "(count) => new Promise(done => { const step = k => k ? requestAnimationFrame(() => step(k - 1)) : done();"
+        " step(count); })",
+        count,
+    )
+
+
 def changed_fraction(png: bytes, background=(1.0, 1.0, 1.0)) -> float:
     """Share of pixels that differ from the background colour (the control panel excluded)."""
     import matplotlib.image as mpimg

@@ -1,6 +1,7 @@
 """The README's runnable blocks (a ``<!-- runnable -->`` line before the fence) run as written,
-in order, in one scratch folder, with a short search budget added to each ``pidga tune``; each
-exits 0, as the README says of them."""
+each in its own scratch folder (one test each, so they run side by side), with a short search
+budget: added to each ``pidga tune`` line that sets none, and in place of a Python block's
+``max_time=``; each exits 0, as the README says of them, and writes the files it names."""
 
 from __future__ import annotations
 
@@ -10,11 +11,17 @@ import subprocess
 import sys
 from pathlib import Path
 
+import pytest
+
 ROOT = Path(__file__).resolve().parents[1]
 PAGES = [ROOT / "README.md", *sorted((ROOT / "docs").glob("*.md"))]
 BLOCK = re.compile(r"<!-- runnable -->\n```(bash|python)\n(.*?)\n```", re.S)
 #: Added to each `pidga tune` line that sets no budget of its own: seconds of search.
-BUDGET = "--max-time 8"
+BUDGET = "--max-time 3"
+#: In place of the seconds a Python block's ``max_time=`` gives.
+PY_BUDGET = "max_time=3"
+#: Files a block that names them must leave, and a text each must hold.
+WRITES = {"my-arm/report.html": "<html", "controllers.yaml": "gains:", "ur5_jtc.yaml": "gains:"}
 
 
 def runnable_blocks() -> list[tuple[str, str, str]]:
@@ -36,17 +43,22 @@ def test_the_readme_has_runnable_blocks():
     assert "bash" in kinds and "python" in kinds
 
 
-def test_every_runnable_block_runs_as_documented(tmp_path):
+def test_every_file_the_checks_expect_is_named_by_a_block():
+    bodies = "\n".join(body for _, _, body in runnable_blocks())
+    assert all(path in bodies for path in WRITES)
+
+
+@pytest.mark.parametrize(("page", "kind", "body"), runnable_blocks(), ids=lambda v: str(v)[:12].strip())
+def test_every_runnable_block_runs_as_documented(page, kind, body, tmp_path):
     env = {**os.environ, "PATH": f"{Path(sys.executable).parent}{os.pathsep}{os.environ.get('PATH', '')}"}
-    for page, kind, body in runnable_blocks():
-        if kind == "bash":
-            argv = ["bash", "-euo", "pipefail", "-c", _budgeted(body)]
-        else:
-            argv = [sys.executable, "-c", body]
-        done = subprocess.run(argv, cwd=tmp_path, env=env, capture_output=True, text=True, timeout=600)
-        assert done.returncode == 0, (
-            f"{page} {kind} block exits {done.returncode}:\n{done.stdout[-2000:]}\n{done.stderr[-3000:]}"
-        )
-    assert (tmp_path / "my-arm" / "report.html").is_file()
-    assert "gains:" in (tmp_path / "controllers.yaml").read_text()
-    assert (tmp_path / "ur5_jtc.yaml").is_file()
+    if kind == "bash":
+        argv = ["bash", "-euo", "pipefail", "-c", _budgeted(body)]
+    else:
+        argv = [sys.executable, "-c", re.sub(r"max_time=[0-9.]+", PY_BUDGET, body)]
+    done = subprocess.run(argv, cwd=tmp_path, env=env, capture_output=True, text=True, timeout=600)
+    assert done.returncode == 0, (
+        f"{page} {kind} block exits {done.returncode}:\n{done.stdout[-2000:]}\n{done.stderr[-3000:]}"
+    )
+    for path, text in WRITES.items():
+        if path in body:
+            assert text in (tmp_path / path).read_text(), path

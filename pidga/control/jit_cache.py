@@ -29,14 +29,15 @@ def cache_dir() -> Path:
     return Path(base) / "pidga"
 
 
-def source_key(root: Path | None = None) -> str:
-    """A hash of the sources of every compiled module under the package folder ``root``
-    (default: pidga's own) (16 hex digits)."""
+def source_key(root: Path | None = None, packages: tuple[str, ...] = COMPILED, files: tuple[str, ...] = ()) -> str:
+    """A hash of the sources of every module of ``packages`` (default: the compiled ones) and
+    of ``files`` (paths inside the package) under the package folder ``root`` (default:
+    pidga's own) (16 hex digits)."""
     root = root or Path(__file__).resolve().parents[1]
     digest = hashlib.sha256()
-    for package in COMPILED:
-        for path in sorted((root / package).glob("*.py")):
-            digest.update(path.name.encode() + b"\0" + path.read_bytes())
+    paths = [p for package in packages for p in sorted((root / package).glob("*.py"))]
+    for path in paths + [root / f for f in files]:
+        digest.update(path.name.encode() + b"\0" + path.read_bytes())
     return digest.hexdigest()[:16]
 
 

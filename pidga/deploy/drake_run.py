@@ -21,6 +21,7 @@ import numpy as np
 from pidga.exceptions import PidgaError
 from pidga.model.robot import Robot
 from pidga.sim.metrics import ise
+from pidga.sim.reference import Setpoint
 from pidga.sim.result import SimResult
 from pidga.sim.task import Task
 
@@ -32,7 +33,7 @@ def import_pydrake() -> dict[str, Any]:
         from pydrake.multibody.plant import MultibodyPlant
         from pydrake.systems.analysis import ResetIntegratorFromFlags, Simulator
         from pydrake.systems.framework import BasicVector, DiagramBuilder, LeafSystem
-        from pydrake.systems.primitives import LogVectorOutput
+        from pydrake.systems.primitives import ConstantVectorSource, LogVectorOutput
     except ImportError:
         raise PidgaError('Drake is not installed: pip install drake (or pip install -e ".[drake]")') from None
     return {
@@ -44,6 +45,7 @@ def import_pydrake() -> dict[str, Any]:
         "DiagramBuilder": DiagramBuilder,
         "LeafSystem": LeafSystem,
         "LogVectorOutput": LogVectorOutput,
+        "ConstantVectorSource": ConstantVectorSource,
     }
 
 
@@ -92,7 +94,11 @@ def run_exported(robot: Robot, text: str, task: Task, dt: float, urdf: str | Non
     pid, saturation = file["make_pid_controller"](plant)
     builder.AddSystem(pid)
     builder.AddSystem(saturation)
-    reference = builder.AddSystem(Reference(order))
+    if isinstance(task.reference, Setpoint):  # a held target: no Python call at every stage
+        q_ref, v_ref = task.reference.sample(np.zeros(1))
+        reference = builder.AddSystem(d["ConstantVectorSource"](np.concatenate([q_ref[0][order], v_ref[0][order]])))
+    else:
+        reference = builder.AddSystem(Reference(order))
     builder.Connect(plant.get_state_output_port(), pid.get_input_port_estimated_state())
     builder.Connect(reference.get_output_port(), pid.get_input_port_desired_state())
     builder.Connect(pid.get_output_port_control(), saturation.get_input_port())

@@ -62,8 +62,7 @@ class Setpoint:
         return int(self.target.size)
 
     def sample(self, t: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
-        t = np.asarray(t, dtype=float)
-        q = np.broadcast_to(self.target, (t.size, self.n)).copy()
+        q = np.repeat(self.target[None, :], np.size(t), axis=0)
         return q, np.zeros_like(q)
 
 

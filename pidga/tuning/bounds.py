@@ -25,10 +25,16 @@ says something about the joint:
 
 Each bound comes with the reason that set it (:attr:`PhysicalBounds.why`), which the bounds
 warning prints when a tuned gain ends on one.
+
+A box takes 0.5 s (a UR5) to 9 s (a 17-joint TIAGo dual) to compute, so :func:`physical_bounds`
+keeps the last :data:`BOUNDS_CACHE` in memory and every one on disk (:mod:`pidga.tuning.stored`,
+keyed by the robot's fingerprint and this version of the sources that compute it): the next
+``pidga`` command on the same robot reads it back. ``PIDGA_CACHE=0`` computes it every time.
 """
 
 from __future__ import annotations
 
+import functools
 import hashlib
 import math
 import threading
@@ -41,8 +47,10 @@ from pidga.analysis.linear import LoopFamily, decoupled
 from pidga.analysis.population import population_margins
 from pidga.analysis.stability import Requirements
 from pidga.control.controller import PIDConfig
+from pidga.control.jit_cache import source_key
 from pidga.model.robot import Robot
 from pidga.sim.config import SimConfig
+from pidga.tuning import stored
 
 #: A one-degree error asks for the whole effort at the upper Kp [rad].
 E_FULL = math.radians(1.0)
@@ -69,6 +77,8 @@ TERMS = ("kp", "ki", "kd")
 BOUNDS_CACHE = 16
 _CACHE: OrderedDict[str, PhysicalBounds] = OrderedDict()
 _CACHE_LOCK = threading.Lock()
+#: The folder of the cache (:mod:`pidga.tuning.stored`) that keeps boxes between runs.
+STORE = "bounds"
 
 
 @dataclass(frozen=True)
@@ -263,12 +273,48 @@ def physical_bounds(
         if key in _CACHE:
             _CACHE.move_to_end(key)
             return _CACHE[key]
-    bounds = _frozen(_physical_bounds(robot, controller, sim, fallback, requirements))
+    bounds = _from_store(key, robot.n)
+    if bounds is None:
+        bounds = _frozen(_physical_bounds(robot, controller, sim, fallback, requirements))
+        stored.write(STORE, _store_key(key), _to_json(bounds))
     with _CACHE_LOCK:
         _CACHE[key] = bounds
         while len(_CACHE) > BOUNDS_CACHE:
             _CACHE.popitem(last=False)
     return bounds
+
+
+@functools.cache
+def _sources() -> str:
+    return source_key(packages=("analysis", "control", "sim"), files=("tuning/bounds.py",))
+
+
+def _store_key(fingerprint: str) -> str:
+    """The stored box's file key: the robot's fingerprint and this version of every source the
+    box is computed from (the loop models, margins and controller, the simulator's settings)."""
+    return f"{fingerprint}-{_sources()}"
+
+
+def _to_json(bounds: PhysicalBounds) -> dict[str, object]:
+    return {"lower": bounds.lower.tolist(), "upper": bounds.upper.tolist(), "why": [list(w) for w in bounds.why],
+            "inertia": bounds.inertia.tolist(), "period": bounds.period}  # fmt: skip
+
+
+def _from_store(fingerprint: str, n: int) -> PhysicalBounds | None:
+    """The box a run before this one computed for the same robot and settings, if it is whole."""
+    data = stored.read(STORE, _store_key(fingerprint))
+    if data is None:
+        return None
+    try:
+        lower, upper, inertia = (np.array(data[k], dtype=float) for k in ("lower", "upper", "inertia"))
+        why = tuple((str(a), str(b), str(c)) for a, b, c in data["why"])
+        period = float(data["period"])
+    except (KeyError, TypeError, ValueError):
+        return None
+    shapes = lower.shape == upper.shape == (n, 3) and inertia.shape == (n, 2) and len(why) == n
+    if not shapes or not (np.all(np.isfinite(lower)) and np.all(upper >= lower) and math.isfinite(period)):
+        return None
+    return _frozen(PhysicalBounds(lower, upper, why, inertia, period))
 
 
 def _physical_bounds(

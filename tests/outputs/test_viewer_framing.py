@@ -11,7 +11,7 @@ import pytest
 
 import pidga
 from pidga.outputs.viewer import FIRST, Rollout, ViewConfig, export_html
-from tests.browser import page, require_browser, wait_for_scene
+from tests.browser import frames, page, require_browser, wait_for_scene
 
 HIDE_OVERLAY = "() => { document.getElementById('pidga-overlay').style.display = 'none'; }"
 
@@ -50,7 +50,7 @@ def _show(pg, robots: bool, labels: bool, floor: bool) -> np.ndarray:
         viewer.scene_tree.find(['Axes']).object.visible = false;
         if (viewer.set_dirty) viewer.set_dirty(); }}"""
     )
-    pg.wait_for_timeout(400)
+    frames(pg)
     return _image(pg.screenshot())
 
 
@@ -86,7 +86,7 @@ def test_robots_and_labels_inside_any_window_and_labels_on_top(tmp_path, name):
         pg.evaluate(HIDE_OVERLAY)
         for width, height in ((900, 1000), (1400, 1000), (1920, 1080)):
             pg.set_viewport_size({"width": width, "height": height})
-            pg.wait_for_timeout(300)
+            frames(pg)
             empty = _show(pg, robots=False, labels=False, floor=False)
             labels_only = _show(pg, robots=False, labels=True, floor=False)
             full = _show(pg, robots=True, labels=True, floor=False)
