@@ -169,10 +169,11 @@ def test_atomic_write_keeps_the_old_file_when_writing_fails(tmp_path):
 
 
 def _tune_cmd(out: Path) -> list[str]:
+    return [sys.executable, "-m", "pidga.cli", *_tune_args(out)]
+
+
+def _tune_args(out: Path) -> list[str]:
     return [
-        sys.executable,
-        "-m",
-        "pidga.cli",
         "tune",
         "--out",
         str(out),
@@ -182,6 +183,7 @@ def _tune_cmd(out: Path) -> list[str]:
         "8",
         "--duration",
         "1",  # the paper's task over 1 s: 200 generations still far outlast the 0.2 s before the signal
+        "--no-replay",
         "--quiet",
     ]
 
@@ -192,11 +194,13 @@ def _terminal_signals() -> None:
     signal.signal(signal.SIGINT, signal.SIG_DFL)
 
 
-def test_interrupt_then_resume_equals_uninterrupted_run(tmp_path):
+def test_interrupt_then_resume_equals_uninterrupted_run(tmp_path, capsys):
     """Ctrl-C and SIGTERM after the first generation, each resumed: both end where one
-    uninterrupted run does (run once for both)."""
-    straight = subprocess.run(_tune_cmd(tmp_path / "straight"), capture_output=True, text=True, timeout=300)
-    assert straight.returncode == 0, straight.stderr
+    uninterrupted run does (run once for both). The signalled runs are processes of their own;
+    the straight run and the resumes run here, as the library's callers run them."""
+    from pidga.cli import main
+
+    assert main(_tune_args(tmp_path / "straight")) == 0, capsys.readouterr().err
     b = json.loads((tmp_path / "straight" / "results.json").read_text())
     for sig in (signal.SIGINT, signal.SIGTERM):
         interrupted = tmp_path / f"interrupted-{sig.name}"
@@ -216,13 +220,8 @@ def test_interrupt_then_resume_equals_uninterrupted_run(tmp_path):
         partial = json.loads((interrupted / "results.json").read_text())
         assert partial["interrupted"] is True and partial["generations"] < 200
 
-        resumed = subprocess.run(
-            [sys.executable, "-m", "pidga.cli", "tune", "--resume", str(interrupted), "--quiet"],
-            capture_output=True,
-            text=True,
-            timeout=300,
-        )
-        assert resumed.returncode == 0, resumed.stderr
+        capsys.readouterr()
+        assert main(["tune", "--resume", str(interrupted), "--quiet"]) == 0, capsys.readouterr().err
         a = json.loads((interrupted / "results.json").read_text())
         assert a["best"]["vector"] == b["best"]["vector"], sig.name
         assert a["history"]["best"] == b["history"]["best"], sig.name
