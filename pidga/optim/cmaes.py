@@ -3,8 +3,9 @@
 pycma searches the unit cube (its own bound handling keeps candidates in ``[0, 1]``), draws
 its normal samples from a generator seeded by pidga, never from numpy's global state, and
 uses its own population rule (``4 + 3 ln d``) unless told otherwise. When pycma's own
-termination criteria fire and restarts remain, a new run starts from a random point with twice
-the population (IPOP-CMA-ES, Auger and Hansen 2005).
+termination criteria fire, or the best has stayed flat over the plateau window while no
+generation came near it (:meth:`~pidga.optim.optimizer.Searcher.stuck`), and restarts remain, a
+new run starts from a random point with twice the population (IPOP-CMA-ES, Auger and Hansen 2005).
 
 Checkpoints hold no pickled objects: the state is the seed, start point and population of each
 run plus every cost told to it. Restoring replays those costs through fresh pycma instances,
@@ -151,8 +152,11 @@ class CMAES(Searcher):
         self.runs[-1]["costs"].append(costs.tolist())
         self.evaluations += len(samples)
         self._record_best_so_far(costs, self.space.to_box(samples))
-        if self._es.stop() and len(self.runs) <= self.config.restarts:
+        # pycma's own termination, or flat without having gathered at the best (a lucky point
+        # amid a population that misses the constraints): a new run, if restarts remain.
+        if (self._es.stop() or self.stuck()) and len(self.runs) <= self.config.restarts:
             self._es = self._new_run()
+            self._since = self._last_improvement = self.generation  # the new run's own windows
 
     def _own_stop(self) -> str | None:
         return "converged" if self._es.stop() else None
@@ -180,5 +184,6 @@ class CMAES(Searcher):
         if told != self.evaluations:
             raise fail("runs", f"hold {told} costs but the run made {self.evaluations} evaluations")
         self.runs, self._es = runs, es
+        self._since = self.generation - len(runs[-1]["costs"])
         self._restore_rng(st)
         self._pending = None

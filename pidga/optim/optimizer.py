@@ -23,7 +23,7 @@ from typing import Any, Protocol
 import numpy as np
 
 from pidga.exceptions import ConfigError, ResumeError
-from pidga.optim.stopping import PLATEAU, improvement
+from pidga.optim.stopping import GATHERED, PLATEAU, improvement
 
 
 @dataclass(frozen=True)
@@ -148,6 +148,10 @@ class Searcher:
         self._best_x: np.ndarray | None = None
         self._start = time.monotonic()
         self._elapsed_before = 0.0
+        #: The lowest cost of the last generation, and the generation the method's current run
+        #: began at (an IPOP restart moves it; the plateau rule looks back no further).
+        self._generation_best = math.inf
+        self._since = 0
 
     @property
     def dimension(self) -> int:
@@ -163,6 +167,7 @@ class Searcher:
         self.generation += 1
         self._best_cost, self._best_x = float(best_cost), np.array(best_x, dtype=float)
         finite = costs[np.isfinite(costs)]
+        self._generation_best = float(finite.min()) if finite.size else math.inf
         self._history["best"].append(self._best_cost)
         self._history["mean"].append(float(finite.mean()) if finite.size else math.inf)
         self._history["worst"].append(float(finite.max()) if finite.size else math.inf)
@@ -195,6 +200,27 @@ class Searcher:
     def _elapsed(self) -> float:
         return self._elapsed_before + (time.monotonic() - self._start)
 
+    def _flat(self) -> bool:
+        """The plateau rule's window holds (since the method's current run began) and the best
+        improved by less than ``plateau_tolerance`` over it."""
+        cfg = self.stopping
+        window = getattr(cfg, "plateau_generations", None) or 0
+        if not window or self.generation - self._since < window:
+            return False
+        gained = improvement(self._history["best"], window)
+        return gained is not None and gained < cfg.plateau_tolerance
+
+    def gathered(self) -> bool:
+        """Whether the last generation sampled at the best (its lowest cost within
+        :data:`~pidga.optim.stopping.GATHERED` of the best so far): a best no generation comes
+        near is a lucky point the search has not converged on, not a plateau."""
+        best = self._best_cost
+        return math.isfinite(best) and self._generation_best <= best + GATHERED * abs(best)
+
+    def stuck(self) -> bool:
+        """Flat but not gathered: a method with restarts left starts a new run (CMA-ES)."""
+        return self._flat() and not self.gathered()
+
     def _own_stop(self) -> str | None:
         """A method's own reason to stop (e.g. CMA-ES's termination without restarts left)."""
         return None
@@ -208,11 +234,8 @@ class Searcher:
             return "target"
         if cfg.stall_generations and self.generation - self._last_improvement >= cfg.stall_generations:
             return "stall"
-        window = getattr(cfg, "plateau_generations", None) or 0
-        if window:
-            gained = improvement(self._history["best"], window)
-            if gained is not None and gained < cfg.plateau_tolerance:
-                return "plateau"
+        if self._flat() and self.gathered():
+            return "plateau"
         if self.generation >= cfg.max_generations:
             return "max_generations"
         max_evaluations = getattr(cfg, "max_evaluations", None)
@@ -258,6 +281,7 @@ class Searcher:
             "last_improvement": self._last_improvement,
             "reference_cost": self._reference_cost if math.isfinite(self._reference_cost) else None,
             "elapsed": self._elapsed(),
+            "generation_best": self._generation_best if math.isfinite(self._generation_best) else None,
         }
 
     def _restore_rng(self, state: dict[str, Any]) -> None:
@@ -279,6 +303,8 @@ class Searcher:
         if self.generation:
             self._best_cost = float(self._history["best"][-1])
             self._best_x = np.asarray(self._history["best_x"][-1], dtype=float)
+        # A checkpoint of an older pidga has no generation_best: its last generation counts as gathered.
+        self._generation_best = st["generation_best"] if st["generation_best"] is not None else self._best_cost
         return dict(state)
 
 
@@ -319,6 +345,7 @@ def checked_record(state: Any, dimension: int) -> dict[str, Any]:
         "last_improvement": whole(state, "last_improvement"),
         "reference_cost": number(state, "reference_cost", allow_none=True),
         "elapsed": number(state, "elapsed"),
+        "generation_best": None if state.get("generation_best") is None else number(state, "generation_best"),
     }
     hist = state["history"]
     if not isinstance(hist, dict) or set(hist) != {"best", "mean", "worst", "best_x"}:

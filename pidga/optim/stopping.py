@@ -3,7 +3,8 @@
 :class:`Stopping` holds the limits (generations, evaluations, wall time, a target cost), the
 stall rule (no relative improvement of ``tolerance`` for ``stall_generations``) and the plateau
 rule (the last ``plateau_generations`` improved the best cost by less than
-``plateau_tolerance``: :func:`improvement`). :class:`pidga.optim.optimizer.Searcher` applies them.
+``plateau_tolerance``: :func:`improvement`, while the last generation came within
+:data:`GATHERED` of the best). :class:`pidga.optim.optimizer.Searcher` applies them.
 """
 
 from __future__ import annotations
@@ -70,6 +71,13 @@ STOPPING_FIELDS = ("max_generations", "max_evaluations", "stall_generations", "t
 #: gains feasible on every scenario (a Panda with payloads 0-2 kg went 50 generations without
 #: one, and CMA-ES had not converged).
 PLATEAU = (50, 0.005)
+
+#: The plateau counts only once the search has gathered at its best: the last generation's
+#: lowest cost within this share of the best so far. A CMA-ES run that found one feasible point
+#: while most of its population still missed the margins (a Panda, seed 1: the best 4x the
+#: reference, each generation's lowest 1.4-7.7x it, its step size a third of the first) had
+#: not converged; one that had was within 1 % at every generation of its last 100.
+GATHERED = 0.05
 
 
 def check_plateau(config: Any) -> None:
