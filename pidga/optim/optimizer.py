@@ -148,9 +148,9 @@ class Searcher:
         self._best_x: np.ndarray | None = None
         self._start = time.monotonic()
         self._elapsed_before = 0.0
-        #: The lowest cost of the last generation, and the generation the method's current run
-        #: began at (an IPOP restart moves it; the plateau rule looks back no further).
-        self._generation_best = math.inf
+        #: Each generation's lowest cost, and the generation the method's current run began at
+        #: (an IPOP restart moves it): the plateau rule judges the current run by its own best.
+        self._lows: list[float] = []
         self._since = 0
 
     @property
@@ -167,7 +167,7 @@ class Searcher:
         self.generation += 1
         self._best_cost, self._best_x = float(best_cost), np.array(best_x, dtype=float)
         finite = costs[np.isfinite(costs)]
-        self._generation_best = float(finite.min()) if finite.size else math.inf
+        self._lows.append(float(finite.min()) if finite.size else math.inf)
         self._history["best"].append(self._best_cost)
         self._history["mean"].append(float(finite.mean()) if finite.size else math.inf)
         self._history["worst"].append(float(finite.max()) if finite.size else math.inf)
@@ -200,22 +200,28 @@ class Searcher:
     def _elapsed(self) -> float:
         return self._elapsed_before + (time.monotonic() - self._start)
 
+    def _run_best(self) -> np.ndarray:
+        """The best cost of the method's current run after each of its generations."""
+        return np.minimum.accumulate(np.asarray(self._lows[self._since :], dtype=float))
+
     def _flat(self) -> bool:
-        """The plateau rule's window holds (since the method's current run began) and the best
-        improved by less than ``plateau_tolerance`` over it."""
+        """The current run has lasted the plateau rule's window and its best improved by less
+        than ``plateau_tolerance`` over it."""
         cfg = self.stopping
         window = getattr(cfg, "plateau_generations", None) or 0
-        if not window or self.generation - self._since < window:
+        if not window or self.generation - self._since <= window:
             return False
-        gained = improvement(self._history["best"], window)
+        gained = improvement(self._run_best(), window)
         return gained is not None and gained < cfg.plateau_tolerance
 
     def gathered(self) -> bool:
-        """Whether the last generation sampled at the best (its lowest cost within
-        :data:`~pidga.optim.stopping.GATHERED` of the best so far): a best no generation comes
-        near is a lucky point the search has not converged on, not a plateau."""
-        best = self._best_cost
-        return math.isfinite(best) and self._generation_best <= best + GATHERED * abs(best)
+        """Whether the last generation sampled at its run's best (its lowest cost within
+        :data:`~pidga.optim.stopping.GATHERED` of it): a best no generation comes near is a
+        lucky point the search has not converged on, not a plateau."""
+        if self.generation <= self._since:
+            return False
+        best = float(self._run_best()[-1])
+        return math.isfinite(best) and self._lows[-1] <= best + GATHERED * abs(best)
 
     def stuck(self) -> bool:
         """Flat but not gathered: a method with restarts left starts a new run (CMA-ES)."""
@@ -281,7 +287,7 @@ class Searcher:
             "last_improvement": self._last_improvement,
             "reference_cost": self._reference_cost if math.isfinite(self._reference_cost) else None,
             "elapsed": self._elapsed(),
-            "generation_best": self._generation_best if math.isfinite(self._generation_best) else None,
+            "lows": [v if math.isfinite(v) else None for v in self._lows],
         }
 
     def _restore_rng(self, state: dict[str, Any]) -> None:
@@ -303,8 +309,8 @@ class Searcher:
         if self.generation:
             self._best_cost = float(self._history["best"][-1])
             self._best_x = np.asarray(self._history["best_x"][-1], dtype=float)
-        # A checkpoint of an older pidga has no generation_best: its last generation counts as gathered.
-        self._generation_best = st["generation_best"] if st["generation_best"] is not None else self._best_cost
+        # A checkpoint of an older pidga has no lows: its bests stand in for them.
+        self._lows = st["lows"] if st["lows"] is not None else list(self._history["best"])
         return dict(state)
 
 
@@ -332,6 +338,17 @@ def number(state: dict[str, Any], field: str, allow_none: bool = False) -> float
     return float(value)
 
 
+def _lows(value: Any, generations: int) -> list[float] | None:
+    """A state's ``lows`` (each generation's lowest cost, ``None`` for infinite), or ``None``
+    for a checkpoint without them."""
+    if value is None:
+        return None
+    ok = isinstance(value, list) and len(value) == generations
+    if not ok or not all(v is None or (type(v) in (int, float) and math.isfinite(v)) for v in value):
+        raise fail("lows", f"must list one finite cost or null per generation ({generations})")
+    return [math.inf if v is None else float(v) for v in value]
+
+
 def checked_record(state: Any, dimension: int) -> dict[str, Any]:
     """The shared fields of an optimizer state, converted and checked."""
     if not isinstance(state, dict):
@@ -345,7 +362,7 @@ def checked_record(state: Any, dimension: int) -> dict[str, Any]:
         "last_improvement": whole(state, "last_improvement"),
         "reference_cost": number(state, "reference_cost", allow_none=True),
         "elapsed": number(state, "elapsed"),
-        "generation_best": None if state.get("generation_best") is None else number(state, "generation_best"),
+        "lows": _lows(state.get("lows"), whole(state, "generation")),
     }
     hist = state["history"]
     if not isinstance(hist, dict) or set(hist) != {"best", "mean", "worst", "best_x"}:

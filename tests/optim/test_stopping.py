@@ -12,10 +12,11 @@ PENALTY = 1e12
 
 
 def _flat_searcher(generation_best: float, restarts: int = 0) -> CMAES:
-    """A CMA-ES whose best has been flat at 1.0 for 60 generations, the last one's lowest cost
-    ``generation_best``."""
+    """A CMA-ES whose first generation found a cost of 1.0 and whose next 60 generations each
+    had ``generation_best`` as their lowest (the rest penalised)."""
     config = CMAESConfig(plateau_generations=50, plateau_tolerance=0.005, restarts=restarts, stall_generations=0)
     opt = CMAES(np.zeros(4), np.ones(4), config, np.random.default_rng(0))
+    opt._record(np.array([1.0, PENALTY]), 1.0, np.full(4, 0.5))
     for _ in range(60):
         opt._record(np.array([generation_best, PENALTY]), 1.0, np.full(4, 0.5))
     return opt
@@ -26,6 +27,12 @@ def test_a_flat_best_no_generation_comes_near_is_not_a_plateau():
     far = _flat_searcher(3.0)
     assert not far.gathered() and far.stuck() and far.stop_reason() is None
     assert _flat_searcher(PENALTY).stop_reason() is None
+    # A run still converging (its lows falling towards a best it keeps improving) is not flat.
+    config = CMAESConfig(plateau_generations=50, plateau_tolerance=0.005, stall_generations=0)
+    falling = CMAES(np.zeros(4), np.ones(4), config, np.random.default_rng(0))
+    for k in range(60):
+        falling._record(np.array([2.0 * 0.98**k, PENALTY]), 2.0 * 0.98**k, np.full(4, 0.5))
+    assert falling.gathered() and not falling.stuck() and falling.stop_reason() is None
 
 
 def test_a_stuck_cmaes_run_restarts_and_its_windows_start_again():
@@ -37,4 +44,4 @@ def test_a_stuck_cmaes_run_restarts_and_its_windows_start_again():
     state = opt.state()
     again = CMAES(np.zeros(4), np.ones(4), opt.config, np.random.default_rng(0))
     again.restore(state)
-    assert again._since == opt._since and again._generation_best == opt._generation_best
+    assert again._since == opt._since and again._lows == opt._lows
