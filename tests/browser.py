@@ -2,10 +2,10 @@
 
 from __future__ import annotations
 
+import atexit
 import io
 import os
 import shutil
-import tempfile
 from contextlib import contextmanager
 
 import numpy as np
@@ -40,18 +40,51 @@ def require_browser() -> None:
         pytest.skip("needs Debian's chromium and the playwright package")
 
 
+_SHARED: dict[str, object] = {}
+
+
+def _close() -> None:
+    browser, playwright = _SHARED.pop("browser", None), _SHARED.pop("playwright", None)
+    try:
+        if browser is not None:
+            browser.close()  # type: ignore[attr-defined]
+    finally:
+        if playwright is not None:
+            playwright.stop()  # type: ignore[attr-defined]
+
+
+def _browser(fresh: bool = False):
+    """One headless Chromium per test process (a launch costs 1.3-1.5 s), started on first use
+    and closed when the process exits; ``fresh``: launch it again (it died)."""
+    if fresh:
+        _close()
+    if "browser" not in _SHARED:
+        from playwright.sync_api import sync_playwright
+
+        _SHARED["playwright"] = playwright = sync_playwright().start()
+        try:
+            _SHARED["browser"] = playwright.chromium.launch(executable_path=CHROMIUM, args=FLAGS, headless=True)
+        except BaseException:
+            _close()
+            raise
+        atexit.register(_close)
+    return _SHARED["browser"]
+
+
 @contextmanager
 def page(width: int = 1280, height: int = 720):
-    from playwright.sync_api import sync_playwright
+    """A page of its own (a fresh browser context: no cache, cookies or storage from another
+    test) in this process's shared browser."""
+    from playwright.sync_api import Error
 
-    with tempfile.TemporaryDirectory() as profile, sync_playwright() as p:
-        context = p.chromium.launch_persistent_context(
-            profile, executable_path=CHROMIUM, args=FLAGS, headless=True, viewport={"width": width, "height": height}
-        )
-        try:
-            yield context.pages[0] if context.pages else context.new_page()
-        finally:
-            context.close()
+    try:
+        context = _browser().new_context(viewport={"width": width, "height": height})
+    except Error:  # the shared browser died: one more launch
+        context = _browser(fresh=True).new_context(viewport={"width": width, "height": height})
+    try:
+        yield context.new_page()
+    finally:
+        context.close()
 
 
 #: Animation frames to wait for a change to reach the screen: Meshcat draws a dirty scene on the
