@@ -10,7 +10,7 @@ import pytest
 import pidga
 from pidga.cli import main
 from pidga.outputs.report import verdict
-from tests.browser import changed_fraction, page, require_browser
+from tests.browser import changed_fraction, frames, page, require_browser
 
 
 def run(capsys, *argv):
@@ -41,7 +41,9 @@ def test_report_opens_offline_with_tables_and_figures(paper_run):
         requests: list[str] = []
         pg.on("request", lambda r: requests.append(r.url))
         pg.goto((paper_run / "report.html").as_uri())
-        pg.wait_for_timeout(1500)
+        pg.wait_for_function(
+            "Array.from(document.images).filter(i => i.complete && i.naturalWidth > 100).length >= 4", timeout=30000
+        )
         assert pg.locator("table").count() >= 3
         images = pg.evaluate("Array.from(document.images).filter(i => i.complete && i.naturalWidth > 100).length")
         assert images >= 4
@@ -59,7 +61,7 @@ def _robot_box_fraction(pg, times) -> float:
     union = None
     for t in times:
         pg.evaluate(f"viewer.animator.pause(); viewer.animator.seek({t}); viewer.set_dirty()")
-        pg.wait_for_timeout(400)
+        frames(pg)
         img = mpimg.imread(io.BytesIO(pg.screenshot()), format="png")[..., :3]
         mask = np.abs(img - 1.0).max(axis=-1) > 0.08
         mask[:130, :260] = False  # the legend overlay
@@ -94,7 +96,9 @@ def test_replay_is_labelled_timed_and_framed(tmp_path, robot_name):
         pg.wait_for_function("typeof viewer !== 'undefined' && viewer.animator.duration > 0", timeout=30000)
         legend = pg.inner_text("#pidga-overlay")
         assert "tuned" in legend and "baseline" in legend and preset.robot.name in legend
-        pg.wait_for_timeout(1200)
+        clock = "document.querySelector('#pidga-time')"
+        pg.wait_for_function(f"{clock} && {clock}.innerText.startsWith('t = ') && {clock}.innerText !== "
+                             "'t = 0.00 s of 0.00 s'", timeout=30000)  # fmt: skip
         assert pg.inner_text("#pidga-time").startswith("t = ")
         assert pg.inner_text("#pidga-time") != "t = 0.00 s of 0.00 s"
         fraction = _robot_box_fraction(pg, [0.0, 0.5 * task.duration, task.duration])
@@ -159,7 +163,7 @@ def test_the_reports_tables_fit_a_900_px_and_a_1920_px_window(paper_run, tmp_pat
         for width, height in ((900, 1000), (1920, 1080)):
             with page(width, height) as pg:
                 pg.goto((folder / "report.html").as_uri())
-                pg.wait_for_timeout(500)
+                frames(pg)
                 seen = pg.evaluate(js)
             assert seen["page"] <= seen["width"], (folder.name, width, seen)
             assert len(seen["tables"]) >= 4

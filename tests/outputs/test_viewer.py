@@ -15,7 +15,7 @@ import pytest
 import pidga
 from pidga.outputs.viewer import Rollout, ViewConfig, build_animation, export_html, geometry_model
 from pidga.tuning.presets import PAPER_GA
-from tests.browser import changed_fraction, page, require_browser, wait_for_scene
+from tests.browser import changed_fraction, frames, page, require_browser, wait_for_scene
 
 pytest.importorskip("meshcat")
 
@@ -41,7 +41,7 @@ def test_html_export_renders_moves_and_stays_offline(tmp_path, paper_rollouts):
         shots = []
         for t in (0.0, 0.4):
             pg.evaluate(f"viewer.animator.pause(); viewer.animator.seek({t}); viewer.set_dirty && viewer.set_dirty()")
-            pg.wait_for_timeout(800)
+            frames(pg)
             shots.append(pg.screenshot())
         (tmp_path / "t0.png").write_bytes(shots[0])
         (tmp_path / "t04.png").write_bytes(shots[1])
