@@ -289,7 +289,7 @@ def dask_executor(address: str, timeout: float = 15.0) -> tuple[Executor, object
 
     thread = threading.Thread(target=connect, daemon=True, name="pidga-dask-connect")
     thread.start()
-    thread.join(timeout + 5.0)
+    thread.join(timeout + min(5.0, timeout))  # the client's own timeout first, for its reason
     if thread.is_alive():
         raise ConfigError("--scheduler", f"no Dask scheduler answered at {text} within {timeout:g} s")
     if "error" in box:

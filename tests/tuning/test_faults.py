@@ -54,6 +54,19 @@ def test_cluster_without_workers_is_a_fault_not_a_hang(monkeypatch, tmp_path):
             client.close()
 
 
+def _wait_for_a_listener(port: int, timeout: float = 30.0) -> None:
+    """Until something accepts connections on 127.0.0.1:port (the server this test started)."""
+    deadline = time.monotonic() + timeout
+    while True:
+        try:
+            socket.create_connection(("127.0.0.1", port), timeout=1.0).close()
+            return
+        except OSError:
+            if time.monotonic() > deadline:
+                raise
+            time.sleep(0.05)
+
+
 @pytest.mark.parametrize("kind", ["http", "garbage"])
 def test_a_port_that_is_not_a_scheduler_is_one_error(kind):
     port = _free_port()
@@ -68,10 +81,10 @@ def test_a_port_that_is_not_a_scheduler_is_one_error(kind):
         )
         server = subprocess.Popen([sys.executable, "-c", code])
     try:
-        time.sleep(0.8)
+        _wait_for_a_listener(port)
         start = time.monotonic()
         with pytest.raises(pidga.ConfigError, match="--scheduler"):
-            distributed.dask_executor(f"tcp://127.0.0.1:{port}", timeout=3.0)
+            distributed.dask_executor(f"tcp://127.0.0.1:{port}", timeout=1.0)
         assert time.monotonic() - start < 15
     finally:
         server.kill()
