@@ -317,6 +317,14 @@ def pid_law(
     return torque, dz
 
 
+@njit(cache=True, nogil=True, error_model="numpy")
+def pid_laws(kp, ki, kd, e, z, de, saturate, limit, anti_windup, torque, dz) -> None:  # type: ignore[no-untyped-def]  # pragma: no cover - compiled
+    """:func:`pid_law` for each joint of one gain set (arrays ``(n,)``; no feed-forward), into
+    ``torque`` and ``dz``: another engine's per-stage callback in one call."""
+    for j in range(e.shape[0]):
+        torque[j], dz[j] = pid_law(kp[j], ki[j], kd[j], e[j], z[j], de[j], 0.0, True, saturate, limit[j], anti_windup)
+
+
 @njit(cache=True, nogil=True, error_model="numpy", inline="always")
 def filter_rate(filtered: float, de: float, time_constant: float) -> float:  # pragma: no cover - compiled
     """Rate of the first-order derivative filter, ``(de - f) / T``, for continuous-time integrators."""

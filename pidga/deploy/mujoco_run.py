@@ -111,7 +111,7 @@ def run_mujoco(
     limit = np.ascontiguousarray(robot.effort_limit, dtype=float)
     zeros = np.zeros((1, n))
     tau = np.zeros((1, n))
-    law = stages.StageLaw(robot, gains, task, controller, qadr, dadr, model.nu) if per_stage else None
+    law = stages.StageLaw(robot, gains, task, controller, qadr, dadr, model.nu, sim.dt) if per_stage else None
     with stages.installed(mujoco, law) if law is not None else nullcontext():
         diverged_at = _loop(mujoco, model, data, robot, controller, sim, rec, law, position, state, settings, per,
                             limit, zeros, tau, q_ref, v_ref, steps, qadr, dadr)  # fmt: skip

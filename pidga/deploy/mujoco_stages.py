@@ -20,7 +20,7 @@ from typing import Any
 
 import numpy as np
 
-from pidga.control.controller import Gains, PIDConfig, filter_rate, pid_law, tracking_errors
+from pidga.control.controller import Gains, PIDConfig, filter_rate, pid_laws, tracking_errors
 from pidga.model.robot import Robot
 from pidga.sim.task import Task
 
@@ -54,12 +54,18 @@ def add_state_actuators(mujoco: Any, spec: Any, joint_names: tuple[str, ...], fi
 
 
 class StageLaw:
-    """``mjcb_control``: pidga's PID at a stage (see the module docstring)."""
+    """``mjcb_control``: pidga's PID at a stage (see the module docstring). The reference is
+    sampled once on the grid of RK4 stage times (every half step ``dt / 2``) and looked up at
+    each call; a time off that grid samples it there."""
 
     def __init__(
-        self, robot: Robot, gains: Gains, task: Task, controller: PIDConfig, qadr: np.ndarray, dadr: np.ndarray, nu: int
-    ) -> None:
+        self, robot: Robot, gains: Gains, task: Task, controller: PIDConfig,
+        qadr: np.ndarray, dadr: np.ndarray, nu: int, dt: float,
+    ) -> None:  # fmt: skip
         self.task, self.qadr, self.dadr = task, qadr, dadr
+        self.half = 0.5 * float(dt)
+        self.times = np.arange(int(round(task.duration / self.half)) + 3) * self.half
+        self.q_grid, self.v_grid = task.reference.sample(self.times)
         self.kp, self.ki, self.kd = gains.kp[0], gains.ki[0], gains.kd[0]
         self.limit = np.asarray(robot.effort_limit, dtype=float)
         self.continuous, self.controller = np.asarray(robot.continuous, dtype=bool), controller
@@ -72,25 +78,28 @@ class StageLaw:
         first = nu - n * (2 if filtered else 1)
         self.z = slice(first, first + n)
         self.f = slice(first + n, first + 2 * n) if filtered else None
-        self.tau = np.zeros(n)
+        self.tau, self.dz = np.zeros(n), np.zeros(n)
+
+    def _reference(self, t: float) -> tuple[np.ndarray, np.ndarray]:
+        k = int(round(t / self.half))
+        if 0 <= k < self.times.size and abs(t - self.times[k]) <= 1e-9 * self.half:
+            return self.q_grid[k], self.v_grid[k]
+        q_ref, v_ref = self.task.reference.sample(np.array([t]))
+        return q_ref[0], v_ref[0]
 
     def __call__(self, model: Any, data: Any) -> None:
-        q_ref, v_ref = self.task.reference.sample(np.array([data.time]))
+        q_ref, v_ref = self._reference(float(data.time))
         q, v = data.qpos[self.qadr], data.qvel[self.dadr]
-        e = tracking_errors(q_ref[0], q, self.continuous, self.controller)
-        de = -v if self.measured else v_ref[0] - v
+        e = tracking_errors(q_ref, q, self.continuous, self.controller)
+        de = -v if self.measured else v_ref - v
         z = data.act[self.z]
         if self.f is not None:
             f = data.act[self.f]
             data.ctrl[self.f] = [filter_rate(f[j], de[j], self.time_constant) for j in range(len(e))]
             de = f
-        for j in range(len(e)):
-            torque, dz = pid_law(
-                self.kp[j], self.ki[j], self.kd[j], e[j], z[j], de[j], 0.0, True, self.saturate,
-                self.limit[j], self.anti_windup,
-            )  # fmt: skip
-            self.tau[j] = torque
-            data.ctrl[self.z.start + j] = dz
+        pid_laws(self.kp, self.ki, self.kd, e, np.asarray(z, dtype=float), np.asarray(de, dtype=float),
+                 self.saturate, self.limit, self.anti_windup, self.tau, self.dz)  # fmt: skip
+        data.ctrl[self.z] = self.dz
         data.qfrc_applied[self.dadr] = self.tau
 
 
