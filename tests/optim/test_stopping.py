@@ -45,3 +45,20 @@ def test_a_stuck_cmaes_run_restarts_and_its_windows_start_again():
     again = CMAES(np.zeros(4), np.ones(4), opt.config, np.random.default_rng(0))
     again.restore(state)
     assert again._since == opt._since and again._lows == opt._lows
+
+
+def test_a_checkpoints_lows_are_checked_and_an_older_one_without_them_resumes():
+    import pytest
+
+    from pidga.exceptions import ResumeError
+
+    opt = _flat_searcher(3.0, restarts=2)
+    state = opt.state()
+    for bad in ("x", [1.0], [True] * 61 + [1.0], [float("nan")] * 62):
+        fresh = CMAES(np.zeros(4), np.ones(4), opt.config, np.random.default_rng(0))
+        with pytest.raises(ResumeError, match="'lows'"):
+            fresh.restore({**state, "lows": bad})
+    older = {k: v for k, v in state.items() if k != "lows"}
+    fresh = CMAES(np.zeros(4), np.ones(4), opt.config, np.random.default_rng(0))
+    fresh.restore(older)
+    assert fresh._lows == list(fresh._history["best"])
