@@ -286,7 +286,12 @@ def physical_bounds(
 
 @functools.cache
 def _sources() -> str:
-    return source_key(packages=("analysis", "control", "sim"), files=("tuning/bounds.py",))
+    """This version of the box's sources, and of the libraries it computes with."""
+    import pinocchio
+
+    code = source_key(packages=("analysis", "control", "sim"), files=("tuning/bounds.py",))
+    versions = f"{code}|{pinocchio.__version__}|{np.__version__}".encode()
+    return hashlib.blake2b(versions, digest_size=8).hexdigest()
 
 
 def _store_key(fingerprint: str) -> str:

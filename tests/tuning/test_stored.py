@@ -105,10 +105,22 @@ def test_a_change_to_any_source_of_the_box_moves_its_key(tmp_path):
     shutil.copy(package / "tuning" / "bounds.py", copy / "tuning" / "bounds.py")
     key = {"packages": ("analysis", "control", "sim"), "files": ("tuning/bounds.py",)}
     before = jit_cache.source_key(copy, **key)
-    assert before == module._sources() == jit_cache.source_key(package, **key)
+    assert before == jit_cache.source_key(package, **key)
     for changed in ("analysis/population.py", "tuning/bounds.py", "sim/config.py"):
         path = copy / changed
         text = path.read_text()
         path.write_text(text + "\n# changed\n")
         assert jit_cache.source_key(copy, **key) != before, changed
         path.write_text(text)
+
+
+def test_another_pinocchio_or_numpy_is_another_key(monkeypatch):
+    import pinocchio
+
+    now = module._sources.__wrapped__()
+    assert now == module._sources()
+    monkeypatch.setattr(pinocchio, "__version__", pinocchio.__version__ + "+other")
+    assert module._sources.__wrapped__() != now
+    monkeypatch.undo()
+    monkeypatch.setattr(np, "__version__", np.__version__ + "+other")
+    assert module._sources.__wrapped__() != now
