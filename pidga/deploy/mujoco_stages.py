@@ -97,8 +97,7 @@ class StageLaw:
             f = data.act[self.f]
             data.ctrl[self.f] = [filter_rate(f[j], de[j], self.time_constant) for j in range(len(e))]
             de = f
-        pid_laws(self.kp, self.ki, self.kd, e, np.asarray(z, dtype=float), np.asarray(de, dtype=float),
-                 self.saturate, self.limit, self.anti_windup, self.tau, self.dz)  # fmt: skip
+        pid_laws(self.kp, self.ki, self.kd, e, z, de, self.saturate, self.limit, self.anti_windup, self.tau, self.dz)
         data.ctrl[self.z] = self.dz
         data.qfrc_applied[self.dadr] = self.tau
 

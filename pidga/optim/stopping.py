@@ -4,7 +4,7 @@
 stall rule (no relative improvement of ``tolerance`` for ``stall_generations``) and the plateau
 rule (the last ``plateau_generations`` improved the best cost by less than
 ``plateau_tolerance``: :func:`improvement`, while the last generation came within
-:data:`GATHERED` of the best). :class:`pidga.optim.optimizer.Searcher` applies them.
+:data:`GATHERED` of the best of the method's current run). :class:`pidga.optim.optimizer.Searcher` applies them.
 """
 
 from __future__ import annotations
@@ -73,7 +73,8 @@ STOPPING_FIELDS = ("max_generations", "max_evaluations", "stall_generations", "t
 PLATEAU = (50, 0.005)
 
 #: The plateau counts only once the search has gathered at its best: the last generation's
-#: lowest cost within this share of the best so far. A CMA-ES run that found one feasible point
+#: lowest cost within this share of the best of the method's current run (a CMA-ES restart
+#: starts a new one). A CMA-ES run that found one feasible point
 #: while most of its population still missed the margins (a Panda, seed 1: the best 4x the
 #: reference, each generation's lowest 1.4-7.7x it, its step size a third of the first) had
 #: not converged; one that had was within 1 % at every generation of its last 100.
