@@ -122,5 +122,5 @@ def wait_for_scene(pg, min_fraction: float = 0.002, timeout: float = 30.0) -> by
         if changed_fraction(shot) >= min_fraction and shot == last:
             return shot
         last = shot
-        pg.wait_for_timeout(700)
+        pg.wait_for_timeout(300)
     return last

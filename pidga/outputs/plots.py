@@ -67,6 +67,24 @@ _KINDS = {
 _LIMITS = {"v": "velocity_limit", "tau": "effort_limit"}
 
 
+#: Margins of a figure, in inches: room for a two-line joint label and its tick labels on the
+#: left of each column, the time axis below, the title above. Fixed rather than measured
+#: (``tight_layout`` draws every tick label once more to measure it: 40 % of a run's figures).
+_LEFT, _RIGHT, _BOTTOM, _TOP, _GAP = 0.95, 0.15, 0.5, 0.5, 0.18
+
+
+def _layout(fig: Figure, rows: int, cols: int, title: str | None = None) -> None:
+    """Place a ``rows`` x ``cols`` grid of panels in ``fig`` with fixed margins (above), and
+    ``title`` above them (a figure title; a single panel's own title fits the top margin too)."""
+    width, height = fig.get_size_inches()
+    panel_w = (width - _LEFT - _RIGHT - (cols - 1) * _LEFT) / cols
+    panel_h = (height - _BOTTOM - _TOP - (rows - 1) * _GAP) / rows
+    fig.subplots_adjust(left=_LEFT / width, right=1 - _RIGHT / width, bottom=_BOTTOM / height,
+                        top=1 - _TOP / height, wspace=_LEFT / panel_w, hspace=_GAP / panel_h)  # fmt: skip
+    if title is not None:  # a fixed distance from the top, however tall the figure
+        fig.suptitle(title, y=1 - 0.12 / height, va="top")
+
+
 def plot_joints(runs: Sequence[Run], kind: str, title: str | None = None) -> Figure:
     """One panel per joint of ``q`` or ``v`` (with the reference), ``e`` or ``tau`` over time;
     velocity and torque panels draw the URDF limits. Many joints are laid out in a grid (up
@@ -110,8 +128,7 @@ def plot_joints(runs: Sequence[Run], kind: str, title: str | None = None) -> Fig
     axes[0, 0].legend(loc="best", fontsize=8)
     for ax in grid[-1, :]:
         ax.set_xlabel("t [s]")
-    fig.suptitle(title or name)
-    fig.tight_layout()
+    _layout(fig, rows, cols, title or name)
     return fig
 
 
@@ -147,8 +164,7 @@ def plot_scenario_band(
     axes[0].legend(loc="best", fontsize=7)
     for ax in grid[-1, :]:
         ax.set_xlabel("t [s]")
-    fig.suptitle(title)
-    fig.tight_layout()
+    _layout(fig, rows, cols, title)
     return fig
 
 
@@ -181,7 +197,7 @@ def plot_convergence(
     ax.grid(True, which="both", alpha=0.3)
     ax.legend(fontsize=8)
     ax.set_title(title)
-    fig.tight_layout()
+    _layout(fig, 1, 1)
     return fig
 
 
@@ -204,7 +220,7 @@ def plot_comparison(comparison: Comparison, title: str = "Optimizers on one task
     ax.grid(True, which="both", alpha=0.3)
     ax.legend(fontsize=8)
     ax.set_title(title)
-    fig.tight_layout()
+    _layout(fig, 1, 1)
     return fig
 
 

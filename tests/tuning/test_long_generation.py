@@ -41,7 +41,7 @@ def test_ctrl_c_in_a_long_generation_is_honoured_quickly(tmp_path, workers, sig)
         line = proc.stderr.readline()
         assert line, f"the run ended before its search: {''.join(seen)}"
         seen.append(line)
-    time.sleep(2.0)
+    time.sleep(1.0)
     sent = time.monotonic()
     proc.send_signal(sig)
     _, rest = proc.communicate(timeout=120)
