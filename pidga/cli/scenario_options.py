@@ -48,7 +48,6 @@ SCENARIO_DEFAULTS: dict[str, Any] = {
     "compare_nominal": False,
     "every_scenario": False,
     "margins_on": "nominal",
-    "cold_start": False,
 }
 
 
@@ -97,14 +96,6 @@ def add_scenario_options(p: argparse.ArgumentParser, tune: bool = True) -> None:
         help="simulate every individual on every scenario (default: race them on an active set; the kept "
         "individuals and their costs are the same)",
     )
-    if tune:
-        g.add_argument(
-            "--cold-start",
-            action="store_true",
-            default=None,
-            help="begin a robust CMA-ES run at a random point (default: at the nominal optimum, tuned "
-            "first on the nominal task and model alone)",
-        )
     g.add_argument(
         "--margins-on",
         choices=("nominal", "every"),
@@ -358,9 +349,8 @@ def _robust_config(args: argparse.Namespace, problem: Problem, from_file: dict[s
         max_ss_error=bound("max_ss_error"),
     )  # fmt: skip
     racing = not _flag(values["every_scenario"], "--every-scenario")
-    warm = not _flag(values.get("cold_start", False), "--cold-start")
     config = RobustConfig(space, aggregate, alpha, constraints, parse_int(values["holdout"], "--holdout"), racing,
-                          str(values["margins_on"]), warm_start=warm)  # fmt: skip
+                          str(values["margins_on"]))  # fmt: skip
     if config.holdout and not config.active:
         raise ConfigError("--holdout", "checks gains on fresh scenarios: give scenarios (--payload, --moves, ...)")
     return config if config.active else None

@@ -78,10 +78,6 @@ def print_tune_report(result: Any, problem: Problem, written: list[Path]) -> Non
         f"{problem.preset.robot.name}: {method.get(result.optimizer, result.optimizer)}, {ga.generations} generations, "
         f"{ga.evaluations} evaluations, {state}, {result.elapsed:.1f} s"
     )
-    start = (result.robust or {}).get("warm_start")
-    if start:
-        print(f"  begun at the nominal optimum: {start['generations']} generations on the nominal task and model, "
-              f"cost {start['cost']:.4g}, {start['seconds']:.1f} s of the run (--cold-start: at random)")  # fmt: skip
     g = result.best.gains
     print("tuned gains (Kp, Ki, Kd per joint):")
     for j, name in enumerate(result.joint_names):

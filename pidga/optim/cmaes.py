@@ -128,30 +128,7 @@ class CMAES(Searcher):
             "verbose": -9,
             "CMA_active": self.config.active is not False,
         }
-        return cma.CMAEvolutionStrategy(run["x0"], float(run.get("sigma0", self.config.sigma0)), opts)
-
-    def start_at(self, x: np.ndarray, sigma0: float, origin: dict[str, Any] | None = None) -> None:
-        """Begin the first run at the gains ``x`` ``(d,)`` with step size ``sigma0`` (in the unit
-        cube) instead of a random point: a warm start (:mod:`pidga.tuning.warm_start`). Only
-        before the first :meth:`ask`; restarts still begin at random points. Kept in the
-        checkpoint with the run, so a resume replays the same steps; ``origin`` (JSON-ready:
-        where ``x`` came from) is kept with it (:attr:`start`)."""
-        if self.generation or self._pending is not None or len(self.runs) != 1:
-            raise ConfigError("start_at", "a warm start is only possible before the first generation")
-        if not (math.isfinite(sigma0) and 0 < sigma0 <= 1):
-            raise ConfigError("sigma0", f"must be in (0, 1] (a fraction of each range), got {sigma0}")
-        x = np.asarray(x, dtype=float).reshape(-1)
-        if x.shape != (self.dimension,) or not np.all(np.isfinite(x)):
-            raise ConfigError("start_at", f"needs {self.dimension} finite gains, got shape {x.shape}")
-        self.runs[0].update(x0=self.space.to_unit(x).tolist(), sigma0=float(sigma0))
-        if origin is not None:
-            self.runs[0]["start"] = origin
-        self._es = self._es_for(self.runs[0])
-
-    @property
-    def start(self) -> dict[str, Any] | None:
-        """Where the first run began, if :meth:`start_at` placed it (else ``None``: at random)."""
-        return self.runs[0].get("start") if self.runs else None
+        return cma.CMAEvolutionStrategy(run["x0"], self.config.sigma0, opts)
 
     @property
     def selected(self) -> int:

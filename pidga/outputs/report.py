@@ -231,7 +231,7 @@ def _header(data: dict[str, Any]) -> str:
                  f"dt {task.get('dt')} s, {task.get('integrator')}"),
         ("controller", ", ".join(options)),
         ("optimizer", f"{data.get('optimizer')}: {data.get('generations')} generations, "
-                      f"{data.get('evaluations')} evaluations, {state}" + _warm(data)),
+                      f"{data.get('evaluations')} evaluations, {state}"),
         ("wall time", f"{_fmt(data.get('elapsed'), 3)} s"),
         ("versions", versions),
         ("reproduce with", f"<code>{html.escape(data['command'])}</code>" if data.get("command") else "-"),
@@ -245,14 +245,6 @@ def _header(data: dict[str, Any]) -> str:
 
 def _vec(values: Any) -> str:
     return "-" if values is None else "[" + ", ".join(f"{float(v):.4g}" for v in values) + "]"
-
-
-def _warm(data: dict[str, Any]) -> str:
-    """The nominal phase a robust CMA-ES run began with, if it had one."""
-    start = (data.get("robust") or {}).get("warm_start")
-    if not isinstance(start, dict):
-        return ""
-    return f"; begun at the nominal optimum ({start.get('generations')} generations, {_fmt(start.get('seconds'), 3)} s)"
 
 
 def _figures(out: Path) -> str:

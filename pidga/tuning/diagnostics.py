@@ -12,17 +12,11 @@ from __future__ import annotations
 
 import math
 from collections.abc import Sequence
-from typing import TYPE_CHECKING, Any
+from typing import Any
 
 import numpy as np
 
 from pidga.sim.metrics import unsettled
-
-if TYPE_CHECKING:
-    from pidga.optim.optimizer import OptimizerResult
-    from pidga.sim.task import Task
-    from pidga.tuning.config import TuneConfig
-    from pidga.tuning.record import Evaluation
 
 #: Saturated "for most of the run": the torque at the effort limit in more than this fraction of samples.
 SATURATED_MOST = 0.5
@@ -152,28 +146,3 @@ def first_generation(
         else "the step is not the cause (the stiffest mode is stable at this dt): check the task and bounds"
     )
     return [f"every individual of the first generation diverged; {hint}"]
-
-
-def diagnose(
-    preset: Any, task: Task, config: TuneConfig, history: OptimizerResult, evaluated: list[Evaluation]
-) -> list[str]:
-    """The run's warnings: a first generation that all diverged, gains on their bounds, and
-    what each evaluated gain set does wrong (``preset``: a :class:`~pidga.tuning.presets.Preset`,
-    whose module imports this one)."""
-    robot, lower, upper, why = preset.robot, preset.lower, preset.upper, preset.why
-    steps = task.reference.sample(np.array([task.duration]))[0][0] - task.q0
-    from pidga.tuning.constraints import FEASIBILITY_OFFSET
-
-    best_first = float(history.best[0])
-    # A first generation that was all infeasible (short of the margins or constraints) was
-    # ranked, not diverged: the diverged warning is for rollouts that blew up.
-    notes = (
-        first_generation(best_first, config.objective.divergence_penalty, robot, task.q0, config.upper, config.sim.dt)
-        if best_first < FEASIBILITY_OFFSET
-        else []
-    )
-    why = why if (np.array_equal(config.lower, lower) and np.array_equal(config.upper, upper)) else ()
-    notes += bound_warnings(robot.joint_names, history.x, config.lower, config.upper, why, robot.friction)
-    for ev in evaluated:
-        notes += run_warnings(ev.label, ev.metrics, steps)
-    return notes

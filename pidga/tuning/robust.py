@@ -65,8 +65,6 @@ class RobustConfig:
             make heavier, they are asked twice. On a Panda with payloads 0-2 kg, 45 deg on the
             2 kg model held the shoulder's gains down, and the robust gains did worse than
             plain-URDF gains on every payload, the real 1.3 kg included (docs/robust.md).
-        warm_start: A CMA-ES run begins at the nominal optimum, tuned first on the nominal task
-            and model alone (:mod:`pidga.tuning.warm_start`); ``False``: at a random point.
     """
 
     space: ScenarioSpace = field(default_factory=ScenarioSpace)
@@ -77,7 +75,6 @@ class RobustConfig:
     racing: bool = True
     margins_on: str = "nominal"
     early_stop: bool = False
-    warm_start: bool = True
 
     def __post_init__(self) -> None:
         if self.aggregate not in AGGREGATES:

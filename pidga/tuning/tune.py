@@ -23,14 +23,13 @@ from pidga.control.controller import Gains
 from pidga.exceptions import ConfigError, WorkerError
 from pidga.model.robot import Robot
 from pidga.optim.ga import GeneticAlgorithm
-from pidga.optim.optimizer import Optimizer
+from pidga.optim.optimizer import Optimizer, OptimizerResult
 from pidga.sim.config import SimConfig
 from pidga.sim.metrics import compute_metrics
 from pidga.sim.resources import check_memory
 from pidga.sim.simulate import Rollouts, advance, finish, simulate
 from pidga.sim.task import Task
 from pidga.tuning.config import TuneConfig
-from pidga.tuning.diagnostics import diagnose
 from pidga.tuning.objective import Objective
 from pidga.tuning.presets import Preset, default_optimizer
 from pidga.tuning.record import Evaluation, TuneResult
@@ -260,7 +259,6 @@ def tune(
             hook()
         try:
             raced = _raced(cost)
-            _warm_start(robot, task, config, opt, executor, chunks, run)
             while not opt.stop():
                 x = opt.ask()
                 if raced is not None and not raced.carry:
@@ -280,23 +278,6 @@ def tune(
         return _conclude(preset, config, task, baselines, run, opt, cost, start)
 
 
-def _warm_start(robot: Robot, task: Task, config: TuneConfig, opt: Optimizer, executor: Executor | None,
-                chunks: int | None, run: Run) -> None:  # fmt: skip
-    """A fresh robust CMA-ES run begins at the nominal optimum (:mod:`pidga.tuning.warm_start`)."""
-    from pidga.tuning import warm_start
-
-    if not warm_start.applies(config, opt):
-        return
-    for p in run.progress:
-        if hasattr(p, "say"):
-            p.say(f"{robot.name}: tuning on the nominal model first, where the robust search begins ...")
-    phase = warm_start.nominal_config(config)
-    stop = lambda: run.interrupts.requested  # noqa: E731
-    cost = make_cost(robot, task, phase, executor, chunks, should_stop=stop)
-    found = warm_start.nominal_start(cost, new_optimizer(phase), stop)
-    opt.start_at(found.gains, warm_start.SIGMA0, found.as_dict())  # type: ignore[attr-defined]
-
-
 def _conclude(preset: Preset, config: TuneConfig, task: Task, baselines: dict[str, Gains] | None, run: Run,
               opt: Optimizer, cost: Any, start: float) -> TuneResult:  # fmt: skip
     """The search's outcome: the best and the baselines evaluated, judged and written."""
@@ -308,7 +289,7 @@ def _conclude(preset: Preset, config: TuneConfig, task: Task, baselines: dict[st
     baselines = {preset.baseline_label: preset.baseline} if baselines is None else baselines
     labels = ["tuned", *baselines]
     evaluated = evaluate(robot, task, Gains.stack([best_gains, *baselines.values()]), config, labels)
-    notes = diagnose(preset, task, config, history, evaluated) if opt.generation else []
+    notes = _diagnose(preset, task, config, history, evaluated) if opt.generation else []
     models = _models(cost)
     stability = assess(robot, [(e.label, e.gains) for e in evaluated], task, config.controller, config.sim,
                        config.requirements, models, _margin_models(config, models))  # fmt: skip
@@ -322,7 +303,6 @@ def _conclude(preset: Preset, config: TuneConfig, task: Task, baselines: dict[st
         robust = run_report(
             robot, task, config.robust, config.controller, config.sim, config.objective, labelled, notes
         )
-        robust["warm_start"] = getattr(opt, "start", None)
     result = TuneResult(
         best=evaluated[0],
         baselines=tuple(evaluated[1:]),
@@ -361,6 +341,34 @@ def resolve_optimizer(preset: Preset, config: TuneConfig) -> TuneConfig:
     if isinstance(opt, CMAESConfig) and opt.active is None and robust:
         return replace(config, optimizer=replace(opt, active=False))
     return config
+
+
+def _diagnose(
+    preset: Preset, task: Task, config: TuneConfig, history: OptimizerResult, evaluated: list[Evaluation]
+) -> list[str]:
+    """The run's warnings: a first generation that all diverged, gains on their bounds, and
+    what each evaluated gain set does wrong."""
+    from pidga.tuning import diagnostics
+
+    robot, lower, upper, why = preset.robot, preset.lower, preset.upper, preset.why
+    steps = task.reference.sample(np.array([task.duration]))[0][0] - task.q0
+    from pidga.tuning.constraints import FEASIBILITY_OFFSET
+
+    best_first = float(history.best[0])
+    # A first generation that was all infeasible (short of the margins or constraints) was
+    # ranked, not diverged: the diverged warning is for rollouts that blew up.
+    notes = (
+        diagnostics.first_generation(
+            best_first, config.objective.divergence_penalty, robot, task.q0, config.upper, config.sim.dt
+        )
+        if best_first < FEASIBILITY_OFFSET
+        else []
+    )
+    why = why if (np.array_equal(config.lower, lower) and np.array_equal(config.upper, upper)) else ()
+    notes += diagnostics.bound_warnings(robot.joint_names, history.x, config.lower, config.upper, why, robot.friction)
+    for ev in evaluated:
+        notes += diagnostics.run_warnings(ev.label, ev.metrics, steps)
+    return notes
 
 
 def new_ga(config: TuneConfig) -> Optimizer:

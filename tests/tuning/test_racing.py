@@ -159,19 +159,16 @@ def test_stopping_rows_inside_their_rollouts_keeps_the_selection_and_its_costs(a
     assert early.stopped > 0 or not carry
 
 
-@pytest.mark.parametrize("method", ["ga", "cmaes", "cmaes-warm"])
+@pytest.mark.parametrize("method", ["ga", "cmaes"])
 def test_a_raced_run_resumes_exactly(tmp_path, method):
     """The active set and the kept costs are in the checkpoint: interrupted and resumed, the
-    run ends where an uninterrupted one does; a warm-started CMA-ES run's start is in it too,
-    and the resume does not tune the nominal phase again."""
+    run ends where an uninterrupted one does."""
     from pidga.optim.methods import CMAESConfig
-    from pidga.tuning import warm_start
 
     preset = _preset()
-    warm = method == "cmaes-warm"
     config = TuneConfig(preset.lower, preset.upper, ga=GAConfig(population=8, max_generations=6, stall_generations=0),
-                        robust=_robust("worst", warm_start=warm), stability="off")  # fmt: skip
-    if method != "ga":
+                        robust=_robust("worst"), stability="off")  # fmt: skip
+    if method == "cmaes":
         config = replace(config, optimizer=CMAESConfig(population=8, max_generations=6, stall_generations=0))
     straight = tune(preset, config)
     out = tmp_path / "run"
@@ -179,27 +176,11 @@ def test_a_raced_run_resumes_exactly(tmp_path, method):
     saved = json.loads((out / "checkpoint.json").read_text())
     assert saved["racing"]["active"][0] == 0
     assert len(saved["racing"]["kept"]) == (2 if method == "ga" else 4)
-    phases = []
-    original = warm_start.nominal_start
-    warm_start.nominal_start = lambda *a, **kw: phases.append(1) or original(*a, **kw)
-    try:
-        resumed = tune(preset, config, out=out, resume=True)
-    finally:
-        warm_start.nominal_start = original
-    assert not phases  # the start is the checkpoint's
+    resumed = tune(preset, config, out=out, resume=True)
     np.testing.assert_array_equal(resumed.ga.best, straight.ga.best)
     np.testing.assert_array_equal(resumed.best.gains.to_vector(), straight.best.gains.to_vector())
     assert resumed.screening == straight.screening
-    if warm:
-        start = saved["optimizer"]["state"]["runs"][0]
-        assert start["sigma0"] == warm_start.SIGMA0 and start["start"]["generations"] == 6
-        assert resumed.robust["warm_start"] == start["start"]  # type: ignore[index]
-        timeless = [
-            {k: v for k, v in r.items() if k != "seconds"} for r in (start["start"], straight.robust["warm_start"])
-        ]  # type: ignore[index]
-        assert timeless[0] == timeless[1]
-    else:  # from a random start, racing saves rollouts on this small case
-        assert straight.screening["scenario_rollouts"] < straight.screening["scenario_rollouts_full"]  # type: ignore[index,operator]
+    assert straight.screening["scenario_rollouts"] < straight.screening["scenario_rollouts_full"]  # type: ignore[index,operator]
 
 
 def test_a_checkpoint_without_its_racing_state_is_refused(tmp_path):
