@@ -54,6 +54,7 @@ TUNE_DEFAULTS: dict[str, Any] = {
     "optimizer": "auto",
     "restarts": "0",
     "sigma0": "0.3",
+    "covariance": "auto",
     "de_strategy": "rand1bin",
     "de_f": "0.7",
     "de_cr": "0.9",
@@ -139,6 +140,9 @@ def add_ga_options(p: argparse.ArgumentParser, tune: bool = True) -> None:
     m = p.add_argument_group("other search methods (--optimizer)")
     m.add_argument("--restarts", help="CMA-ES: IPOP restarts, each doubling the population (default 0)")
     m.add_argument("--sigma0", help="CMA-ES: initial step as a fraction of each gain range (default 0.3)")
+    m.add_argument("--covariance", choices=tuple(COVARIANCE),
+                   help="CMA-ES: the covariance it learns; auto (the default): diagonal for a nominal tune, "
+                   "full for a robust one")  # fmt: skip
     m.add_argument("--de-strategy", choices=("rand1bin", "current-to-best1bin"), help="DE: mutation (default rand1bin)")
     m.add_argument("--de-f", help="DE: differential weight F (default 0.7)")
     m.add_argument("--de-cr", help="DE: crossover probability CR (default 0.9)")
@@ -259,6 +263,16 @@ def chooses_cmaes(args: argparse.Namespace, problem: Any, robust: Any) -> bool:
     return default_optimizer(problem.preset, probe) is not None
 
 
+#: ``--covariance`` and what it makes of :attr:`~pidga.optim.cmaes.CMAESConfig.diagonal`.
+COVARIANCE = {"auto": None, "full": False, "diagonal": True}
+
+
+def _covariance(value: Any) -> bool | None:
+    if str(value) not in COVARIANCE:
+        raise ConfigError("--covariance", f"must be one of {', '.join(COVARIANCE)}, got '{value}'")
+    return COVARIANCE[str(value)]
+
+
 def optimizer_config_from(
     args: argparse.Namespace, ga: GAConfig, defaults: dict[str, Any] = TUNE_DEFAULTS, problem: Any = None,
     robust: Any = None,
@@ -280,7 +294,7 @@ def optimizer_config_from(
         args.optimizer = name
     if name != "cmaes" and getattr(args, "population", None) is None:
         args.population = str(ga.population)  # the population in force, in the run's options
-    for flag, only in (("restarts", "cmaes"), ("sigma0", "cmaes")):
+    for flag, only in (("restarts", "cmaes"), ("sigma0", "cmaes"), ("covariance", "cmaes")):
         given = getattr(args, flag, None)  # a resumed run's stored options hold the defaults
         if given is not None and str(given) != str(defaults.get(flag)) and name != only:
             raise ConfigError(f"--{flag}", f"applies to --optimizer {only} only (this run uses {name})")
@@ -297,6 +311,7 @@ def optimizer_config_from(
             sigma0=parse_number(option(args, "sigma0", defaults), "--sigma0"),
             restarts=parse_int(restarts, "--restarts"),
             log_scale=log_scale,
+            diagonal=_covariance(option(args, "covariance", defaults)),
             **stopping,
         )
     if name == "de":

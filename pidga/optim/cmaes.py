@@ -39,6 +39,10 @@ class CMAESConfig(Stopping):
         active: pycma's active covariance update (negative weights on the worst ranks):
             ``True``, ``False``, or ``None`` (the default): on, except when the scenarios are
             raced (:mod:`pidga.tuning.racing`), where only the μ best ranks are exact.
+        diagonal: Learn only the covariance's diagonal (separable CMA-ES, pycma's
+            ``CMA_diagonal``): ``True``, ``False`` (the full matrix), or ``None`` (the default):
+            chosen by :func:`pidga.tune`, diagonal for a nominal tune and full for a robust one
+            (measured, docs/optimizers.md); full as a bare optimizer.
         max_generations, max_evaluations, stall_generations, tolerance, target_cost, max_time:
             Stopping (:class:`pidga.optim.stopping.Stopping`), as for the GA.
     """
@@ -48,6 +52,7 @@ class CMAESConfig(Stopping):
     restarts: int = 0
     log_scale: bool = False
     active: bool | None = None
+    diagonal: bool | None = None
 
     def __post_init__(self) -> None:
         super().__post_init__()
@@ -59,6 +64,8 @@ class CMAESConfig(Stopping):
             raise ConfigError("restarts", f"must be an integer >= 0, got {self.restarts}")
         if self.active not in (None, True, False):
             raise ConfigError("active", f"must be True, False or None, got {self.active!r}")
+        if self.diagonal not in (None, True, False):
+            raise ConfigError("diagonal", f"must be True, False or None, got {self.diagonal!r}")
 
     def make(self, lower: np.ndarray, upper: np.ndarray, rng: np.random.Generator) -> CMAES:
         return CMAES(lower, upper, self, rng)
@@ -127,6 +134,7 @@ class CMAES(Searcher):
             "popsize": run["population"],
             "verbose": -9,
             "CMA_active": self.config.active is not False,
+            "CMA_diagonal": bool(self.config.diagonal),
         }
         return cma.CMAEvolutionStrategy(run["x0"], self.config.sigma0, opts)
 

@@ -326,6 +326,7 @@ def resolve_optimizer(preset: Preset, config: TuneConfig) -> TuneConfig:
     """``config`` with ``optimizer="auto"`` made the preset's choice (:func:`default_optimizer`,
     with the plateau rule :data:`~pidga.optim.stopping.PLATEAU` for a nominal tune of any robot
     but the paper's, unless set),
+    a CMA-ES with ``diagonal=None`` made separable for a nominal tune and full for a robust one,
     and a robust CMA-ES with ``active=None`` made the update that reads only the μ best ranks,
     so that it races (the others are told bounds, :mod:`pidga.tuning.racing`)."""
     from pidga.optim.cmaes import CMAESConfig
@@ -337,10 +338,12 @@ def resolve_optimizer(preset: Preset, config: TuneConfig) -> TuneConfig:
         if config.optimizer is None and preset.name != "paper" and nominal and config.ga.plateau_generations is None:
             config = replace(config, ga=replace(config.ga, plateau_generations=PLATEAU[0]))
     opt = config.optimizer
+    if isinstance(opt, CMAESConfig) and opt.diagonal is None:  # diagonal for a nominal tune (measured)
+        opt = replace(opt, diagonal=config.robust is None or not config.robust.active)
     robust = config.robust is not None and config.robust.active and config.robust.racing
     if isinstance(opt, CMAESConfig) and opt.active is None and robust:
-        return replace(config, optimizer=replace(opt, active=False))
-    return config
+        opt = replace(opt, active=False)
+    return replace(config, optimizer=opt) if opt is not config.optimizer else config
 
 
 def _diagnose(

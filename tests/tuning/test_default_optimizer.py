@@ -125,3 +125,51 @@ def test_the_command_line_says_what_auto_chose_and_resumes_it(tmp_path, capsys):
     assert main(["tune", "--robot", "ur5", "--duration", "0.3", "--workers", "0", "--generations", "1",
                  "--crossover", "sbx"]) == 0  # fmt: skip
     assert "ur5: the GA, 1 generations" in capsys.readouterr().out
+
+
+def test_cmaes_learns_a_diagonal_covariance_for_a_nominal_tune_and_a_full_one_for_a_robust_one(ur5_preset):
+    import numpy as np
+
+    from pidga.optim.cmaes import CMAES
+    from pidga.tuning.tune import resolve_optimizer
+
+    nominal = resolve_optimizer(ur5_preset, TuneConfig())
+    robust = resolve_optimizer(
+        ur5_preset, TuneConfig(robust=RobustConfig(ScenarioSpace(payload=(0.0, 1.0), samples=2)))
+    )
+    assert nominal.optimizer.diagonal is True and robust.optimizer.diagonal is False
+    given = TuneConfig(optimizer=CMAESConfig(diagonal=False))
+    assert resolve_optimizer(ur5_preset, given).optimizer.diagonal is False  # what the user set stands
+    with pytest.raises(pidga.ConfigError, match="diagonal"):
+        CMAESConfig(diagonal="yes")  # type: ignore[arg-type]
+
+    def learnt(diagonal: bool):  # type: ignore[no-untyped-def]
+        # A coupled quadratic: the full matrix learns the coupling, the diagonal one cannot.
+        opt = CMAES(np.zeros(3), np.ones(3), CMAESConfig(population=8, diagonal=diagonal), np.random.default_rng(0))
+        for _ in range(40):
+            x = opt.ask()
+            d = x - 0.5
+            opt.tell(x, (d[:, 0] + d[:, 1]) ** 2 + 0.01 * (d[:, 0] - d[:, 1]) ** 2 + 10 * d[:, 2] ** 2)
+        return opt._es
+
+    diag = learnt(True)  # pycma keeps a diagonal covariance as per-coordinate scales, no matrix
+    scales = np.asarray(diag.sigma_vec.scaling)
+    assert np.ndim(diag.C) < 2 and scales[2] < 0.5 * scales[:2].min()  # the stiff coordinate's scale learnt
+    full = np.asarray(learnt(False).C, dtype=float)
+    assert abs(full[0, 1]) > 0.1 * np.sqrt(full[0, 0] * full[1, 1])
+
+
+def test_covariance_on_the_command_line(tmp_path, capsys):
+    out = tmp_path / "full"
+    assert main(["tune", "--robot", "ur5", "--covariance", "full", "--generations", "2", "--duration", "0.3",
+                 "--out", str(out), "--no-replay", "--quiet"]) == 0  # fmt: skip
+    assert json.loads((out / "results.json").read_text())["config"]["covariance"] == "full"
+    from pidga.cli import build_parser
+    from pidga.cli.options import resolve_problem
+    from pidga.cli.search import tune_config_from
+
+    for given, diagonal in (("full", False), ("diagonal", True), ("auto", None)):
+        args = build_parser().parse_args(["tune", "--robot", "ur5", "--covariance", given])
+        assert tune_config_from(args, resolve_problem(args)).optimizer.diagonal is diagonal
+    assert main(["tune", "--optimizer", "ga", "--covariance", "diagonal", "--generations", "2"]) == 2
+    assert "--covariance: applies to --optimizer cmaes only" in capsys.readouterr().err
