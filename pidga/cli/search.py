@@ -98,6 +98,10 @@ CROSSOVERS = ("blend", "sbx")
 MUTATIONS = ("polynomial", "gaussian")
 
 
+#: ``--covariance`` and what it makes of :attr:`~pidga.optim.cmaes.CMAESConfig.diagonal`.
+COVARIANCE = {"auto": None, "full": False, "diagonal": True}
+
+
 def add_ga_options(p: argparse.ArgumentParser, tune: bool = True) -> None:
     """The search options; ``tune`` adds the ones of a single tuning run (baselines, warm start,
     widening the bounds), which ``compare`` does not use."""
@@ -261,10 +265,6 @@ def chooses_cmaes(args: argparse.Namespace, problem: Any, robust: Any) -> bool:
         return False
     probe = TuneConfig(ga=GAConfig(), robust=robust)
     return default_optimizer(problem.preset, probe) is not None
-
-
-#: ``--covariance`` and what it makes of :attr:`~pidga.optim.cmaes.CMAESConfig.diagonal`.
-COVARIANCE = {"auto": None, "full": False, "diagonal": True}
 
 
 def _covariance(value: Any) -> bool | None:
