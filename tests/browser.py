@@ -112,15 +112,23 @@ def changed_fraction(png: bytes, background=(1.0, 1.0, 1.0)) -> float:
 
 
 def wait_for_scene(pg, min_fraction: float = 0.002, timeout: float = 30.0) -> bytes:
-    """Screenshots until the scene stops changing and shows something; returns the last one."""
+    """The replay at its end, still: waits (event-driven) until the page has loaded its
+    animation (Meshcat receives it after every object it moves), jumps it to its last frame,
+    as the played replay ends (its clips clamp there), and returns a screenshot once two in a
+    row agree and show something."""
     import time
 
+    pg.wait_for_function(
+        "() => typeof viewer !== 'undefined' && viewer.animator && viewer.animator.duration > 0",
+        timeout=timeout * 1000,
+    )
+    pg.evaluate("() => { viewer.animator.pause(); viewer.animator.seek(viewer.animator.duration); }")
     deadline = time.monotonic() + timeout
     last = b""
     while time.monotonic() < deadline:
+        frames(pg)
         shot = pg.screenshot()
         if changed_fraction(shot) >= min_fraction and shot == last:
             return shot
         last = shot
-        pg.wait_for_timeout(300)
     return last

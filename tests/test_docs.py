@@ -1,7 +1,8 @@
 """The README's runnable blocks (a ``<!-- runnable -->`` line before the fence) run as written,
 each in its own scratch folder (one test each, so they run side by side), with a short search
-budget: added to each ``pidga tune`` line that sets none, and in place of a Python block's
-``max_time=``; each exits 0, as the README says of them, and writes the files it names."""
+budget counted in generations (the same work on a fast or a loaded machine): added to each
+``pidga tune`` line that sets none, and in place of a Python block's ``max_time=``; each exits
+0, as the README says of them, and writes the files it names."""
 
 from __future__ import annotations
 
@@ -16,10 +17,10 @@ import pytest
 ROOT = Path(__file__).resolve().parents[1]
 PAGES = [ROOT / "README.md", *sorted((ROOT / "docs").glob("*.md"))]
 BLOCK = re.compile(r"<!-- runnable -->\n```(bash|python)\n(.*?)\n```", re.S)
-#: Added to each `pidga tune` line that sets no budget of its own: seconds of search.
-BUDGET = "--max-time 3"
+#: Added to each `pidga tune` line that sets no budget of its own: generations of search.
+BUDGET = "--generations 15"
 #: In place of the seconds a Python block's ``max_time=`` gives.
-PY_BUDGET = "max_time=3"
+PY_BUDGET = "max_generations=15"
 #: Files a block that names them must leave, and a text each must hold.
 WRITES = {"my-arm/report.html": "<html", "controllers.yaml": "gains:", "ur5_jtc.yaml": "gains:"}
 

@@ -124,7 +124,10 @@ def _read_bag(path: Path, topic: str | None) -> tuple[np.ndarray, dict[str, np.n
         ) from None
     folder = path if path.is_dir() else path.parent
     times: list[int] = []
-    samples: dict[str, list[float]] = {}
+    # The messages grouped by layout (joint names and the lengths of their position, velocity
+    # and effort arrays: a driver may leave velocity or effort empty), each group stacked into
+    # columns at once: element by element, reading costs a second per 10 000 messages.
+    groups: dict[tuple[Any, ...], tuple[list[int], list[Any], list[Any], list[Any]]] = {}
     try:
         with AnyReader([folder]) as reader:
             wanted = [c for c in reader.connections if c.msgtype == "sensor_msgs/msg/JointState"]
@@ -134,33 +137,33 @@ def _read_bag(path: Path, topic: str | None) -> tuple[np.ndarray, dict[str, np.n
                 what = f"topic '{topic}' of type" if topic else "topic of type"
                 raise ConfigError("--log", f"{path}: no {what} sensor_msgs/msg/JointState")
             first = [c for c in wanted if c.topic == wanted[0].topic]
-            count = 0
             for connection, _, raw in reader.messages(connections=first):
                 msg: Any = reader.deserialize(raw, connection.msgtype)
                 # Integer nanoseconds: seconds + 1e-9 * nanoseconds in one float64 loses the
                 # period on Unix-time stamps (1.7e9 s: 0.00099993 s for 1 ms).
                 stamp = int(msg.header.stamp.sec) * 1_000_000_000 + int(msg.header.stamp.nanosec)
-                for i, name in enumerate(msg.name):
-                    for field, values in (
-                        ("position", msg.position),
-                        ("velocity", msg.velocity),
-                        ("effort", msg.effort),
-                    ):
-                        if len(values) > i:
-                            samples.setdefault(f"{name}.{field}", [math.nan] * count).append(float(values[i]))
-                for values in samples.values():
-                    if len(values) < count + 1:
-                        values.append(math.nan)
+                fields = (msg.position, msg.velocity, msg.effort)
+                index, *stores = groups.setdefault((tuple(msg.name), *map(len, fields)), ([], [], [], []))
+                index.append(len(times))
+                for store, values in zip(stores, fields, strict=True):
+                    store.append(values)
                 times.append(stamp)
-                count += 1
     except ConfigError:
         raise
     except Exception as exc:  # rosbags raises its own errors for a broken or foreign bag
         said = (str(exc).strip().splitlines() or [""])[0]
         raise ConfigError("--log", f"{path}: cannot read this rosbag2 ({type(exc).__name__}: {said})") from None
+    samples: dict[str, np.ndarray] = {}
+    for (names, *lengths), (index, *stores) in groups.items():
+        for field, length, store in zip(("position", "velocity", "effort"), lengths, stores, strict=True):
+            if not length:
+                continue
+            block = np.asarray(store, dtype=float).reshape(len(index), length)
+            for i, name in enumerate(names[:length]):  # values past the names name no joint
+                samples.setdefault(f"{name}.{field}", np.full(len(times), math.nan))[index] = block[:, i]
     start = min(times) if times else 0
     seconds = np.array([(t - start) * 1e-9 for t in times])  # exact differences, then seconds
-    return seconds, {k: np.array(v) for k, v in samples.items()}, f"{path} ({first[0].topic})"
+    return seconds, samples, f"{path} ({first[0].topic})"
 
 
 def _assemble(t: np.ndarray, columns: dict[str, np.ndarray], joints: tuple[str, ...], source: str) -> JointLog:

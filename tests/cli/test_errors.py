@@ -178,11 +178,11 @@ def _tune_args(out: Path) -> list[str]:
         "--out",
         str(out),
         "--generations",
-        "200",
+        "100",
         "--population",
         "8",
         "--duration",
-        "1",  # the paper's task over 1 s: 200 generations still far outlast the 0.2 s before the signal
+        "1",  # the paper's task over 1 s: 100 generations (1 s, idle) still far outlast the 0.2 s before the signal
         "--no-replay",
         "--quiet",
     ]
@@ -218,7 +218,7 @@ def test_interrupt_then_resume_equals_uninterrupted_run(tmp_path, capsys):
         assert proc.returncode == 128 + sig, err
         assert "Traceback" not in err and "--resume" in err
         partial = json.loads((interrupted / "results.json").read_text())
-        assert partial["interrupted"] is True and partial["generations"] < 200
+        assert partial["interrupted"] is True and partial["generations"] < 100
 
         capsys.readouterr()
         assert main(["tune", "--resume", str(interrupted), "--quiet"]) == 0, capsys.readouterr().err
