@@ -105,18 +105,28 @@ class _HangsAfter:
 
     def __init__(self, good: int) -> None:
         self.good, self.calls, self.inner = good, 0, ThreadPoolExecutor(1)
+        self.hanging = threading.Event()  # set once a future that never completes is handed out
 
     def submit(self, fn, *args):
         self.calls += 1
-        return self.inner.submit(fn, *args) if self.calls <= 2 * self.good else Future()
+        if self.calls <= 2 * self.good:
+            return self.inner.submit(fn, *args)
+        self.hanging.set()
+        return Future()
 
 
 def test_stop_request_while_a_generation_hangs_stops_the_run(tmp_path):
     run = Run(tmp_path / "run", handle_signals=False)
-    timer = threading.Timer(2.0, lambda: setattr(run.interrupts, "signal", signal.SIGINT))
-    timer.start()
+    executor = _HangsAfter(2)
+
+    def stop_once_hanging() -> None:  # the stop request arrives while the run waits on the hung futures
+        executor.hanging.wait(60)
+        time.sleep(0.3)
+        run.interrupts.signal = signal.SIGINT
+
+    threading.Thread(target=stop_once_hanging, daemon=True).start()
     start = time.monotonic()
-    result = tune(_preset(), _config(50), executor=_HangsAfter(2), chunks=2, run=run)
+    result = tune(_preset(), _config(50), executor=executor, chunks=2, run=run)
     assert time.monotonic() - start < 10
     assert result.interrupted and result.ga.generations == 2
     resumed = tune(_preset(), _config(50), out=tmp_path / "run", resume=True)
