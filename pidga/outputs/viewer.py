@@ -133,12 +133,23 @@ def _geometry(robot: Robot, kind: str = "auto") -> tuple[pin.GeometryModel, str]
             )
             raise ViewerError(f"{robot.source}: cannot load its geometry ({exc}){hint}") from None
 
-    if kind == "collision":
+    if kind == "collision" or (kind == "auto" and _dae_visuals(robot.urdf_xml)):
         return _as_triangles(build(pin.GeometryType.COLLISION)), "collision"
-    visual = build(pin.GeometryType.VISUAL)
-    if kind == "auto" and any(str(g.meshPath).lower().endswith(".dae") for g in visual.geometryObjects):
-        return _as_triangles(build(pin.GeometryType.COLLISION)), "collision"
-    return visual, "visual"
+    return build(pin.GeometryType.VISUAL), "visual"
+
+
+def _dae_visuals(urdf_xml: str) -> bool:
+    """The URDF draws a link with a COLLADA (``.dae``) mesh, which Meshcat shows without the
+    colours pidga gives: read from the text (loading the visual meshes only to look at their
+    names cost half of a UR5 replay's time)."""
+    import xml.etree.ElementTree as ET
+
+    try:
+        root = ET.fromstring(urdf_xml)
+    except ET.ParseError:
+        return False
+    meshes = root.iterfind("link/visual/geometry/mesh")
+    return any(str(m.get("filename", "")).strip().lower().endswith(".dae") for m in meshes)
 
 
 def _as_triangles(geom: pin.GeometryModel) -> pin.GeometryModel:

@@ -70,6 +70,27 @@ def test_ur5_meshes_resolve_from_the_installed_package(ur5):
     assert all(g.geometry.num_vertices > 0 for g in auto.geometryObjects if hasattr(g.geometry, "num_vertices"))
 
 
+def test_auto_geometry_reads_the_dae_visuals_from_the_text_and_loads_only_the_collision_meshes(ur5, arm, monkeypatch):
+    """A URDF drawn with COLLADA meshes (the UR5's) is shown by its collision meshes; which kind
+    it is comes from the URDF text, as the loaded visual model would say, without loading the
+    visual meshes (two thirds of a UR5 replay's time)."""
+    import pinocchio as pin
+
+    from pidga.outputs import viewer
+
+    for robot, dae in ((ur5, True), (arm, False)):
+        visual = pin.buildGeomFromUrdfString(robot.full_model, robot.urdf_xml, pin.GeometryType.VISUAL,
+                                             package_dirs=list(robot.package_dirs))  # fmt: skip
+        assert any(str(g.meshPath).lower().endswith(".dae") for g in visual.geometryObjects) is dae
+        assert viewer._dae_visuals(robot.urdf_xml) is dae
+    asked: list[object] = []
+    real = pin.buildGeomFromUrdfString
+    monkeypatch.setattr(pin, "buildGeomFromUrdfString", lambda *a, **k: asked.append(a[2]) or real(*a, **k))
+    assert viewer._geometry(ur5)[1] == "collision" and asked == [pin.GeometryType.COLLISION]
+    asked.clear()
+    assert viewer._geometry(arm)[1] == "visual" and asked == [pin.GeometryType.VISUAL]
+
+
 def test_panda_scene_builds(panda):
     import meshcat
 
