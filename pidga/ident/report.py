@@ -12,7 +12,7 @@ from typing import Any
 import numpy as np
 
 from pidga.ident.fit import JOINT_KINDS, Identified
-from pidga.outputs.plots import pyplot, save_figure
+from pidga.outputs.plots import layout, pyplot, save_figure
 from pidga.outputs.results import atomic_write_text
 
 FIGURE = "torque_fit.png"
@@ -33,8 +33,7 @@ def plot_fit(result: Identified, path: Path) -> Path:
         ax.text(0.01, 0.85, f"RMS residual {result.rms_holdout[j]:.3g} N m", transform=ax.transAxes, fontsize=8)
     axes[0, 0].legend(loc="upper right", fontsize=8)
     axes[-1, 0].set_xlabel("time [s] (held-out part of the log)")
-    fig.suptitle("Measured against predicted joint effort, held out of the fit")
-    fig.tight_layout()
+    layout(fig, n, 1, "Measured against predicted joint effort, held out of the fit")
     return save_figure(fig, path)
 
 

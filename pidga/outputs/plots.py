@@ -73,7 +73,7 @@ _LIMITS = {"v": "velocity_limit", "tau": "effort_limit"}
 _LEFT, _RIGHT, _BOTTOM, _TOP, _GAP = 0.95, 0.15, 0.5, 0.5, 0.18
 
 
-def _layout(fig: Figure, rows: int, cols: int, title: str | None = None) -> None:
+def layout(fig: Figure, rows: int, cols: int, title: str | None = None) -> None:
     """Place a ``rows`` x ``cols`` grid of panels in ``fig`` with fixed margins (above), and
     ``title`` above them (a figure title; a single panel's own title fits the top margin too)."""
     width, height = fig.get_size_inches()
@@ -153,7 +153,7 @@ def _draw_joints(fig: Figure, grid: np.ndarray, runs: Sequence[Run], kind: str, 
         ax.grid(True, alpha=0.3)
     axes[0].legend(loc="best", fontsize=8)
     rows, cols = grid.shape
-    _layout(fig, rows, cols, title or name)
+    layout(fig, rows, cols, title or name)
 
 
 def plot_scenario_band(
@@ -188,7 +188,7 @@ def plot_scenario_band(
     axes[0].legend(loc="best", fontsize=7)
     for ax in grid[-1, :]:
         ax.set_xlabel("t [s]")
-    _layout(fig, rows, cols, title)
+    layout(fig, rows, cols, title)
     return fig
 
 
@@ -221,7 +221,7 @@ def plot_convergence(
     ax.grid(True, which="both", alpha=0.3)
     ax.legend(fontsize=8)
     ax.set_title(title)
-    _layout(fig, 1, 1)
+    layout(fig, 1, 1)
     return fig
 
 
@@ -244,7 +244,7 @@ def plot_comparison(comparison: Comparison, title: str = "Optimizers on one task
     ax.grid(True, which="both", alpha=0.3)
     ax.legend(fontsize=8)
     ax.set_title(title)
-    _layout(fig, 1, 1)
+    layout(fig, 1, 1)
     return fig
 
 
