@@ -369,3 +369,15 @@ def couplers(urdf_xml: str) -> int:
     except ET.ParseError:
         return 0
     return sum(1 for j in root.iter("joint") if j.find("mimic") is not None)
+
+
+def collada_visuals(xml: str) -> bool:
+    """The URDF draws a link with a COLLADA (``.dae``) mesh (which Meshcat shows without the
+    colours pidga gives it), read from the text: loading the visual meshes only to look at
+    their names cost two thirds of a UR5 replay's time."""
+    try:
+        root = ET.fromstring(xml)
+    except ET.ParseError:
+        return False
+    meshes = root.iterfind("link/visual/geometry/mesh")
+    return any(str(m.get("filename", "")).strip().lower().endswith(".dae") for m in meshes)

@@ -19,6 +19,7 @@ import numpy as np
 import pinocchio as pin
 
 from pidga.model.robot import Robot
+from pidga.model.urdf import collada_visuals
 from pidga.outputs import viewer_props as props
 from pidga.outputs.meshcat_server import MeshcatServer, ViewerError
 from pidga.outputs.results import atomic_write_text
@@ -133,23 +134,9 @@ def _geometry(robot: Robot, kind: str = "auto") -> tuple[pin.GeometryModel, str]
             )
             raise ViewerError(f"{robot.source}: cannot load its geometry ({exc}){hint}") from None
 
-    if kind == "collision" or (kind == "auto" and _dae_visuals(robot.urdf_xml)):
+    if kind == "collision" or (kind == "auto" and collada_visuals(robot.urdf_xml)):
         return _as_triangles(build(pin.GeometryType.COLLISION)), "collision"
     return build(pin.GeometryType.VISUAL), "visual"
-
-
-def _dae_visuals(urdf_xml: str) -> bool:
-    """The URDF draws a link with a COLLADA (``.dae``) mesh, which Meshcat shows without the
-    colours pidga gives: read from the text (loading the visual meshes only to look at their
-    names cost half of a UR5 replay's time)."""
-    import xml.etree.ElementTree as ET
-
-    try:
-        root = ET.fromstring(urdf_xml)
-    except ET.ParseError:
-        return False
-    meshes = root.iterfind("link/visual/geometry/mesh")
-    return any(str(m.get("filename", "")).strip().lower().endswith(".dae") for m in meshes)
 
 
 def _as_triangles(geom: pin.GeometryModel) -> pin.GeometryModel:

@@ -76,13 +76,14 @@ def test_auto_geometry_reads_the_dae_visuals_from_the_text_and_loads_only_the_co
     visual meshes (two thirds of a UR5 replay's time)."""
     import pinocchio as pin
 
+    from pidga.model.urdf import collada_visuals
     from pidga.outputs import viewer
 
     for robot, dae in ((ur5, True), (arm, False)):
         visual = pin.buildGeomFromUrdfString(robot.full_model, robot.urdf_xml, pin.GeometryType.VISUAL,
                                              package_dirs=list(robot.package_dirs))  # fmt: skip
         assert any(str(g.meshPath).lower().endswith(".dae") for g in visual.geometryObjects) is dae
-        assert viewer._dae_visuals(robot.urdf_xml) is dae
+        assert collada_visuals(robot.urdf_xml) is dae
     asked: list[object] = []
     real = pin.buildGeomFromUrdfString
     monkeypatch.setattr(pin, "buildGeomFromUrdfString", lambda *a, **k: asked.append(a[2]) or real(*a, **k))
