@@ -264,8 +264,9 @@ def tracking_errors(q_ref: np.ndarray, q: np.ndarray, continuous: np.ndarray, co
     engine): wrapped into [-pi, pi) on the ``continuous`` joints where the law wraps
     (:attr:`PIDConfig.wraps`), the plain difference elsewhere."""
     e = np.asarray(q_ref, dtype=float) - np.asarray(q, dtype=float)
-    wrap = np.asarray(continuous, dtype=bool) & config.wraps
-    return np.where(wrap, (e + math.pi) % _TWO_PI - math.pi, e)
+    if not config.wraps:  # at every step of another engine's loop: the plain difference, at once
+        return e
+    return np.where(np.asarray(continuous, dtype=bool), (e + math.pi) % _TWO_PI - math.pi, e)
 
 
 @njit(cache=True, nogil=True, error_model="numpy", inline="always")

@@ -182,7 +182,7 @@ def _loop(mujoco, model, data, robot, controller, sim, rec, law, position, state
             break
         mujoco.mj_step(model, data)
         v_next = data.qvel[dadr]
-        if not (np.all(np.isfinite(data.qpos)) and np.all(np.abs(v_next) <= sim.max_velocity)):
+        if not (np.isfinite(data.qpos).all() and (np.abs(v_next) <= sim.max_velocity).all()):
             return k
     return None
 
