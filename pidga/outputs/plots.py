@@ -91,9 +91,16 @@ def plot_joints(runs: Sequence[Run], kind: str, title: str | None = None) -> Fig
     to three columns), so a 15-joint robot stays a readable page."""
     if kind not in _KINDS:
         raise PidgaError(f"plot kind must be one of {', '.join(_KINDS)}, got '{kind}'")
+    _require_recorded(runs, (kind,))
     fig, grid = _joint_panels(len(runs[0].result.joint_names))
     _draw_joints(fig, grid, runs, kind, title)
     return fig
+
+
+def _require_recorded(runs: Sequence[Run], kinds: Sequence[str]) -> None:
+    for run in runs:
+        if any(getattr(run.result, kind) is None for kind in kinds):
+            raise PidgaError(f"run '{run.label}' was simulated without recording; nothing to plot")
 
 
 def _joint_panels(n: int) -> tuple[Figure, np.ndarray]:
@@ -145,10 +152,7 @@ def _draw_joints(fig: Figure, grid: np.ndarray, runs: Sequence[Run], kind: str, 
                 ax.text(0.99, 0.03, f"URDF limit ±{limits[j]:.3g}, off scale", transform=ax.transAxes,
                         ha="right", va="bottom", fontsize=7, color="r")  # fmt: skip
         for run in runs:
-            data = getattr(run.result, kind)
-            if data is None:
-                raise PidgaError(f"run '{run.label}' was simulated without recording; nothing to plot")
-            ax.plot(run.result.t, data[run.index, :, j], lw=1.4, label=run.label)
+            ax.plot(run.result.t, getattr(run.result, kind)[run.index, :, j], lw=1.4, label=run.label)
         ax.set_ylabel(f"{first.joint_names[j]}\n{ylabel}", fontsize=8)
         ax.grid(True, alpha=0.3)
     axes[0].legend(loc="best", fontsize=8)
@@ -264,10 +268,7 @@ def _save(fig: Figure, path: str | Path) -> Path:
 def save_joint_figures(out_dir: str | Path, runs: Sequence[Run]) -> list[Path]:
     """Write ``joint_angles.png``, ``velocities.png``, ``errors.png`` and ``torques.png``."""
     out = Path(out_dir)
-    for run in runs:
-        for kind in _KINDS:
-            if getattr(run.result, kind) is None:
-                raise PidgaError(f"run '{run.label}' was simulated without recording; nothing to plot")
+    _require_recorded(runs, tuple(_KINDS))  # before any file is written
     # One figure drawn four times (its panels and tick objects made once), each saved before
     # the next: the pictures of four new figures (to round-off in an axis limit), in 0.7x the
     # time for a UR5 or a Panda, 0.9x for the paper's arm, 0.6x for a TIAGo.

@@ -66,3 +66,19 @@ def test_the_joint_figures_drawn_in_one_figure_are_those_of_new_figures(tmp_path
         assert a.shape == b.shape, kind
         rows = np.unique(np.nonzero(np.abs(a - b).max(axis=-1) > 0.02)[0])
         assert rows.size == 0 or (rows.size <= 6 and np.ptp(rows) <= 6), f"{kind}: pixel rows {rows} differ"
+
+
+def test_a_run_without_recording_is_refused_before_any_figure_is_written(tmp_path, arm):
+    import pytest
+
+    import pidga
+
+    task = pidga.Task.step(arm.home, arm.home + 0.3, 0.2)
+    recorded = pidga.simulate(arm, pidga.default_gains(arm), task, config=pidga.SimConfig(record=True))
+    bare = pidga.simulate(arm, pidga.default_gains(arm), task, config=pidga.SimConfig(record=False))
+    runs = [plots.Run("tuned", recorded), plots.Run("bare", bare)]
+    with pytest.raises(pidga.PidgaError, match="'bare' was simulated without recording"):
+        plots.save_joint_figures(tmp_path, runs)
+    with pytest.raises(pidga.PidgaError, match="'bare' was simulated without recording"):
+        plots.plot_joints(runs, "tau")
+    assert list(tmp_path.iterdir()) == []
