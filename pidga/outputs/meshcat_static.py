@@ -7,7 +7,12 @@ worth of start-up. :class:`SceneRecorder` stands in for the server's side of the
 a ``meshcat.Visualizer(window=SceneRecorder())`` keeps the scene tree as the server does
 (objects replace a node's properties, deletes prune it, the tree is walked in insertion
 order) and :meth:`SceneRecorder.static_html` writes the same commands into the same kind of
-page: one ``fetch`` of a base64 msgpack blob per command, replayed by the viewer in order.
+page, each a base64 msgpack blob that the viewer replays in order.
+
+Meshcat's own page fetches each blob as a ``data:`` URL, and a browser serves each fetch
+through its network stack: headless Chromium took 1.3 s to replay the 115 commands of the
+paper arm's replay (the page itself was loaded in 0.5 s). Here the page decodes the blobs
+itself and hands them to the viewer at once, in order, as it loads.
 """
 
 from __future__ import annotations
@@ -27,7 +32,14 @@ PAGE = """<!DOCTYPE html>
         </script>
         <script>
             var viewer = new MeshCat.Viewer(document.getElementById("meshcat-pane"));
-            {commands}
+            (function (commands) {{
+              for (var k = 0; k < commands.length; k++) {{
+                var text = atob(commands[k]), bytes = new Uint8Array(text.length);
+                for (var i = 0; i < text.length; i++) bytes[i] = text.charCodeAt(i);
+                commands[k] = null;
+                viewer.handle_command_bytearray(bytes);
+              }}
+            }})([{commands}]);
         </script>
         <style>
             body {{margin: 0; }}
@@ -44,13 +56,9 @@ PAGE = """<!DOCTYPE html>
 
 
 def _command(blob: bytes) -> str:
-    """One drawing command of the page: the viewer decodes the msgpack blob itself."""
-    data = base64.b64encode(blob).decode("ascii")
-    return (
-        f'\nfetch("data:application/octet-binary;base64,{data}")\n'
-        "    .then(res => res.arrayBuffer())\n"
-        "    .then(buffer => viewer.handle_command_bytearray(new Uint8Array(buffer)));\n"
-    )
+    """One drawing command of the page, a JavaScript string: the base64 of the msgpack blob,
+    which the viewer decodes itself."""
+    return '\n"' + base64.b64encode(blob).decode("ascii") + '"'
 
 
 def viewer_script() -> str:
@@ -119,7 +127,7 @@ class SceneRecorder:
 
     def static_html(self) -> str:
         """The self-contained page: the viewer's script and every command of the scene."""
-        return PAGE.format(viewer=viewer_script(), commands="".join(_command(b) for b in self.commands()))
+        return PAGE.format(viewer=viewer_script(), commands=",".join(_command(b) for b in self.commands()))
 
     def get_scene(self) -> str:
         """What ``Visualizer.static_html()`` asks its window for."""

@@ -222,9 +222,13 @@ def test_the_recorded_scene_is_the_one_a_meshcat_server_exports():
             return [canon(v, names) for v in x]
         return names.setdefault(x, f"U{len(names)}") if isinstance(x, str) and uuid.match(x) else x
 
-    def scene(html):
-        blobs = re.findall(r'base64,([A-Za-z0-9+/=]+)"', html)
+    def scene(blobs):
         return [canon(umsgpack.unpackb(base64.b64decode(b)), {}) for b in blobs]
 
-    assert len(scene(mine)) > 10 and scene(mine) == scene(theirs)
+    # Meshcat's page fetches each blob as a data: URL; ours lists them for the page to decode.
+    listed = re.search(r"\}\)\(\[(.*?)\]\);", mine, re.S)
+    assert listed is not None and "fetch(" not in mine.split("new MeshCat.Viewer(")[1]
+    ours_blobs = re.findall(r'"([A-Za-z0-9+/=]+)"', listed.group(1))
+    assert len(scene(ours_blobs)) > 10
+    assert scene(ours_blobs) == scene(re.findall(r'base64,([A-Za-z0-9+/=]+)"', theirs))
     assert mine.count("new MeshCat.Viewer(") == 1 and "handle_command_bytearray" in mine

@@ -54,17 +54,10 @@ def _show(pg, robots: bool, labels: bool, floor: bool) -> np.ndarray:
     return _image(pg.screenshot())
 
 
-@pytest.mark.parametrize("name", ["panda", "paper"])
-def test_the_floor_is_under_the_bases(tmp_path, name):
-    require_browser()
-    path = _replay(tmp_path, name, clean=False)
-    with page(1280, 720) as pg:
-        pg.goto(path.as_uri())
-        wait_for_scene(pg)
-        pg.evaluate(HIDE_OVERLAY)
-        empty = _show(pg, robots=False, labels=False, floor=False)
-        floor = _mask(_show(pg, robots=False, labels=False, floor=True), empty)
-        robots = _mask(_show(pg, robots=True, labels=False, floor=False), empty)
+def _floor_under_the_bases(pg) -> None:
+    empty = _show(pg, robots=False, labels=False, floor=False)
+    floor = _mask(_show(pg, robots=False, labels=False, floor=True), empty)
+    robots = _mask(_show(pg, robots=True, labels=False, floor=False), empty)
     rows, cols = np.nonzero(robots)
     lowest = rows.max()
     base_cols = cols[rows >= lowest - 4]
@@ -75,32 +68,39 @@ def test_the_floor_is_under_the_bases(tmp_path, name):
     assert near.any(), "no floor pixels at the robots' bases"
 
 
+def _inside_and_on_top(pg, width: int, height: int) -> None:
+    empty = _show(pg, robots=False, labels=False, floor=False)
+    labels_only = _show(pg, robots=False, labels=True, floor=False)
+    full = _show(pg, robots=True, labels=True, floor=False)
+    content = _mask(full, empty)
+    rows, cols = np.nonzero(content)
+    assert rows.size > 0.002 * width * height
+    assert rows.min() > 32 and rows.max() < height - 3 and cols.min() > 2 and cols.max() < width - 3, (
+        f"clipped at {width}x{height}: rows {rows.min()}-{rows.max()}, cols {cols.min()}-{cols.max()}"
+    )
+    cards = _mask(labels_only, empty)
+    assert cards.sum() > 200  # both labels drawn
+    # Nothing covers a label: its pixels are the same with the robots drawn.
+    same = np.abs(full[cards] - labels_only[cards]).max(axis=-1) < 0.06
+    assert same.mean() > 0.98, f"labels covered at {width}x{height}"
+
+
 @pytest.mark.parametrize("name", ["panda", "paper"])
-def test_robots_and_labels_inside_any_window_and_labels_on_top(tmp_path, name):
-    """One page, resized: the camera is refitted on every resize."""
+def test_the_floor_is_under_the_bases_and_robots_and_labels_inside_any_window_on_top(tmp_path, name):
+    """One page (the replay as ``pidga tune`` writes it, with its floor), resized: the camera is
+    refitted on every resize. Each check compares screenshots of the same page with and without
+    the floor, the robots or the labels, so the background and grid cancel out."""
     require_browser()
-    path = _replay(tmp_path, name, clean=True)
-    with page(1920, 1080) as pg:
+    path = _replay(tmp_path, name, clean=False)
+    with page(1280, 720) as pg:
         pg.goto(path.as_uri())
         wait_for_scene(pg)
         pg.evaluate(HIDE_OVERLAY)
+        _floor_under_the_bases(pg)
         for width, height in ((900, 1000), (1400, 1000), (1920, 1080)):
             pg.set_viewport_size({"width": width, "height": height})
             frames(pg)
-            empty = _show(pg, robots=False, labels=False, floor=False)
-            labels_only = _show(pg, robots=False, labels=True, floor=False)
-            full = _show(pg, robots=True, labels=True, floor=False)
-            content = _mask(full, empty)
-            rows, cols = np.nonzero(content)
-            assert rows.size > 0.002 * width * height
-            assert rows.min() > 32 and rows.max() < height - 3 and cols.min() > 2 and cols.max() < width - 3, (
-                f"clipped at {width}x{height}: rows {rows.min()}-{rows.max()}, cols {cols.min()}-{cols.max()}"
-            )
-            cards = _mask(labels_only, empty)
-            assert cards.sum() > 200  # both labels drawn
-            # Nothing covers a label: its pixels are the same with the robots drawn.
-            same = np.abs(full[cards] - labels_only[cards]).max(axis=-1) < 0.06
-            assert same.mean() > 0.98, f"labels covered at {width}x{height}"
+            _inside_and_on_top(pg, width, height)
 
 
 def test_the_legend_swatch_is_the_colour_the_robot_is_drawn_in(tmp_path):
