@@ -219,7 +219,12 @@ def test_without_a_compiler_everything_still_runs(tmp_path):
         " pidga.Task.step([3.1, 1.6], [1.6, 3.1], 0.2))\n"
         "print(native.status()); print(repr(float(r.ise[0])))\n"
     )
-    env = {**os.environ, "PIDGA_CACHE_DIR": str(tmp_path / "cache"), "CXX": "false"}
+    import numba
+
+    # A fresh cache for the native build; the compiled kernels of this process's cache (a fresh
+    # numba cache only compiles them again, seconds that test nothing here).
+    env = {**os.environ, "PIDGA_CACHE_DIR": str(tmp_path / "cache"), "CXX": "false",
+           "NUMBA_CACHE_DIR": str(numba.config.CACHE_DIR)}  # fmt: skip
     env.pop("PIDGA_NATIVE", None)
     done = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, env=env, timeout=300)
     assert done.returncode == 0, done.stderr

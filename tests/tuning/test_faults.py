@@ -42,12 +42,12 @@ def _free_port() -> int:
 
 
 def test_cluster_without_workers_is_a_fault_not_a_hang(monkeypatch, tmp_path):
-    monkeypatch.setattr(waiting, "WORKER_WAIT_S", 2.0)
+    monkeypatch.setattr(waiting, "WORKER_WAIT_S", 0.5)
     with dask.LocalCluster(n_workers=0, processes=False, dashboard_address=":0") as cluster:
         executor, client = distributed.dask_executor(cluster.scheduler_address)
         try:
             start = time.monotonic()
-            with pytest.raises(pidga.WorkerError, match="no live worker for 2 s"):
+            with pytest.raises(pidga.WorkerError, match="no live worker for 0.5 s"):
                 tune(_preset(), _config(), executor=executor, chunks=2, out=tmp_path / "run")
             assert time.monotonic() - start < 20
         finally:
@@ -197,7 +197,7 @@ def test_stopped_workers_are_one_error_naming_the_checkpoint_and_are_let_go(tmp_
 
     def stop_workers(opt) -> None:
         # The first generation started the workers (seconds) within the default least wait.
-        monkeypatch.setattr(waiting, "WORKER_WAIT_S", 3.0)
+        monkeypatch.setattr(waiting, "WORKER_WAIT_S", 2.0)
         if opt.generation == 3 and not stopped:
             for pid in list(executor._processes):
                 os.kill(pid, signal.SIGSTOP)
@@ -206,7 +206,7 @@ def test_stopped_workers_are_one_error_naming_the_checkpoint_and_are_let_go(tmp_
     out = tmp_path / "run"
     try:
         start = time.monotonic()
-        expected = r"not back after 3 s.*does not answer.*after generation 3.*--resume"
+        expected = r"not back after 2 s.*does not answer.*after generation 3.*--resume"
         with pytest.raises(pidga.WorkerError, match=expected):
             tune(_preset(), _config(50), executor=executor, chunks=2, out=out, callback=stop_workers)
         assert time.monotonic() - start < 60
