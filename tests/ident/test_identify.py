@@ -38,6 +38,23 @@ def standin():
     return urdf, truth, ex, log
 
 
+@pytest.fixture(scope="module")
+def from_csv(standin, tmp_path_factory):
+    """The stand-in's log as a CSV and ``pidga identify``'s folder, JSON and report for it,
+    made once for the tests that only read them."""
+    import contextlib
+    import io
+
+    folder = tmp_path_factory.mktemp("csv")
+    write_csv(standin[3], folder / "log.csv")
+    out, err = io.StringIO(), io.StringIO()
+    identified = folder / "identified"
+    with contextlib.redirect_stdout(out), contextlib.redirect_stderr(err):
+        code = main(["identify", "--robot", "ur5", "--log", str(folder / "log.csv"), "--out", str(identified)])
+    assert code == 0, err.getvalue()
+    return folder / "log.csv", identified, json.loads((identified / "identified.json").read_text()), out.getvalue()
+
+
 def _identify(tmp_path, capsys, log_path, *extra):
     out = tmp_path / "identified"
     code = main(["identify", "--robot", "ur5", "--log", str(log_path), "--out", str(out), *extra])
@@ -46,10 +63,9 @@ def _identify(tmp_path, capsys, log_path, *extra):
     return out, json.loads((out / "identified.json").read_text()), captured.out
 
 
-def test_the_standin_is_identified_within_10_percent(standin, tmp_path, capsys):
-    urdf, _, _, log = standin
-    write_csv(log, tmp_path / "log.csv")
-    out, doc, text = _identify(tmp_path, capsys, tmp_path / "log.csv")
+def test_the_standin_is_identified_within_10_percent(standin, from_csv):
+    urdf = standin[0]
+    _, out, doc, text = from_csv
     params = doc["parameters"]
     for j, name in enumerate(urdf.joint_names):
         for kind in ("armature", "damping"):
@@ -76,11 +92,10 @@ def test_the_standin_is_identified_within_10_percent(standin, tmp_path, capsys):
 
 
 @pytest.mark.parametrize("storage", ["sqlite3", "mcap"])
-def test_the_same_from_a_rosbag2(standin, tmp_path, capsys, storage):
+def test_the_same_from_a_rosbag2(standin, from_csv, tmp_path, capsys, storage):
     pytest.importorskip("rosbags")
     urdf, _, _, log = standin
-    write_csv(log, tmp_path / "log.csv")
-    _, from_csv, _ = _identify(tmp_path / "a", capsys, tmp_path / "log.csv")
+    from_csv = from_csv[2]
     bag = write_rosbag(log, tmp_path / "bag", storage=storage)
     _, from_bag, _ = _identify(tmp_path / "b", capsys, bag)
     for kind in ("armature", "damping", "friction"):
@@ -121,12 +136,11 @@ def test_parameters_the_log_cannot_tell_apart_are_refused(standin, tmp_path, cap
     assert "joint terms + payload" in out and "not fit: " in out and "* joint terms " in out
 
 
-def test_gains_tuned_on_the_identified_model_do_as_well_as_on_the_truth(standin, tmp_path, capsys):
+def test_gains_tuned_on_the_identified_model_do_as_well_as_on_the_truth(standin, from_csv):
     from pidga.deploy.mujoco_run import run_mujoco
 
-    urdf, truth, _, log = standin
-    write_csv(log, tmp_path / "log.csv")
-    out, _, _ = _identify(tmp_path, capsys, tmp_path / "log.csv")
+    urdf, truth, _, _ = standin
+    out = from_csv[1]
     ise = {}
     with warnings.catch_warnings():
         warnings.simplefilter("ignore", pidga.PidgaWarning)
@@ -143,12 +157,10 @@ def test_gains_tuned_on_the_identified_model_do_as_well_as_on_the_truth(standin,
     assert ise["urdf"] > 1.05 * ise["truth"], ise  # the plain URDF's gains are measurably worse there
 
 
-def test_robust_scenarios_centred_on_the_identification(standin, tmp_path, capsys):
+def test_robust_scenarios_centred_on_the_identification(from_csv, capsys):
     from pidga.ident.store import scenario_ranges
 
-    _, _, _, log = standin
-    write_csv(log, tmp_path / "log.csv")
-    out, doc, _ = _identify(tmp_path, capsys, tmp_path / "log.csv")
+    out = from_csv[1]
     robot = pidga.load_robot(out)
     ranges = scenario_ranges(out, robot)
     assert ranges["armature_scale"][0] < 1 < ranges["armature_scale"][1] < 1.2
