@@ -49,6 +49,7 @@ def test_every_file_the_checks_expect_is_named_by_a_block():
     assert all(path in bodies for path in WRITES)
 
 
+@pytest.mark.slow(15)
 @pytest.mark.parametrize(("page", "kind", "body"), runnable_blocks(), ids=lambda v: str(v)[:12].strip())
 def test_every_runnable_block_runs_as_documented(page, kind, body, tmp_path):
     env = {**os.environ, "PATH": f"{Path(sys.executable).parent}{os.pathsep}{os.environ.get('PATH', '')}"}

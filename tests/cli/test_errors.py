@@ -194,6 +194,7 @@ def _terminal_signals() -> None:
     signal.signal(signal.SIGINT, signal.SIG_DFL)
 
 
+@pytest.mark.slow(14)
 def test_interrupt_then_resume_equals_uninterrupted_run(tmp_path, capsys):
     """Ctrl-C and SIGTERM after the first generation, each resumed: both end where one
     uninterrupted run does (run once for both). The signalled runs are processes of their own;

@@ -7,7 +7,10 @@ import sys
 import threading
 import time
 
+import pytest
 
+
+@pytest.mark.slow(5)
 def test_a_piped_tune_prints_progress_lines_within_5_s(tmp_path):
     proc = subprocess.Popen(
         [

@@ -209,6 +209,7 @@ def test_a_joint_past_its_limits_in_the_engine_fails(tmp_path):
     assert v.as_dict()["outside_limits"] == list(v.outside)
 
 
+@pytest.mark.slow(4)
 def test_verify_of_a_robust_run_checks_every_scenario(tmp_path, capsys):
     import json
 

@@ -29,6 +29,7 @@ def chosen(logs):
     return {name: select(urdf, log, IdentConfig()) for name, (_, urdf, _, log) in logs.items()}
 
 
+@pytest.mark.slow(5)
 def test_a_removed_hand_is_found_as_a_negative_payload(logs, chosen):
     """The Panda without the 0.76 kg hand erd's model carries, along small multi-sines: the
     default model is poor, the removed tool is chosen by held-out error, and the joint terms and

@@ -136,6 +136,7 @@ def test_parameters_the_log_cannot_tell_apart_are_refused(standin, tmp_path, cap
     assert "joint terms + payload" in out and "not fit: " in out and "* joint terms " in out
 
 
+@pytest.mark.slow(7)
 def test_gains_tuned_on_the_identified_model_do_as_well_as_on_the_truth(standin, from_csv):
     from pidga.deploy.mujoco_run import run_mujoco
 

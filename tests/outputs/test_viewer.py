@@ -28,6 +28,7 @@ def paper_rollouts():
     return robot, task, [Rollout("tuned", res, 0), Rollout("baseline", res, 1)]
 
 
+@pytest.mark.slow(4)
 def test_html_export_renders_moves_and_stays_offline(tmp_path, paper_rollouts):
     require_browser()
     robot, task, rollouts = paper_rollouts
@@ -123,6 +124,7 @@ def test_unrecorded_rollout_is_refused(paper_rollouts):
         build_animation(robot, None, [Rollout("x", quiet)])
 
 
+@pytest.mark.slow(7)
 def test_live_server_serves_renders_and_stops():
     require_browser()
     proc = subprocess.Popen(

@@ -51,6 +51,7 @@ def test_default_task_respects_position_velocity_and_acceleration_limits(name):
     assert np.all(np.isfinite(robot.effort_limit))  # a default bound where the URDF gives none
 
 
+@pytest.mark.slow(2)
 @pytest.mark.parametrize("name", ARMS)
 def test_simulate_and_a_short_tune_report_velocities_without_a_traceback(name, capsys):
     code, out, err = run(capsys, "simulate", "--robot", name, "--duration", "0.3", "--json")

@@ -39,6 +39,7 @@ def test_process_pool_tuning_equals_serial():
     np.testing.assert_array_equal(serial.gains.to_vector(), spread.gains.to_vector())
 
 
+@pytest.mark.slow(5)
 def test_dask_local_cluster_tuning_equals_serial():
     distributed = pytest.importorskip("distributed")
     preset = pidga.robot_preset(pidga.load_robot("ur5"), pidga.default_task(pidga.load_robot("ur5"), duration=0.5))

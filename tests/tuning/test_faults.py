@@ -150,6 +150,7 @@ def _wait_for_a_worker(port: int, timeout: float = 90.0) -> None:
             time.sleep(0.2)
 
 
+@pytest.mark.slow(6)
 def test_killing_the_scheduler_mid_run_is_one_error_without_dask_logs(tmp_path):
     """A scheduler (and its worker) on 127.0.0.1, started here; killed while pidga tunes on it."""
     port = _free_port()
@@ -182,6 +183,7 @@ def test_killing_the_scheduler_mid_run_is_one_error_without_dask_logs(tmp_path):
                 proc.wait(timeout=30)
 
 
+@pytest.mark.slow(6)
 def test_stopped_workers_are_one_error_naming_the_checkpoint_and_are_let_go(tmp_path, monkeypatch):
     """Worker processes stopped mid-run (``kill -STOP``: a hung node) hold the generation without
     dying, so no broken pool ends the wait: the generation not back long after its rollouts

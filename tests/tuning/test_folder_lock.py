@@ -7,10 +7,13 @@ import subprocess
 import sys
 import time
 
+import pytest
+
 from pidga.cli import main
 from pidga.tuning.folder import LOCK
 
 
+@pytest.mark.slow(4)
 def test_a_second_run_into_the_same_folder_is_refused(tmp_path, capsys):
     out = tmp_path / "run"
     first = subprocess.Popen(
@@ -47,6 +50,7 @@ def test_a_stale_lock_is_taken_over(tmp_path, capsys):
     assert os.path.exists(out / "results.json")
 
 
+@pytest.mark.slow(4)
 def test_sigterm_while_the_outputs_are_written_leaves_them_whole(tmp_path):
     import signal
 

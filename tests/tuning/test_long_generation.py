@@ -25,6 +25,7 @@ def test_sliced_generation_gives_the_same_costs():
 
 
 # Serial with Ctrl-C; on two threads (--workers auto's choice here) with SIGTERM (exit 128 + 15).
+@pytest.mark.slow(5)
 @pytest.mark.parametrize(("workers", "sig"), [("0", signal.SIGINT), ("2", signal.SIGTERM)])
 def test_ctrl_c_in_a_long_generation_is_honoured_quickly(tmp_path, workers, sig):
     """A population of 200000 (or 10 million) was one compiled call per thread, deaf to signals."""

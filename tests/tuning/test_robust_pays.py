@@ -40,6 +40,7 @@ def _ise(robot, gains, task):
     return float(compute_metrics(result).ise.sum())
 
 
+@pytest.mark.slow(7)
 def test_robust_gains_do_at_least_as_well_as_plain_ones_on_the_real_arm(case):
     """Measured: 0.10961 against 0.10978 (plain); the Panda figures are in docs/robust.md."""
     preset, real, plain, robust = case
