@@ -42,14 +42,16 @@ def rng() -> np.random.Generator:
 
 def pytest_configure(config: pytest.Config) -> None:
     config.addinivalue_line(
-        "markers", "slow(seconds): a test of several seconds (its rough time on a 2-core machine); run first"
+        "markers", "slow(seconds): a module of several seconds (its rough time on a 2-core machine); run early"
     )
 
 
 def pytest_collection_modifyitems(items: list[pytest.Item]) -> None:
-    """The ``slow`` tests first, the longest first, then the rest in their order: the workers
-    then end on short tests together, instead of one waiting while the other runs a long test
-    collected last (the longest-processing-time-first rule for two machines)."""
+    """The modules marked ``slow`` first, the longest first, then the rest in their order.
+    pytest-xdist (``--dist loadscope``, pyproject.toml) hands each worker whole modules, so a
+    module's fixtures are made once, and in this order the workers end on short modules
+    together instead of one waiting while the other runs a long module collected last (the
+    longest-processing-time-first rule)."""
 
     def seconds(item: pytest.Item) -> float:
         mark = item.get_closest_marker("slow")

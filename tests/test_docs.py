@@ -14,6 +14,9 @@ from pathlib import Path
 
 import pytest
 
+#: About 26 s in all on a 2-core machine: run early (tests/conftest.py).
+pytestmark = pytest.mark.slow(26)
+
 ROOT = Path(__file__).resolve().parents[1]
 PAGES = [ROOT / "README.md", *sorted((ROOT / "docs").glob("*.md"))]
 BLOCK = re.compile(r"<!-- runnable -->\n```(bash|python)\n(.*?)\n```", re.S)
@@ -49,7 +52,6 @@ def test_every_file_the_checks_expect_is_named_by_a_block():
     assert all(path in bodies for path in WRITES)
 
 
-@pytest.mark.slow(15)
 @pytest.mark.parametrize(("page", "kind", "body"), runnable_blocks(), ids=lambda v: str(v)[:12].strip())
 def test_every_runnable_block_runs_as_documented(page, kind, body, tmp_path):
     env = {**os.environ, "PATH": f"{Path(sys.executable).parent}{os.pathsep}{os.environ.get('PATH', '')}"}

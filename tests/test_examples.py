@@ -8,6 +8,9 @@ from pathlib import Path
 
 import pytest
 
+#: About 15 s in all on a 2-core machine: run early (tests/conftest.py).
+pytestmark = pytest.mark.slow(15)
+
 EXAMPLES = Path(__file__).resolve().parent.parent / "examples"
 
 
@@ -15,14 +18,12 @@ EXAMPLES = Path(__file__).resolve().parent.parent / "examples"
     "name,args",
     [("tune_paper_arm.py", ["3"]), ("tune_ur5_point_to_point.py", ["2"]), ("tune_ur5_with_payload.py", ["2"])],
 )
-@pytest.mark.slow(3)
 def test_example_runs(name, args):
     out = subprocess.run([sys.executable, str(EXAMPLES / name), *args], capture_output=True, text=True, timeout=300)
     assert out.returncode == 0, out.stderr
     assert "ISE" in out.stdout or "cost" in out.stdout or "held-out" in out.stdout
 
 
-@pytest.mark.slow(4)
 def test_tune_and_view_writes_html(tmp_path):
     pytest.importorskip("meshcat")
     html = tmp_path / "replay.html"

@@ -18,6 +18,9 @@ import pidga
 from pidga.cli import main
 from pidga.outputs.results import atomic_write
 
+#: About 19 s in all on a 2-core machine: run early (tests/conftest.py).
+pytestmark = pytest.mark.slow(19)
+
 GOOD = (
     '<robot name="r"><link name="base"/><link name="l1"><inertial><mass value="{mass}"/>'
     '<inertia ixx="{ixx}" iyy="0.01" izz="0.01" ixy="0" ixz="0" iyz="0"/></inertial></link>'
@@ -194,7 +197,6 @@ def _terminal_signals() -> None:
     signal.signal(signal.SIGINT, signal.SIG_DFL)
 
 
-@pytest.mark.slow(14)
 def test_interrupt_then_resume_equals_uninterrupted_run(tmp_path, capsys):
     """Ctrl-C and SIGTERM after the first generation, each resumed: both end where one
     uninterrupted run does (run once for both). The signalled runs are processes of their own;

@@ -14,6 +14,9 @@ from pidga.control.controller import PIDConfig
 from pidga.deploy.verify import verify
 from pidga.optim.ga import GeneticAlgorithm
 
+#: About 29 s in all on a 2-core machine: run early (tests/conftest.py).
+pytestmark = pytest.mark.slow(29)
+
 pytest.importorskip("mujoco")
 
 PAPER_GA = pidga.Gains.from_vector([97.47, 98.05, 13.46, 98.52, 70.24, 12.15], 2)
@@ -209,7 +212,6 @@ def test_a_joint_past_its_limits_in_the_engine_fails(tmp_path):
     assert v.as_dict()["outside_limits"] == list(v.outside)
 
 
-@pytest.mark.slow(4)
 def test_verify_of_a_robust_run_checks_every_scenario(tmp_path, capsys):
     import json
 

@@ -16,6 +16,9 @@ from pidga.ident.log import JointLog, read_log, write_csv, write_rosbag
 from pidga.ident.select import CANDIDATES, select
 from tests.ident.standins import CASES, coverage, make_log
 
+#: About 12 s in all on a 2-core machine: run early (tests/conftest.py).
+pytestmark = pytest.mark.slow(12)
+
 pytest.importorskip("mujoco")
 
 
@@ -29,7 +32,6 @@ def chosen(logs):
     return {name: select(urdf, log, IdentConfig()) for name, (_, urdf, _, log) in logs.items()}
 
 
-@pytest.mark.slow(5)
 def test_a_removed_hand_is_found_as_a_negative_payload(logs, chosen):
     """The Panda without the 0.76 kg hand erd's model carries, along small multi-sines: the
     default model is poor, the removed tool is chosen by held-out error, and the joint terms and

@@ -16,6 +16,9 @@ from pidga.deploy.standin import StandIn, record, standin_robot
 from pidga.ident.excite import ExciteConfig, excite
 from pidga.ident.log import JointLog, read_log, write_csv, write_rosbag
 
+#: About 24 s in all on a 2-core machine: run early (tests/conftest.py).
+pytestmark = pytest.mark.slow(24)
+
 pytest.importorskip("mujoco")
 
 TRUTH = StandIn(
@@ -136,7 +139,6 @@ def test_parameters_the_log_cannot_tell_apart_are_refused(standin, tmp_path, cap
     assert "joint terms + payload" in out and "not fit: " in out and "* joint terms " in out
 
 
-@pytest.mark.slow(7)
 def test_gains_tuned_on_the_identified_model_do_as_well_as_on_the_truth(standin, from_csv):
     from pidga.deploy.mujoco_run import run_mujoco
 

@@ -12,6 +12,9 @@ from pidga.cli import main
 from pidga.outputs.report import verdict
 from tests.browser import changed_fraction, frames, page, require_browser
 
+#: About 26 s in all on a 2-core machine: run early (tests/conftest.py).
+pytestmark = pytest.mark.slow(26)
+
 
 def run(capsys, *argv):
     code = main([str(a) for a in argv])
@@ -78,7 +81,6 @@ def _robot_box_fraction(pg, times) -> float:
     return float((union[1] - union[0]) * (union[3] - union[2]) / (h * w))
 
 
-@pytest.mark.slow(5)
 @pytest.mark.parametrize("robot_name", ["paper", "ur5"])
 def test_replay_is_labelled_timed_and_framed(tmp_path, robot_name):
     require_browser()
@@ -145,7 +147,6 @@ def test_reproduce_report_has_the_papers_comparison(tmp_path, capsys):
     assert "The paper" in text and "paper GA" in text and "Coriolis term is misprinted" in text
 
 
-@pytest.mark.slow(5)
 def test_the_reports_tables_fit_a_900_px_and_a_1920_px_window(paper_run, tmp_path):
     """The page never scrolls sideways: at 900x1000 the metrics table of a 7-joint arm (wider
     than the window) scrolls inside its own box, and every table's box lies in the window."""

@@ -17,6 +17,9 @@ from pidga.outputs.viewer import Rollout, ViewConfig, build_animation, export_ht
 from pidga.tuning.presets import PAPER_GA
 from tests.browser import changed_fraction, frames, page, require_browser, wait_for_scene
 
+#: About 20 s in all on a 2-core machine: run early (tests/conftest.py).
+pytestmark = pytest.mark.slow(20)
+
 pytest.importorskip("meshcat")
 
 
@@ -28,7 +31,6 @@ def paper_rollouts():
     return robot, task, [Rollout("tuned", res, 0), Rollout("baseline", res, 1)]
 
 
-@pytest.mark.slow(4)
 def test_html_export_renders_moves_and_stays_offline(tmp_path, paper_rollouts):
     require_browser()
     robot, task, rollouts = paper_rollouts
@@ -124,7 +126,6 @@ def test_unrecorded_rollout_is_refused(paper_rollouts):
         build_animation(robot, None, [Rollout("x", quiet)])
 
 
-@pytest.mark.slow(7)
 def test_live_server_serves_renders_and_stops():
     require_browser()
     proc = subprocess.Popen(

@@ -13,6 +13,9 @@ import pidga
 from pidga.outputs.viewer import FIRST, Rollout, ViewConfig, export_html
 from tests.browser import frames, page, require_browser, wait_for_scene
 
+#: About 23 s in all on a 2-core machine: run early (tests/conftest.py).
+pytestmark = pytest.mark.slow(23)
+
 HIDE_OVERLAY = "() => { document.getElementById('pidga-overlay').style.display = 'none'; }"
 
 
@@ -85,7 +88,6 @@ def _inside_and_on_top(pg, width: int, height: int) -> None:
     assert same.mean() > 0.98, f"labels covered at {width}x{height}"
 
 
-@pytest.mark.slow(10)
 @pytest.mark.parametrize("name", ["panda", "paper"])
 def test_the_floor_is_under_the_bases_and_robots_and_labels_inside_any_window_on_top(tmp_path, name):
     """One page (the replay as ``pidga tune`` writes it, with its floor), resized: the camera is

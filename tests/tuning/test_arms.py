@@ -13,6 +13,9 @@ import pidga
 from pidga.cli import main
 from pidga.sim.task import LIMIT_MARGIN, acceleration_limits
 
+#: About 31 s in all on a 2-core machine: run early (tests/conftest.py).
+pytestmark = pytest.mark.slow(31)
+
 #: Fixed-base robots of example-robot-data (and the SO-100/101 arms it marks as floating).
 ARMS = [
     "alex_nub_hands", "alex_sake_hands", "asr_twodof", "baxter", "bravo7_gripper", "bravo7_no_ee",
@@ -51,7 +54,6 @@ def test_default_task_respects_position_velocity_and_acceleration_limits(name):
     assert np.all(np.isfinite(robot.effort_limit))  # a default bound where the URDF gives none
 
 
-@pytest.mark.slow(2)
 @pytest.mark.parametrize("name", ARMS)
 def test_simulate_and_a_short_tune_report_velocities_without_a_traceback(name, capsys):
     code, out, err = run(capsys, "simulate", "--robot", name, "--duration", "0.3", "--json")

@@ -13,6 +13,9 @@ from pidga.optim.ga import GAConfig
 from pidga.tuning.config import TuneConfig
 from pidga.tuning.tune import make_cost, tune
 
+#: About 12 s in all on a 2-core machine: run early (tests/conftest.py).
+pytestmark = pytest.mark.slow(12)
+
 
 def _config(preset, generations=4):
     return TuneConfig(lower=preset.lower, upper=preset.upper, seed=3, ga=GAConfig(max_generations=generations))
@@ -39,7 +42,6 @@ def test_process_pool_tuning_equals_serial():
     np.testing.assert_array_equal(serial.gains.to_vector(), spread.gains.to_vector())
 
 
-@pytest.mark.slow(5)
 def test_dask_local_cluster_tuning_equals_serial():
     distributed = pytest.importorskip("distributed")
     preset = pidga.robot_preset(pidga.load_robot("ur5"), pidga.default_task(pidga.load_robot("ur5"), duration=0.5))

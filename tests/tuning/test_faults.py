@@ -22,6 +22,9 @@ from pidga.tuning.config import TuneConfig
 from pidga.tuning.run import Run
 from pidga.tuning.tune import tune
 
+#: About 22 s in all on a 2-core machine: run early (tests/conftest.py).
+pytestmark = pytest.mark.slow(22)
+
 dask = pytest.importorskip("distributed")
 
 
@@ -150,7 +153,6 @@ def _wait_for_a_worker(port: int, timeout: float = 90.0) -> None:
             time.sleep(0.2)
 
 
-@pytest.mark.slow(6)
 def test_killing_the_scheduler_mid_run_is_one_error_without_dask_logs(tmp_path):
     """A scheduler (and its worker) on 127.0.0.1, started here; killed while pidga tunes on it."""
     port = _free_port()
@@ -183,7 +185,6 @@ def test_killing_the_scheduler_mid_run_is_one_error_without_dask_logs(tmp_path):
                 proc.wait(timeout=30)
 
 
-@pytest.mark.slow(6)
 def test_stopped_workers_are_one_error_naming_the_checkpoint_and_are_let_go(tmp_path, monkeypatch):
     """Worker processes stopped mid-run (``kill -STOP``: a hung node) hold the generation without
     dying, so no broken pool ends the wait: the generation not back long after its rollouts

@@ -12,8 +12,10 @@ import pytest
 from pidga.cli import main
 from pidga.tuning.folder import LOCK
 
+#: About 11 s in all on a 2-core machine: run early (tests/conftest.py).
+pytestmark = pytest.mark.slow(11)
 
-@pytest.mark.slow(4)
+
 def test_a_second_run_into_the_same_folder_is_refused(tmp_path, capsys):
     out = tmp_path / "run"
     first = subprocess.Popen(
@@ -50,7 +52,6 @@ def test_a_stale_lock_is_taken_over(tmp_path, capsys):
     assert os.path.exists(out / "results.json")
 
 
-@pytest.mark.slow(4)
 def test_sigterm_while_the_outputs_are_written_leaves_them_whole(tmp_path):
     import signal
 

@@ -13,6 +13,9 @@ import pytest
 import pidga
 from pidga.tuning.tune import SERIAL_ROWS, make_cost
 
+#: About 11 s in all on a 2-core machine: run early (tests/conftest.py).
+pytestmark = pytest.mark.slow(11)
+
 
 def test_sliced_generation_gives_the_same_costs():
     preset = pidga.paper_preset()
@@ -25,7 +28,6 @@ def test_sliced_generation_gives_the_same_costs():
 
 
 # Serial with Ctrl-C; on two threads (--workers auto's choice here) with SIGTERM (exit 128 + 15).
-@pytest.mark.slow(5)
 @pytest.mark.parametrize(("workers", "sig"), [("0", signal.SIGINT), ("2", signal.SIGTERM)])
 def test_ctrl_c_in_a_long_generation_is_honoured_quickly(tmp_path, workers, sig):
     """A population of 200000 (or 10 million) was one compiled call per thread, deaf to signals."""

@@ -17,6 +17,9 @@ from pidga.tuning.config import TuneConfig
 from pidga.tuning.robust import RobustConfig
 from pidga.tuning.scenarios import ScenarioSpace
 
+#: About 9 s in all on a 2-core machine: run early (tests/conftest.py).
+pytestmark = pytest.mark.slow(9)
+
 
 @pytest.fixture(scope="module")
 def case():
@@ -40,7 +43,6 @@ def _ise(robot, gains, task):
     return float(compute_metrics(result).ise.sum())
 
 
-@pytest.mark.slow(7)
 def test_robust_gains_do_at_least_as_well_as_plain_ones_on_the_real_arm(case):
     """Measured: 0.10961 against 0.10978 (plain); the Panda figures are in docs/robust.md."""
     preset, real, plain, robust = case
