@@ -38,23 +38,3 @@ def z1() -> pidga.Robot:
 @pytest.fixture()
 def rng() -> np.random.Generator:
     return np.random.default_rng(1234)
-
-
-def pytest_configure(config: pytest.Config) -> None:
-    config.addinivalue_line(
-        "markers", "slow(seconds): a module of several seconds (its rough time on a 2-core machine); run early"
-    )
-
-
-def pytest_collection_modifyitems(items: list[pytest.Item]) -> None:
-    """The modules marked ``slow`` first, the longest first, then the rest in their order.
-    pytest-xdist (``--dist loadscope``, pyproject.toml) hands each worker whole modules, so a
-    module's fixtures are made once, and in this order the workers end on short modules
-    together instead of one waiting while the other runs a long module collected last (the
-    longest-processing-time-first rule)."""
-
-    def seconds(item: pytest.Item) -> float:
-        mark = item.get_closest_marker("slow")
-        return float(mark.args[0]) if mark is not None and mark.args else 0.0
-
-    items.sort(key=lambda item: -seconds(item))  # stable: the order within equal times is kept

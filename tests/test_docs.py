@@ -14,9 +14,6 @@ from pathlib import Path
 
 import pytest
 
-#: About 26 s in all on a 2-core machine: run early (tests/conftest.py).
-pytestmark = pytest.mark.slow(26)
-
 ROOT = Path(__file__).resolve().parents[1]
 PAGES = [ROOT / "README.md", *sorted((ROOT / "docs").glob("*.md"))]
 BLOCK = re.compile(r"<!-- runnable -->\n```(bash|python)\n(.*?)\n```", re.S)

@@ -8,9 +8,6 @@ from pathlib import Path
 
 import pytest
 
-#: About 15 s in all on a 2-core machine: run early (tests/conftest.py).
-pytestmark = pytest.mark.slow(15)
-
 EXAMPLES = Path(__file__).resolve().parent.parent / "examples"
 
 

@@ -6,9 +6,6 @@ import pytest
 
 from pidga.cli import main
 
-#: About 7 s in all on a 2-core machine: run early (tests/conftest.py).
-pytestmark = pytest.mark.slow(7)
-
 
 def run(capsys, *argv):
     code = main(list(argv))

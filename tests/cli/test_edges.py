@@ -15,9 +15,6 @@ import pytest
 import pidga
 from pidga.cli import main
 
-#: About 12 s in all on a 2-core machine: run early (tests/conftest.py).
-pytestmark = pytest.mark.slow(12)
-
 GOOD_LINK = '<link name="{n}"><inertial><mass value="1"/><inertia ixx="0.01" iyy="0.01" izz="0.01" ixy="0" ixz="0" iyz="0"/></inertial></link>'  # noqa: E501
 
 

@@ -18,9 +18,6 @@ import pidga
 from pidga.cli import main
 from pidga.outputs.results import atomic_write
 
-#: About 19 s in all on a 2-core machine: run early (tests/conftest.py).
-pytestmark = pytest.mark.slow(19)
-
 GOOD = (
     '<robot name="r"><link name="base"/><link name="l1"><inertial><mass value="{mass}"/>'
     '<inertia ixx="{ixx}" iyy="0.01" izz="0.01" ixy="0" ixz="0" iyz="0"/></inertial></link>'

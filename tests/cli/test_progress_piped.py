@@ -7,11 +7,6 @@ import sys
 import threading
 import time
 
-import pytest
-
-#: About 7 s in all on a 2-core machine: run early (tests/conftest.py).
-pytestmark = pytest.mark.slow(7)
-
 
 def test_a_piped_tune_prints_progress_lines_within_5_s(tmp_path):
     proc = subprocess.Popen(

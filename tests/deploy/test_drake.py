@@ -26,9 +26,6 @@ from pydrake.multibody.plant import MultibodyPlant  # noqa: E402
 
 from pidga.deploy.drake_run import plant_urdf, run_exported  # noqa: E402
 
-#: About 7 s in all on a 2-core machine: run early (tests/conftest.py).
-pytestmark = pytest.mark.slow(7)
-
 NO_WINDUP = pidga.PIDConfig(anti_windup=False)
 
 

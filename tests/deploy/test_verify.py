@@ -14,9 +14,6 @@ from pidga.control.controller import PIDConfig
 from pidga.deploy.verify import verify
 from pidga.optim.ga import GeneticAlgorithm
 
-#: About 29 s in all on a 2-core machine: run early (tests/conftest.py).
-pytestmark = pytest.mark.slow(29)
-
 pytest.importorskip("mujoco")
 
 PAPER_GA = pidga.Gains.from_vector([97.47, 98.05, 13.46, 98.52, 70.24, 12.15], 2)

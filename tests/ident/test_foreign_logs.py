@@ -16,9 +16,6 @@ from pidga.ident.log import JointLog, read_log, write_csv, write_rosbag
 from pidga.ident.select import CANDIDATES, select
 from tests.ident.standins import CASES, coverage, make_log
 
-#: About 12 s in all on a 2-core machine: run early (tests/conftest.py).
-pytestmark = pytest.mark.slow(12)
-
 pytest.importorskip("mujoco")
 
 

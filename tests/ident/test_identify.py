@@ -16,9 +16,6 @@ from pidga.deploy.standin import StandIn, record, standin_robot
 from pidga.ident.excite import ExciteConfig, excite
 from pidga.ident.log import JointLog, read_log, write_csv, write_rosbag
 
-#: About 24 s in all on a 2-core machine: run early (tests/conftest.py).
-pytestmark = pytest.mark.slow(24)
-
 pytest.importorskip("mujoco")
 
 TRUTH = StandIn(

@@ -17,9 +17,6 @@ from pidga.optim.space import UnitSpace, finite_costs
 from pidga.tuning.config import TuneConfig
 from pidga.tuning.tune import tune
 
-#: About 13 s in all on a 2-core machine: run early (tests/conftest.py).
-pytestmark = pytest.mark.slow(13)
-
 LO, HI = np.full(6, -5.0), np.full(6, 5.0)
 
 

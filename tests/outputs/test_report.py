@@ -12,9 +12,6 @@ from pidga.cli import main
 from pidga.outputs.report import verdict
 from tests.browser import changed_fraction, frames, page, require_browser
 
-#: About 26 s in all on a 2-core machine: run early (tests/conftest.py).
-pytestmark = pytest.mark.slow(26)
-
 
 def run(capsys, *argv):
     code = main([str(a) for a in argv])

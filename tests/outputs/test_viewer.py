@@ -17,9 +17,6 @@ from pidga.outputs.viewer import Rollout, ViewConfig, build_animation, export_ht
 from pidga.tuning.presets import PAPER_GA
 from tests.browser import changed_fraction, frames, page, require_browser, wait_for_scene
 
-#: About 20 s in all on a 2-core machine: run early (tests/conftest.py).
-pytestmark = pytest.mark.slow(20)
-
 pytest.importorskip("meshcat")
 
 

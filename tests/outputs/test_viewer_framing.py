@@ -13,9 +13,6 @@ import pidga
 from pidga.outputs.viewer import FIRST, Rollout, ViewConfig, export_html
 from tests.browser import frames, page, require_browser, wait_for_scene
 
-#: About 23 s in all on a 2-core machine: run early (tests/conftest.py).
-pytestmark = pytest.mark.slow(23)
-
 HIDE_OVERLAY = "() => { document.getElementById('pidga-overlay').style.display = 'none'; }"
 
 

@@ -13,9 +13,6 @@ import pidga
 from pidga.cli import main
 from pidga.sim.task import LIMIT_MARGIN, acceleration_limits
 
-#: About 31 s in all on a 2-core machine: run early (tests/conftest.py).
-pytestmark = pytest.mark.slow(31)
-
 #: Fixed-base robots of example-robot-data (and the SO-100/101 arms it marks as floating).
 ARMS = [
     "alex_nub_hands", "alex_sake_hands", "asr_twodof", "baxter", "bravo7_gripper", "bravo7_no_ee",

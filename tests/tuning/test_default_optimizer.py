@@ -16,9 +16,6 @@ from pidga.tuning.presets import AUTO_RESTARTS, default_optimizer
 from pidga.tuning.robust import RobustConfig
 from pidga.tuning.scenarios import ScenarioSpace
 
-#: About 7 s in all on a 2-core machine: run early (tests/conftest.py).
-pytestmark = pytest.mark.slow(7)
-
 
 @pytest.fixture(scope="module")
 def ur5_preset() -> pidga.Preset:

@@ -13,9 +13,6 @@ from pidga.optim.ga import GAConfig
 from pidga.tuning.config import TuneConfig
 from pidga.tuning.tune import make_cost, tune
 
-#: About 12 s in all on a 2-core machine: run early (tests/conftest.py).
-pytestmark = pytest.mark.slow(12)
-
 
 def _config(preset, generations=4):
     return TuneConfig(lower=preset.lower, upper=preset.upper, seed=3, ga=GAConfig(max_generations=generations))

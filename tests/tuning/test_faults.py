@@ -22,9 +22,6 @@ from pidga.tuning.config import TuneConfig
 from pidga.tuning.run import Run
 from pidga.tuning.tune import tune
 
-#: About 22 s in all on a 2-core machine: run early (tests/conftest.py).
-pytestmark = pytest.mark.slow(22)
-
 dask = pytest.importorskip("distributed")
 
 

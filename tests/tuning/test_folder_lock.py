@@ -7,13 +7,8 @@ import subprocess
 import sys
 import time
 
-import pytest
-
 from pidga.cli import main
 from pidga.tuning.folder import LOCK
-
-#: About 11 s in all on a 2-core machine: run early (tests/conftest.py).
-pytestmark = pytest.mark.slow(11)
 
 
 def test_a_second_run_into_the_same_folder_is_refused(tmp_path, capsys):

@@ -13,9 +13,6 @@ import pytest
 import pidga
 from pidga.tuning.tune import SERIAL_ROWS, make_cost
 
-#: About 11 s in all on a 2-core machine: run early (tests/conftest.py).
-pytestmark = pytest.mark.slow(11)
-
 
 def test_sliced_generation_gives_the_same_costs():
     preset = pidga.paper_preset()

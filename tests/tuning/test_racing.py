@@ -19,9 +19,6 @@ from pidga.tuning.robust import RobustConfig, RobustCost
 from pidga.tuning.scenarios import ScenarioSpace, draw
 from pidga.tuning.tune import make_cost, tune
 
-#: About 21 s in all on a 2-core machine: run early (tests/conftest.py).
-pytestmark = pytest.mark.slow(21)
-
 
 def _preset() -> pidga.Preset:
     preset = pidga.paper_preset()

@@ -17,9 +17,6 @@ from pidga.tuning.config import TuneConfig
 from pidga.tuning.robust import RobustConfig
 from pidga.tuning.scenarios import ScenarioSpace
 
-#: About 9 s in all on a 2-core machine: run early (tests/conftest.py).
-pytestmark = pytest.mark.slow(9)
-
 
 @pytest.fixture(scope="module")
 def case():

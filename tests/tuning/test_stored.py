@@ -15,9 +15,6 @@ from pidga.control import jit_cache
 from pidga.tuning import bounds as module
 from pidga.tuning import stored
 
-#: About 7 s in all on a 2-core machine: run early (tests/conftest.py).
-pytestmark = pytest.mark.slow(7)
-
 
 @pytest.fixture
 def store(tmp_path, monkeypatch):
