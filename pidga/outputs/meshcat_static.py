@@ -9,10 +9,12 @@ a ``meshcat.Visualizer(window=SceneRecorder())`` keeps the scene tree as the ser
 order) and :meth:`SceneRecorder.static_html` writes the same commands into the same kind of
 page, each a base64 msgpack blob that the viewer replays in order.
 
-Meshcat's own page fetches each blob as a ``data:`` URL, and a browser serves each fetch
-through its network stack: headless Chromium took 1.3 s to replay the 115 commands of the
-paper arm's replay (the page itself was loaded in 0.5 s). Here the page decodes the blobs
-itself and hands them to the viewer at once, in order, as it loads.
+Meshcat's own page fetches each blob as a ``data:`` URL, which a browser serves through its
+network stack, in an order it does not promise. Here the page decodes the blobs itself and
+hands them to the viewer in order as it loads: headless Chromium shows the Kinova's 75 MB
+replay's animation in 9 s instead of 16 s (18 s instead of 38 s beside two busy processes);
+small pages (the paper arm, a UR5) take about as long as before, most of it the first
+drawing of the scene.
 """
 
 from __future__ import annotations
