@@ -6,6 +6,8 @@ from __future__ import annotations
 
 import json
 import warnings
+from pathlib import Path
+from typing import NamedTuple
 
 import numpy as np
 import pytest
@@ -38,10 +40,18 @@ def standin():
     return urdf, truth, ex, log
 
 
+class Identified(NamedTuple):
+    """``pidga identify``'s output for a log: its folder, ``identified.json`` and printed report."""
+
+    folder: Path
+    doc: dict
+    text: str
+
+
 @pytest.fixture(scope="module")
-def from_csv(standin, tmp_path_factory):
-    """The stand-in's log as a CSV and ``pidga identify``'s folder, JSON and report for it,
-    made once for the tests that only read them."""
+def from_csv(standin, tmp_path_factory) -> Identified:
+    """``pidga identify`` on the stand-in's log written as a CSV, made once for the tests that
+    only read its output."""
     import contextlib
     import io
 
@@ -52,7 +62,7 @@ def from_csv(standin, tmp_path_factory):
     with contextlib.redirect_stdout(out), contextlib.redirect_stderr(err):
         code = main(["identify", "--robot", "ur5", "--log", str(folder / "log.csv"), "--out", str(identified)])
     assert code == 0, err.getvalue()
-    return folder / "log.csv", identified, json.loads((identified / "identified.json").read_text()), out.getvalue()
+    return Identified(identified, json.loads((identified / "identified.json").read_text()), out.getvalue())
 
 
 def _identify(tmp_path, capsys, log_path, *extra):
@@ -65,7 +75,7 @@ def _identify(tmp_path, capsys, log_path, *extra):
 
 def test_the_standin_is_identified_within_10_percent(standin, from_csv):
     urdf = standin[0]
-    _, out, doc, text = from_csv
+    out, doc, text = from_csv
     params = doc["parameters"]
     for j, name in enumerate(urdf.joint_names):
         for kind in ("armature", "damping"):
@@ -95,15 +105,15 @@ def test_the_standin_is_identified_within_10_percent(standin, from_csv):
 def test_the_same_from_a_rosbag2(standin, from_csv, tmp_path, capsys, storage):
     pytest.importorskip("rosbags")
     urdf, _, _, log = standin
-    from_csv = from_csv[2]
+    csv_doc = from_csv.doc
     bag = write_rosbag(log, tmp_path / "bag", storage=storage)
     _, from_bag, _ = _identify(tmp_path / "b", capsys, bag)
     for kind in ("armature", "damping", "friction"):
         for name in urdf.joint_names:
-            a, b = from_csv["parameters"][kind][name]["value"], from_bag["parameters"][kind][name]["value"]
+            a, b = csv_doc["parameters"][kind][name]["value"], from_bag["parameters"][kind][name]["value"]
             assert b == pytest.approx(a, rel=1e-3, abs=1e-6)
     assert from_bag["parameters"]["payload"]["mass"]["value"] == pytest.approx(
-        from_csv["parameters"]["payload"]["mass"]["value"], rel=1e-3
+        csv_doc["parameters"]["payload"]["mass"]["value"], rel=1e-3
     )
 
 
@@ -140,7 +150,7 @@ def test_gains_tuned_on_the_identified_model_do_as_well_as_on_the_truth(standin,
     from pidga.deploy.mujoco_run import run_mujoco
 
     urdf, truth, _, _ = standin
-    out = from_csv[1]
+    out = from_csv.folder
     ise = {}
     with warnings.catch_warnings():
         warnings.simplefilter("ignore", pidga.PidgaWarning)
@@ -160,7 +170,7 @@ def test_gains_tuned_on_the_identified_model_do_as_well_as_on_the_truth(standin,
 def test_robust_scenarios_centred_on_the_identification(from_csv, capsys):
     from pidga.ident.store import scenario_ranges
 
-    out = from_csv[1]
+    out = from_csv.folder
     robot = pidga.load_robot(out)
     ranges = scenario_ranges(out, robot)
     assert ranges["armature_scale"][0] < 1 < ranges["armature_scale"][1] < 1.2
